@@ -1,0 +1,24 @@
+"""Errors that riga raises for bad input.
+
+Every error a user can cause by what they pass in (a file, an array, a weights
+file, a setting) is a :class:`RigaError`. The command line turns these into a
+one-line message and exit code 2; anything else is a bug in riga.
+"""
+
+from __future__ import annotations
+
+
+class RigaError(ValueError):
+    """Base class of every error caused by the caller's input."""
+
+
+class InputError(RigaError):
+    """A file, array or setting that riga cannot use (missing, unreadable, wrong shape...)."""
+
+
+class DegenerateGeometryError(RigaError):
+    """Geometry on which the method is undefined (duplicate-only, collinear or planar clouds)."""
+
+
+class WeightsError(RigaError):
+    """A weights file that is missing, corrupt, or does not match the model configuration."""

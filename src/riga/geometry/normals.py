@@ -1,0 +1,107 @@
+"""Normal estimation and deterministic orientation.
+
+A PCA normal has an arbitrary sign, and a flipped normal turns two PPF angles
+θ into π − θ: rotation invariance then breaks silently. Every rule here is
+*equivariant*: it moves with the cloud, so the rotated cloud gets the rotated
+normals, never a sign decided by a fixed world direction.
+
+Rules (``orient_normals``):
+- ``"sensor"``: flip each normal toward the sensor position ``v``, i.e. so that
+  ``(v − p)·n ≥ 0``. Right for scanner output; 3DMatch fragments are stored
+  sensor-centred, so their sensor is the origin of their own frame. The sensor
+  must be moved with the cloud (``PointCloud.transformed`` does that).
+- ``"centroid"``: flip each normal away from the cloud's centroid, ``(p − c)·n ≥ 0``.
+  Intrinsic (needs no sensor); right for closed objects.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from riga.errors import DegenerateGeometryError, InputError
+
+ORIENTATION_RULES = ("sensor", "centroid")
+
+
+def check_not_degenerate(points: np.ndarray, what: str = "cloud") -> None:
+    """Raise DegenerateGeometryError if (N, 3) ``points`` span less than a 3-D volume.
+
+    Duplicate-only and collinear clouds have no normals; a perfectly planar cloud
+    has identical point pair features everywhere, so its registration is not unique.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    centred = pts - pts.mean(0)
+    ev = np.linalg.eigvalsh(centred.T @ centred / max(len(pts), 1))  # ascending
+    scale = max(ev[2], 0.0)
+    if scale <= 1e-20:
+        raise DegenerateGeometryError(f"{what}: all {len(pts)} points coincide; normals are undefined")
+    if ev[1] <= 1e-10 * scale:
+        raise DegenerateGeometryError(f"{what}: points are collinear; normals are undefined")
+    if ev[0] <= 1e-12 * scale:
+        raise DegenerateGeometryError(
+            f"{what}: points are planar; point pair features are identical everywhere, "
+            "so the registration is not unique"
+        )
+
+
+def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = None) -> np.ndarray:
+    """Unoriented PCA normals with Open3D (Hoppe et al.).
+
+    Args:
+        points: (N, 3) float64.
+        k: neighbours per point (k-NN; the RIGA lineage uses 33).
+        radius: if given, a hybrid search (at most ``k`` neighbours within ``radius``).
+    Returns:
+        (N, 3) float64 unit normals with arbitrary sign; orient them with
+        :func:`orient_normals`.
+    """
+    import open3d as o3d
+
+    pts = np.asarray(points, dtype=np.float64)
+    if len(pts) < 3:
+        raise InputError(f"normal estimation needs at least 3 points, got {len(pts)}")
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    k = int(min(k, len(pts)))
+    if radius is None:
+        param = o3d.geometry.KDTreeSearchParamKNN(knn=k)
+    else:
+        param = o3d.geometry.KDTreeSearchParamHybrid(radius=float(radius), max_nn=k)
+    pcd.estimate_normals(param, fast_normal_computation=False)
+    n = np.asarray(pcd.normals, dtype=np.float64).copy()
+    norm = np.linalg.norm(n, axis=1, keepdims=True)
+    bad = ~np.isfinite(norm[:, 0]) | (norm[:, 0] < 0.5)
+    if bad.any():
+        warnings.warn(f"{int(bad.sum())} points have no defined normal (isolated or degenerate neighbourhood)")
+        n[bad] = 0.0
+        norm[bad] = 1.0
+    return n / norm
+
+
+def orient_normals(
+    points: np.ndarray,
+    normals: np.ndarray,
+    rule: str = "sensor",
+    sensor: np.ndarray | None = None,
+) -> np.ndarray:
+    """Flip (N, 3) ``normals`` by an equivariant rule (see module docstring).
+
+    Args:
+        points: (N, 3) float64.
+        normals: (N, 3) float64, any sign.
+        rule: ``"sensor"`` (toward ``sensor``; the origin when None) or ``"centroid"``.
+        sensor: (3,) sensor position for the ``"sensor"`` rule.
+    Returns:
+        (N, 3) oriented normals.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    n = np.asarray(normals, dtype=np.float64)
+    if rule == "sensor":
+        v = np.zeros(3) if sensor is None else np.asarray(sensor, dtype=np.float64).reshape(3)
+        s = np.einsum("ij,ij->i", v - pts, n)
+    elif rule == "centroid":
+        s = np.einsum("ij,ij->i", pts - pts.mean(0), n)
+    else:
+        raise InputError(f"unknown normal orientation rule {rule!r}; choose one of {ORIENTATION_RULES}")
+    return np.where((s < 0)[:, None], -n, n)
