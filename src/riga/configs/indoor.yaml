@@ -1,0 +1,20 @@
+# CPU preset for indoor scans at 3DMatch scale (2.5 cm voxels, metres).
+# Same method as paper-3dmatch, sized for about a second per pair on a 2-core CPU:
+# fewer nodes and support points, narrower network, and a global signature over the
+# first 128 farthest-point nodes instead of all of them (still rotation invariant).
+name: indoor
+base: paper-3dmatch
+sampling:
+  num_nodes: 256
+  support_radius: 0.3
+  support_points: 64
+  vicinity_points: 64
+  global_partners: 128
+network:
+  descriptor_dim: 128
+  pointnet_widths: [32, 64, 128]
+  num_blocks: 4
+  head_widths: [64, 32]
+  local_distance_scale: 0.3
+matching:
+  num_node_pairs: 128

@@ -1,0 +1,101 @@
+"""Point pair features and the two PPF signatures of RIGA (paper Eq. 1–3 and 6).
+
+All functions are pure PyTorch, batched, and follow the input's dtype and device.
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def vector_angle(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """∠(a, b) = atan2(‖a × b‖, a · b) (paper Eq. 3), in [0, π].
+
+    Args:
+        a, b: (..., 3).
+    Returns:
+        (...,) angles. atan2(0, 0) = 0, so a zero vector (a point paired with itself)
+        gives 0, never NaN.
+    """
+    cross = torch.linalg.cross(a, b, dim=-1)
+    return torch.atan2(torch.linalg.vector_norm(cross, dim=-1), (a * b).sum(-1))
+
+
+def point_pair_features(
+    ref_points: torch.Tensor, ref_normals: torch.Tensor, points: torch.Tensor, normals: torch.Tensor
+) -> torch.Tensor:
+    """ξ(x_u, n_u | x_i, n_i) = (‖d‖, ∠(n_i, d), ∠(n_u, d), ∠(n_i, n_u)) with d = x_u − x_i (Eq. 2).
+
+    Args:
+        ref_points, ref_normals: (..., 3) the reference point x_i and its normal (broadcast).
+        points, normals: (..., 3) the paired points x_u and normals.
+    Returns:
+        (..., 4): distance in the points' units, then three angles in [0, π].
+    """
+    d = points - ref_points
+    return torch.stack(
+        [
+            torch.linalg.vector_norm(d, dim=-1),
+            vector_angle(ref_normals, d),
+            vector_angle(normals, d),
+            vector_angle(ref_normals, normals),
+        ],
+        dim=-1,
+    )
+
+
+def local_ppf_signature(
+    points: torch.Tensor, normals: torch.Tensor, node_index: torch.Tensor, support_index: torch.Tensor
+) -> torch.Tensor:
+    """Local PPF signature S_l of every node over its support area (Eq. 1).
+
+    Args:
+        points, normals: (N, 3).
+        node_index: (N',) rows of the nodes.
+        support_index: (N', K) rows of each node's support area.
+    Returns:
+        (N', K, 4) PPFs of the support points w.r.t. their node.
+    """
+    p_ref = points[node_index].unsqueeze(1)
+    n_ref = normals[node_index].unsqueeze(1)
+    return point_pair_features(p_ref, n_ref, points[support_index], normals[support_index])
+
+
+def global_partner_index(num_nodes: int, num_partners: int | None, device=None) -> torch.Tensor:
+    """Which nodes enter each node's global signature.
+
+    ``None`` (the paper): all other nodes, j ≠ i, giving (N', N'−1). An integer M: the
+    first M + 1 nodes of the farthest-point order, minus the node itself (or minus the
+    last of them when the node is not among them), giving (N', M). FPS order is
+    invariant, so this cheaper signature stays rotation invariant, and an FPS prefix is
+    spread over the whole frame, so it stays global.
+    """
+    n = num_nodes
+    if num_partners is None or num_partners >= n - 1:
+        base = torch.arange(n - 1, device=device)
+        rows = torch.arange(n, device=device).unsqueeze(1)
+        return base.unsqueeze(0) + (base.unsqueeze(0) >= rows).long()
+    m = int(num_partners)
+    base = torch.arange(m, device=device).unsqueeze(0).expand(n, m)
+    rows = torch.arange(n, device=device).unsqueeze(1)
+    # node i < m+1 is an anchor: skip it; others take anchors 0..m-1
+    return torch.where(rows <= m, base + (base >= rows).long(), base)
+
+
+def global_ppf_signature(
+    node_points: torch.Tensor, node_normals: torch.Tensor, partner_index: torch.Tensor
+) -> torch.Tensor:
+    """Global PPF signature S_g of every node w.r.t. its partner nodes (Eq. 6).
+
+    Args:
+        node_points, node_normals: (N', 3).
+        partner_index: (N', M) node indices, from :func:`global_partner_index`.
+    Returns:
+        (N', M, 4) PPFs of the partner nodes w.r.t. each node.
+    """
+    return point_pair_features(
+        node_points.unsqueeze(1),
+        node_normals.unsqueeze(1),
+        node_points[partner_index],
+        node_normals[partner_index],
+    )

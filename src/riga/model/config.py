@@ -1,0 +1,255 @@
+"""Typed configuration of every size and switch, loadable from YAML.
+
+Presets live in ``riga/configs/<name>.yaml``: the paper's exact sizes
+(``paper-3dmatch``, ``paper-modelnet``) for GPU users, and CPU presets
+(``indoor``, ``object``, ``outdoor``) sized for about a second per pair on a laptop CPU.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, get_args, get_origin, get_type_hints
+
+import yaml
+
+from riga.errors import InputError
+
+PRESET_DIR = Path(__file__).resolve().parents[1] / "configs"
+
+LOCAL_INPUTS = ("ppf", "xyz", "relative-xyz", "xyz+ppf", "relative-xyz+ppf")
+GLOBAL_INPUTS = ("ppf", "none", "xyz", "relative-xyz", "sinusoidal")
+
+
+@dataclass
+class SamplingConfig:
+    """Preprocessing and grouping (paper Sec. 3.2, 3.6, 4.1)."""
+
+    voxel_size: float = 0.025  # metres; 0 disables downsampling
+    num_nodes: int = 512  # N' (FPS)
+    support_radius: float = 0.3  # r
+    support_points: int = 512  # points kept per support area
+    vicinity_points: int = 128  # points kept per vicinity
+    global_partners: int | None = None  # None: all other nodes (paper); M: first M FPS nodes
+    normal_k: int = 33  # k-NN for normal estimation
+    normal_radius: float | None = None  # hybrid search radius, None = pure k-NN
+    normal_orientation: str = "sensor"  # "sensor" (default origin) or "centroid"
+    min_points: int = 16  # below this a cloud is refused
+    max_points: int | None = None  # random subset above this (None: keep all)
+
+
+@dataclass
+class NetworkConfig:
+    """Sizes of the network parts (paper Sec. 4.1, Fig. 5) and ablation switches."""
+
+    descriptor_dim: int = 256  # c: g, s and d~
+    pointnet_widths: tuple[int, ...] = (64, 128, 256, 512)  # 1x1 convs after the 4-d input
+    pointnet_norm: str = "instance"  # "instance" (masked, over points) or "layer"
+    num_blocks: int = 6  # K attention blocks
+    num_heads: int = 4
+    head_widths: tuple[int, ...] = (128, 64, 32)  # MLP_c / MLP_f after descriptor_dim
+    local_distance_scale: float = 0.3  # PPF distances divided by this (use r)
+    global_distance_scale: float = 3.0  # and by this in the global signature
+    local_input: str = "ppf"  # ablation Table 6 (1)
+    global_input: str = "ppf"  # ablation Table 6 (2)
+    sequential_cross: bool = False  # lineage: Y's cross step uses the updated X
+
+
+@dataclass
+class MatchingConfig:
+    """Coarse-to-fine matching (paper Sec. 3.6)."""
+
+    num_node_pairs: int = 256  # top-K node correspondences at test time
+    interpolation_k: int = 3
+    sinkhorn_iterations: int = 100
+    slack_init: float = 1.0
+    min_confidence: float = 0.0  # drop correspondences below this confidence
+    slack_rejects: bool = False  # also drop matches that lose to the slack entry
+
+
+@dataclass
+class EstimatorConfig:
+    """Pose estimation from correspondences."""
+
+    method: str = "ransac"  # ransac | lgr | svd
+    inlier_threshold: float = 0.05  # metres (RANSAC distance, inlier counting)
+    ransac_iterations: int = 50000
+    ransac_confidence: float = 0.999
+    ransac_n: int = 3
+    ransac_edge_length: float = 0.9
+    lgr_min_correspondences: int = 3
+    lgr_refine_iterations: int = 5
+    lgr_inlier_threshold: float = 0.1
+    icp: bool = False
+    icp_threshold: float | None = None  # default: 2 x voxel size (or inlier threshold)
+    icp_iterations: int = 30
+    min_inliers: int = 20  # success indicator: at least this many inlier correspondences
+
+
+@dataclass
+class TrainingConfig:
+    """Optimisation (paper Sec. 4.1) — used by ``riga train``."""
+
+    learning_rate: float = 1e-4
+    lr_decay: float = 0.95  # per epoch
+    epochs: int = 20
+    batch_size: int = 1
+    train_node_pairs: int = 256
+    overlap_threshold: float = 0.0375  # τ_p, metres
+    positive_overlap: float = 0.1
+    circle_margin_pos: float = 0.1
+    circle_margin_neg: float = 1.4
+    circle_gamma: float = 24.0
+    fine_weight: float = 1.0  # λ
+    seed: int = 0
+
+
+@dataclass
+class RigaConfig:
+    name: str = "custom"
+    sampling: SamplingConfig = field(default_factory=SamplingConfig)
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+    matching: MatchingConfig = field(default_factory=MatchingConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    training: TrainingConfig = field(default_factory=TrainingConfig)
+
+    # ---- construction -------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "RigaConfig":
+        return _build(cls, data or {}, "config")
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> "RigaConfig":
+        p = Path(path)
+        if not p.is_file():
+            raise InputError(f"config file not found: {p}")
+        try:
+            data = yaml.safe_load(p.read_text())
+        except yaml.YAMLError as e:
+            raise InputError(f"config file {p} is not valid YAML: {e}") from e
+        if not isinstance(data, dict):
+            raise InputError(f"config file {p} must hold a mapping")
+        base = data.pop("base", None)
+        if base is not None:
+            merged = _deep_merge(preset_dict(base), data)
+            return cls.from_dict(merged)
+        return cls.from_dict(data)
+
+    @classmethod
+    def preset(cls, name: str) -> "RigaConfig":
+        return cls.from_dict(preset_dict(name))
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    def to_yaml(self) -> str:
+        d = self.to_dict()
+        return yaml.safe_dump(_lists(d), sort_keys=False)
+
+    def replace(self, **sections: dict[str, Any]) -> "RigaConfig":
+        """A copy with some fields changed: ``cfg.replace(sampling={"voxel_size": 0})``."""
+        return RigaConfig.from_dict(_deep_merge(self.to_dict(), sections))
+
+    def validate(self) -> "RigaConfig":
+        s, n, m, e = self.sampling, self.network, self.matching, self.estimator
+        checks = [
+            (s.num_nodes >= 4, "sampling.num_nodes must be >= 4"),
+            (s.support_radius > 0, "sampling.support_radius must be > 0"),
+            (s.support_points >= 1 and s.vicinity_points >= 1, "group sizes must be >= 1"),
+            (s.voxel_size >= 0, "sampling.voxel_size must be >= 0"),
+            (s.normal_orientation in ("sensor", "centroid"), "sampling.normal_orientation: sensor|centroid"),
+            (n.descriptor_dim % n.num_heads == 0, "network.descriptor_dim must be divisible by num_heads"),
+            (n.pointnet_norm in ("instance", "layer"), "network.pointnet_norm: instance|layer"),
+            (n.local_input in LOCAL_INPUTS, f"network.local_input must be one of {LOCAL_INPUTS}"),
+            (n.global_input in GLOBAL_INPUTS, f"network.global_input must be one of {GLOBAL_INPUTS}"),
+            (e.method in ("ransac", "lgr", "svd"), "estimator.method: ransac|lgr|svd"),
+            (m.num_node_pairs >= 1, "matching.num_node_pairs must be >= 1"),
+        ]
+        for ok, msg in checks:
+            if not ok:
+                raise InputError(f"invalid configuration: {msg}")
+        return self
+
+
+def available_presets() -> list[str]:
+    return sorted(p.stem for p in PRESET_DIR.glob("*.yaml"))
+
+
+def preset_dict(name: str) -> dict[str, Any]:
+    p = PRESET_DIR / f"{name}.yaml"
+    if not p.is_file():
+        raise InputError(f"unknown preset {name!r}; available: {', '.join(available_presets())}")
+    data = yaml.safe_load(p.read_text()) or {}
+    base = data.pop("base", None)
+    return _deep_merge(preset_dict(base), data) if base else data
+
+
+def _deep_merge(a: dict, b: dict) -> dict:
+    out = dict(a)
+    for k, v in (b or {}).items():
+        out[k] = _deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def _lists(x):
+    if isinstance(x, dict):
+        return {k: _lists(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_lists(v) for v in x]
+    return x
+
+
+def _build(cls, data: dict, where: str):
+    if not isinstance(data, dict):
+        raise InputError(f"{where} must be a mapping, got {type(data).__name__}")
+    hints = get_type_hints(cls)
+    known = {f.name for f in fields(cls)}
+    unknown = set(data) - known
+    if unknown:
+        raise InputError(f"unknown {where} keys: {', '.join(sorted(unknown))}")
+    kwargs = {}
+    for f in fields(cls):
+        if f.name not in data:
+            continue
+        v, tp = data[f.name], hints[f.name]
+        if dataclasses.is_dataclass(tp):
+            kwargs[f.name] = _build(tp, v, f"{where}.{f.name}")
+        else:
+            kwargs[f.name] = _coerce(v, tp, f"{where}.{f.name}")
+    return cls(**kwargs)
+
+
+def _coerce(v, tp, where):
+    origin = get_origin(tp)
+    args = get_args(tp)
+    if v is None:
+        if type(None) in args:
+            return None
+        raise InputError(f"{where} must not be null")
+    if origin is tuple:
+        if not isinstance(v, (list, tuple)):
+            raise InputError(f"{where} must be a list")
+        return tuple(int(x) for x in v)
+    if type(None) in args:  # Optional[X]
+        tp = next(a for a in args if a is not type(None))
+    try:
+        if tp is bool:
+            if not isinstance(v, bool):
+                raise TypeError
+            return v
+        if tp in (int, float):
+            if isinstance(v, bool):
+                raise TypeError
+            return tp(v) if tp is float or float(v).is_integer() else _bad()
+        if tp is str:
+            if not isinstance(v, str):
+                raise TypeError
+            return v
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{where} has the wrong type: {v!r}") from e
+    return v
+
+
+def _bad():
+    raise ValueError

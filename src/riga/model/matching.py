@@ -1,0 +1,138 @@
+"""Coarse-to-fine correspondence extraction (paper Sec. 3.6).
+
+Coarse: node similarity 1/‖d̂x − d̂y‖, top-K node pairs. Fine: for each node pair,
+the similarity of the points in the two vicinities, a slack row and column holding
+one learnable value α, log-domain Sinkhorn, and mutual maxima.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import torch
+from torch import nn
+
+# Large finite negative instead of -inf for padded entries: exp() of it is exactly 0 in
+# float32/64, and no inf - inf = NaN can appear in the forward or backward pass.
+_NEG = -1e4
+
+
+class NodePairs(NamedTuple):
+    """src, tgt: (K,) node indices; score: (K,) similarity 1/‖d̂x − d̂y‖."""
+
+    src: torch.Tensor
+    tgt: torch.Tensor
+    score: torch.Tensor
+
+
+def top_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, k: int) -> NodePairs:
+    """The K node pairs of highest similarity 1/‖d̂x_i − d̂y_j‖ over all N'×M' pairs.
+
+    Args:
+        desc_x: (N', c), desc_y: (M', c) projected node descriptors.
+        k: number of pairs (clipped to N'·M').
+    """
+    dist = torch.cdist(desc_x, desc_y)  # (N', M')
+    k = min(int(k), dist.numel())
+    neg, flat = torch.topk(-dist.reshape(-1), k)
+    m = desc_y.shape[0]
+    return NodePairs(flat // m, flat % m, 1.0 / (-neg).clamp_min(1e-12))
+
+
+def log_sinkhorn(scores: torch.Tensor, row_mask: torch.Tensor, col_mask: torch.Tensor, iterations: int) -> torch.Tensor:
+    """Log-domain Sinkhorn on slack-augmented score matrices.
+
+    Marginals (SuperGlue): with m valid rows and n valid columns, every valid row and
+    column has mass 1/(m+n), the slack row n/(m+n) and the slack column m/(m+n);
+    padded rows and columns have mass 0. The result is scaled by (m+n), so valid rows
+    and columns of the returned matrix sum to 1 and the slack row/column to n and m.
+
+    Args:
+        scores: (P, R+1, C+1), last row and column are the slack.
+        row_mask: (P, R) bool, col_mask: (P, C) bool.
+        iterations: number of row+column normalisations (paper: 100).
+    Returns:
+        (P, R+1, C+1) log of the scaled assignment Z; padded entries are ≈ -1e4 (Z = 0).
+    """
+    P = scores.shape[0]
+    dtype = scores.dtype
+    ones = torch.ones(P, 1, dtype=torch.bool, device=scores.device)
+    rmask = torch.cat([row_mask, ones], 1)
+    cmask = torch.cat([col_mask, ones], 1)
+    m = row_mask.sum(1, keepdim=True).to(dtype)
+    n = col_mask.sum(1, keepdim=True).to(dtype)
+    norm = -torch.log(m + n)
+    neg = torch.tensor(_NEG, dtype=dtype, device=scores.device)
+    log_mu = torch.where(row_mask, norm, neg)
+    log_mu = torch.cat([log_mu, torch.log(n) + norm], 1)
+    log_nu = torch.where(col_mask, norm, neg)
+    log_nu = torch.cat([log_nu, torch.log(m) + norm], 1)
+    valid = rmask.unsqueeze(2) & cmask.unsqueeze(1)
+    Z = torch.where(valid, scores, neg)
+    u = torch.zeros_like(log_mu)
+    v = torch.zeros_like(log_nu)
+    for _ in range(iterations):
+        u = log_mu - torch.logsumexp(Z + v.unsqueeze(1), dim=2)
+        v = log_nu - torch.logsumexp(Z + u.unsqueeze(2), dim=1)
+    out = Z + u.unsqueeze(2) + v.unsqueeze(1) - norm.unsqueeze(2)
+    return torch.where(valid, out, neg)
+
+
+class SlackMatcher(nn.Module):
+    """Similarity ⟨d̂x_u, d̂y_v⟩/√C of vicinity points, slack α, Sinkhorn -> log Z."""
+
+    def __init__(self, slack_init: float = 1.0, iterations: int = 100):
+        super().__init__()
+        self.alpha = nn.Parameter(torch.tensor(float(slack_init)))
+        self.iterations = iterations
+
+    def forward(self, fx: torch.Tensor, fy: torch.Tensor, mask_x: torch.Tensor, mask_y: torch.Tensor) -> torch.Tensor:
+        """fx: (P, R, C), fy: (P, Cy, C) grouped point descriptors; masks (P, R), (P, Cy).
+
+        Returns (P, R+1, Cy+1) log confidence matrices.
+        """
+        P, R, C = fx.shape
+        S = fx @ fy.transpose(1, 2) / C**0.5
+        alpha = self.alpha.to(S.dtype)
+        col = alpha.expand(P, R, 1)
+        row = alpha.expand(P, 1, fy.shape[1] + 1)
+        S = torch.cat([torch.cat([S, col], 2), row], 1)
+        return log_sinkhorn(S, mask_x, mask_y, self.iterations)
+
+
+class Matches(NamedTuple):
+    """pair: (C,) index of the node pair; row, col: (C,) slots in the two vicinities;
+    confidence: (C,) Z value of the match."""
+
+    pair: torch.Tensor
+    row: torch.Tensor
+    col: torch.Tensor
+    confidence: torch.Tensor
+
+
+def mutual_max_matches(log_z: torch.Tensor, mask_x: torch.Tensor, mask_y: torch.Tensor,
+                       min_confidence: float = 0.0, slack_rejects: bool = False) -> Matches:
+    """Entries of Z that are the maximum of their row and of their column (paper Sec. 3.6).
+
+    By default the maxima are taken over the real (non-slack) block, with the slack only
+    shaping the confidences; ``slack_rejects=True`` also drops a match when the slack
+    entry of its row or column is larger (a stricter rule that yields no matches from an
+    untrained model, whose similarities are all below α).
+
+    Args:
+        log_z: (P, R+1, C+1); mask_x: (P, R); mask_y: (P, C).
+    """
+    z = log_z.exp()
+    R, C = mask_x.shape[1], mask_y.shape[1]
+    real = z[:, :R, :C].masked_fill(~(mask_x.unsqueeze(2) & mask_y.unsqueeze(1)), -1.0)
+    best_col = real.argmax(2)  # (P, R)
+    best_row = real.argmax(1)  # (P, C)
+    rows = torch.arange(R, device=z.device).unsqueeze(0)
+    conf = torch.gather(real, 2, best_col.unsqueeze(2)).squeeze(2)
+    mutual = mask_x & (torch.gather(best_row, 1, best_col) == rows) & (conf > min_confidence)
+    if slack_rejects:
+        slack_col = z[:, :R, C]
+        slack_row = torch.gather(z[:, R, :C], 1, best_col)
+        mutual &= (conf > slack_col) & (conf > slack_row)
+    p, r = torch.nonzero(mutual, as_tuple=True)
+    return Matches(p, r, best_col[p, r], conf[p, r])

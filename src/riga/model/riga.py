@@ -1,0 +1,152 @@
+"""The RIGA network: two prepared frames in, descriptors and correspondences out.
+
+Pipeline (paper Fig. 3): Ψg(local PPF signature) = g, Ψs(global PPF signature) = s,
+d0 = g + s, K attention blocks -> d~ (nodes), 3-NN interpolation -> d~ (points),
+MLP_c / MLP_f projections -> d̂, top-K node pairs, slack Sinkhorn per pair, mutual max.
+The network never sees a pose: training passes ground-truth node pairs in from outside.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+from riga.model.attention import GlobalContext
+from riga.model.config import MatchingConfig, NetworkConfig, RigaConfig
+from riga.model.frame import Frame
+from riga.model.inputs import global_input_dim, global_inputs, local_input_dim, local_inputs
+from riga.model.interpolation import interpolate_descriptors, inverse_distance_weights
+from riga.model.matching import Matches, NodePairs, SlackMatcher, mutual_max_matches, top_node_pairs
+from riga.model.pointnet import PointNet
+
+
+class ProjectionHead(nn.Module):
+    """MLP_c / MLP_f: widths [c, 128, 64, 32] with ReLU between layers."""
+
+    def __init__(self, in_dim: int, widths: tuple[int, ...]):
+        super().__init__()
+        dims = (in_dim, *widths)
+        layers: list[nn.Module] = []
+        for i, (a, b) in enumerate(zip(dims[:-1], dims[1:])):
+            layers.append(nn.Linear(a, b))
+            if i < len(widths) - 1:
+                layers.append(nn.ReLU())
+        self.mlp = nn.Sequential(*layers)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.mlp(x)
+
+
+@dataclass
+class FrameDescriptors:
+    """Descriptors of one frame. N' nodes, N points.
+
+    local: (N', c) g; structural: (N', c) s or None (ablation "none");
+    node: (N', c) d~; point: (N, c) dense d~; node_proj: (N', 32) d̂ (L2-normalised);
+    point_proj: (N, 32) d̂ of points.
+    """
+
+    local: torch.Tensor
+    structural: torch.Tensor | None
+    node: torch.Tensor
+    point: torch.Tensor
+    node_proj: torch.Tensor
+    point_proj: torch.Tensor
+
+
+@dataclass
+class RigaOutput:
+    """Everything one forward pass produces.
+
+    node_pairs: the node correspondence set C; log_z: (|C|, V+1, V+1) confidence
+    matrices; matches: slots of the mutual maxima; src_rows/tgt_rows: (C,) rows of the
+    frames' points; confidence: (C,).
+    """
+
+    src: FrameDescriptors
+    tgt: FrameDescriptors
+    node_pairs: NodePairs
+    log_z: torch.Tensor
+    matches: Matches
+    src_rows: torch.Tensor
+    tgt_rows: torch.Tensor
+    confidence: torch.Tensor
+
+
+class RIGA(nn.Module):
+    def __init__(self, network: NetworkConfig, matching: MatchingConfig):
+        super().__init__()
+        self.network_cfg = network
+        self.matching_cfg = matching
+        c = network.descriptor_dim
+        self.local_net = PointNet(local_input_dim(network.local_input), network.pointnet_widths, c,
+                                  network.pointnet_norm)  # Ψg
+        gdim = global_input_dim(network.global_input)
+        self.structural_net = (
+            PointNet(gdim, network.pointnet_widths, c, network.pointnet_norm) if gdim else None
+        )  # Ψs
+        self.context = GlobalContext(c, network.num_blocks, network.num_heads, network.sequential_cross)
+        self.node_head = ProjectionHead(c, network.head_widths)  # MLP_c
+        self.point_head = ProjectionHead(c, network.head_widths)  # MLP_f
+        self.matcher = SlackMatcher(matching.slack_init, matching.sinkhorn_iterations)
+
+    @classmethod
+    def from_config(cls, cfg: RigaConfig) -> "RIGA":
+        return cls(cfg.network, cfg.matching)
+
+    # ---- description ----------------------------------------------------------------
+    def local_descriptors(self, frame: Frame) -> torch.Tensor:
+        """g = Ψg(S_l) (Eq. 4): (N', c)."""
+        return self.local_net(local_inputs(frame, self.network_cfg), frame.support_mask)
+
+    def structural_descriptors(self, frame: Frame) -> torch.Tensor | None:
+        """s = Ψs(S_g) (Eq. 7): (N', c), or None when the global description is ablated."""
+        x = global_inputs(frame, self.network_cfg)
+        return None if x is None else self.structural_net(x)
+
+    def describe(self, src: Frame, tgt: Frame) -> tuple[FrameDescriptors, FrameDescriptors]:
+        enc = []
+        for f in (src, tgt):
+            g = self.local_descriptors(f)
+            s = self.structural_descriptors(f)
+            enc.append((g, s, g if s is None else g + s))  # d0 = g ⊕ s
+        (gx, sx, dx), (gy, sy, dy) = enc
+        dx, dy = self.context(dx, dy)
+        out = []
+        for f, g, s, d in ((src, gx, sx, dx), (tgt, gy, sy, dy)):
+            w = inverse_distance_weights(f.interp_distance)
+            point = interpolate_descriptors(d, f.interp_index, w)
+            node_proj = nn.functional.normalize(self.node_head(d), dim=-1)
+            out.append(FrameDescriptors(g, s, d, point, node_proj, self.point_head(point)))
+        return out[0], out[1]
+
+    # ---- matching -------------------------------------------------------------------
+    def forward(self, src: Frame, tgt: Frame, node_pairs: NodePairs | None = None) -> RigaOutput:
+        """Describe both frames and match them.
+
+        Args:
+            node_pairs: the node correspondence set; None at test time (top-K by
+                similarity), ground-truth pairs during training.
+        """
+        ds, dt = self.describe(src, tgt)
+        if node_pairs is None:
+            node_pairs = top_node_pairs(ds.node_proj, dt.node_proj, self.matching_cfg.num_node_pairs)
+        vx = src.vicinity_index[node_pairs.src]  # (P, V)
+        mx = src.vicinity_mask[node_pairs.src]
+        vy = tgt.vicinity_index[node_pairs.tgt]
+        my = tgt.vicinity_mask[node_pairs.tgt]
+        log_z = self.matcher(ds.point_proj[vx], dt.point_proj[vy], mx, my)
+        matches = mutual_max_matches(log_z, mx, my, self.matching_cfg.min_confidence,
+                                     self.matching_cfg.slack_rejects)
+        return RigaOutput(
+            src=ds,
+            tgt=dt,
+            node_pairs=node_pairs,
+            log_z=log_z,
+            matches=matches,
+            src_rows=vx[matches.pair, matches.row],
+            tgt_rows=vy[matches.pair, matches.col],
+            confidence=matches.confidence,
+        )

@@ -1,0 +1,108 @@
+"""Safe weights I/O: safetensors only, never unpickling.
+
+A weights file carries its configuration in the safetensors metadata (JSON), so a
+file trained with one network size cannot silently be loaded into another.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import torch
+
+from riga.errors import WeightsError
+from riga.model.config import RigaConfig
+
+WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
+
+
+def shipped_weights(preset: str) -> Path | None:
+    """The weights shipped for a preset (``riga/weights/riga-<preset>.safetensors``), if any."""
+    p = WEIGHTS_DIR / f"riga-{preset}.safetensors"
+    return p if p.is_file() else None
+
+
+def file_sha256(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def save_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig, extra: dict | None = None) -> Path:
+    from safetensors.torch import save_file
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    meta = {"riga_config": json.dumps(config.to_dict())}
+    for k, v in (extra or {}).items():
+        meta[k] = v if isinstance(v, str) else json.dumps(v)
+    state = {k: v.detach().to("cpu").contiguous() for k, v in model.state_dict().items()}
+    save_file(state, str(path), metadata=meta)
+    return path
+
+
+def read_weights(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, str]]:
+    """(state dict, metadata) of a safetensors file; WeightsError for anything unreadable."""
+    from safetensors import safe_open
+
+    p = Path(path)
+    if not p.is_file():
+        raise WeightsError(f"weights file not found: {p}")
+    if p.suffix not in (".safetensors", ".st"):
+        raise WeightsError(f"weights must be a .safetensors file (pickled checkpoints are refused): {p}")
+    try:
+        with safe_open(str(p), framework="pt") as f:
+            meta = f.metadata() or {}
+            state = {k: f.get_tensor(k) for k in f.keys()}
+    except Exception as e:  # safetensors raises several types for corrupt files
+        raise WeightsError(f"weights file {p} is corrupt or not safetensors: {e}") from e
+    return state, meta
+
+
+def weights_config(path: str | Path) -> RigaConfig | None:
+    _, meta = read_weights(path)
+    if "riga_config" not in meta:
+        return None
+    return RigaConfig.from_dict(json.loads(meta["riga_config"]))
+
+
+def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | None = None) -> dict[str, str]:
+    """Load ``path`` into ``model``; WeightsError when it does not fit.
+
+    Returns the file's metadata.
+    """
+    state, meta = read_weights(path)
+    if config is not None and "riga_config" in meta:
+        stored = json.loads(meta["riga_config"]).get("network", {})
+        mine = config.to_dict()["network"]
+        diff = [k for k in mine if k in stored and _norm(stored[k]) != _norm(mine[k])]
+        if diff:
+            details = ", ".join(f"{k}: file {stored[k]!r} vs config {mine[k]!r}" for k in diff[:4])
+            raise WeightsError(f"weights {path} were trained with another network configuration ({details})")
+    own = model.state_dict()
+    missing = sorted(set(own) - set(state))
+    unexpected = sorted(set(state) - set(own))
+    shape = [k for k in own if k in state and tuple(own[k].shape) != tuple(state[k].shape)]
+    if missing or unexpected or shape:
+        parts = []
+        if missing:
+            parts.append(f"missing {len(missing)} tensors (e.g. {missing[0]})")
+        if unexpected:
+            parts.append(f"{len(unexpected)} unexpected tensors (e.g. {unexpected[0]})")
+        if shape:
+            k = shape[0]
+            parts.append(f"shape mismatch for {k}: file {tuple(state[k].shape)} vs model {tuple(own[k].shape)}")
+        raise WeightsError(f"weights {path} do not match the model configuration: " + "; ".join(parts))
+    bad = [k for k, v in state.items() if v.is_floating_point() and not torch.isfinite(v).all()]
+    if bad:
+        raise WeightsError(f"weights {path} contain non-finite values (e.g. in {bad[0]})")
+    model.load_state_dict({k: v.to(own[k].dtype) for k, v in state.items()})
+    return meta
+
+
+def _norm(v):
+    return list(v) if isinstance(v, (list, tuple)) else v
