@@ -60,14 +60,19 @@ class PointCloud:
         )
 
     def transformed(self, transform: np.ndarray) -> "PointCloud":
-        """The cloud moved by the 4x4 rigid ``transform`` (normals rotated, sensor moved)."""
+        """The cloud moved by the 4x4 rigid ``transform`` (normals rotated, sensor moved).
+
+        An unknown sensor stands for the cloud's own origin (see :mod:`riga.geometry.normals`),
+        so the moved cloud's sensor is set to where that origin went.
+        """
         T = np.asarray(transform, dtype=np.float64)
         R, t = T[:3, :3], T[:3, 3]
+        sensor = np.zeros(3) if self.sensor is None else self.sensor
         return replace(
             self,
             points=self.points @ R.T + t,
             normals=None if self.normals is None else self.normals @ R.T,
-            sensor=None if self.sensor is None else R @ self.sensor + t,
+            sensor=R @ sensor + t,
         )
 
     def with_normals(self, normals: np.ndarray | None) -> "PointCloud":

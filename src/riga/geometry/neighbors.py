@@ -78,9 +78,10 @@ def vicinities(points: np.ndarray, node_points: np.ndarray, num_points: int) -> 
     Returns:
         Groups (N', K); padded slots hold row 0 with mask False.
     """
-    dist, owner = cKDTree(node_points).query(points, k=1, workers=-1)
+    dist, owner = nearest_owner(points, node_points)
     G = len(node_points)
-    order = np.lexsort((dist, owner))  # by owner, then by distance to it
+    qdist = np.floor(dist / (dist.max() * TIE_RTOL + 1e-300) + 0.5)
+    order = np.lexsort((np.arange(len(points)), qdist, owner))  # by owner, distance, row
     owner_sorted = owner[order]
     starts = np.searchsorted(owner_sorted, np.arange(G), side="left")
     ends = np.searchsorted(owner_sorted, np.arange(G), side="right")
@@ -92,14 +93,45 @@ def vicinities(points: np.ndarray, node_points: np.ndarray, num_points: int) -> 
     return Groups(index.astype(np.int64), mask)
 
 
-def knn(query: np.ndarray, reference: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """k nearest reference points of each query point.
+# Relative tolerance under which two distances count as equal. Scans fused on a voxel
+# grid (3DMatch) have many exactly equidistant neighbours; rounding after a rotation
+# would break such ties at random, so they are broken by row index instead.
+TIE_RTOL = 1e-9
+
+
+def knn(query: np.ndarray, reference: np.ndarray, k: int, tree: cKDTree | None = None,
+        extra: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """k nearest reference points of each query point, ties broken by row index.
+
+    Distances equal within :data:`TIE_RTOL` are ordered by reference row, so the result
+    does not depend on rounding, and a rotated copy gets the same neighbours.
 
     Returns:
         distances (Q, k) float64 and indices (Q, k) int64, nearest first.
     """
-    k = min(k, len(reference))
-    d, i = cKDTree(reference).query(query, k=k, workers=-1)
-    if k == 1:
+    n = len(reference)
+    k = min(k, n)
+    kk = min(k + extra, n)
+    tree = tree if tree is not None else cKDTree(reference)
+    d, i = tree.query(query, k=kk, workers=-1)
+    if kk == 1:
         d, i = d[:, None], i[:, None]
-    return d, i.astype(np.int64)
+    scale = d[:, -1:] * TIE_RTOL + 1e-300
+    q = np.floor(d / scale + 0.5)
+    order = np.lexsort((i, q), axis=-1)[:, :k] if kk > 1 else np.zeros((len(d), 1), dtype=np.int64)
+    return np.take_along_axis(d, order, 1), np.take_along_axis(i, order, 1).astype(np.int64)
+
+
+def nearest_owner(points: np.ndarray, node_points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Nearest node of every point (Eq. 13), equidistant nodes resolved to the lowest index.
+
+    Returns:
+        distance (N,) and owner (N,) int64.
+    """
+    k = min(3, len(node_points))
+    d, i = cKDTree(node_points).query(points, k=k, workers=-1)
+    if k == 1:
+        return d, i.astype(np.int64)
+    tied = d <= d[:, :1] * (1 + TIE_RTOL) + 1e-300
+    owner = np.where(tied, i, np.iinfo(np.int64).max).min(1)
+    return d[:, 0], owner.astype(np.int64)

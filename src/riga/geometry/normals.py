@@ -47,36 +47,50 @@ def check_not_degenerate(points: np.ndarray, what: str = "cloud") -> None:
 
 
 def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = None) -> np.ndarray:
-    """Unoriented PCA normals with Open3D (Hoppe et al.).
+    """Unoriented PCA normals (Hoppe et al.): smallest eigenvector of the neighbourhood covariance.
+
+    The neighbourhood is the ``k`` nearest points *plus every point tied with the k-th*
+    (distances equal to 1e-9 relative), optionally cut at ``radius`` (hybrid search).
+    Fused scans on a voxel grid have many exact ties; Open3D's k-NN breaks them by
+    rounding, which differs after a rotation and changed ~1 % of the normals of a 3DMatch
+    fragment — so normals are computed here, with SciPy's KD-tree and a batched eigh.
 
     Args:
         points: (N, 3) float64.
-        k: neighbours per point (k-NN; the RIGA lineage uses 33).
-        radius: if given, a hybrid search (at most ``k`` neighbours within ``radius``).
+        k: neighbours per point (the RIGA lineage uses 33).
+        radius: if given, neighbours farther than this are dropped (hybrid search).
     Returns:
         (N, 3) float64 unit normals with arbitrary sign; orient them with
         :func:`orient_normals`.
     """
-    import open3d as o3d
+    from scipy.spatial import cKDTree
+
+    from riga.geometry.neighbors import TIE_RTOL
 
     pts = np.asarray(points, dtype=np.float64)
-    if len(pts) < 3:
-        raise InputError(f"normal estimation needs at least 3 points, got {len(pts)}")
-    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
-    k = int(min(k, len(pts)))
-    if radius is None:
-        param = o3d.geometry.KDTreeSearchParamKNN(knn=k)
-    else:
-        param = o3d.geometry.KDTreeSearchParamHybrid(radius=float(radius), max_nn=k)
-    pcd.estimate_normals(param, fast_normal_computation=False)
-    n = np.asarray(pcd.normals, dtype=np.float64).copy()
-    norm = np.linalg.norm(n, axis=1, keepdims=True)
-    bad = ~np.isfinite(norm[:, 0]) | (norm[:, 0] < 0.5)
+    n = len(pts)
+    if n < 3:
+        raise InputError(f"normal estimation needs at least 3 points, got {n}")
+    k = int(min(k, n))
+    kk = min(n, k + 8)
+    d, idx = cKDTree(pts).query(pts, k=kk, workers=-1)
+    mask = d <= d[:, k - 1 : k] * (1 + TIE_RTOL) + 1e-300
+    if radius is not None:
+        mask &= d <= radius
+        mask[:, 0] = True
+    w = mask.astype(np.float64)
+    cnt = w.sum(1, keepdims=True)
+    nb = pts[idx]  # (N, kk, 3)
+    mean = (nb * w[..., None]).sum(1) / cnt
+    c = (nb - mean[:, None, :]) * w[..., None]
+    cov = np.einsum("nki,nkj->nij", c, c) / cnt[..., None]
+    evals, evecs = np.linalg.eigh(cov)
+    normals = evecs[:, :, 0]
+    bad = (cnt[:, 0] < 3) | (evals[:, 1] <= 1e-12 * np.maximum(evals[:, 2], 1e-300))
     if bad.any():
-        warnings.warn(f"{int(bad.sum())} points have no defined normal (isolated or degenerate neighbourhood)")
-        n[bad] = 0.0
-        norm[bad] = 1.0
-    return n / norm
+        warnings.warn(f"{int(bad.sum())} points have no defined normal (isolated or collinear neighbourhood)")
+        normals[bad] = 0.0
+    return normals
 
 
 def orient_normals(

@@ -34,7 +34,8 @@ def farthest_point_sampling(points: np.ndarray, num_samples: int, start_index: i
     """Greedy farthest point sampling (Qi et al., PointNet++).
 
     Equivariant by construction: it only compares Euclidean distances, so a rotated or
-    translated cloud yields the same rows in the same order (given the same start).
+    translated cloud yields the same rows in the same order (given the same start);
+    distances equal to 1e-9 relative are resolved to the lowest row.
 
     Args:
         points: (N, 3) float64.
@@ -54,7 +55,10 @@ def farthest_point_sampling(points: np.ndarray, num_samples: int, start_index: i
     chosen[0] = start_index
     dist = np.sum((pts - pts[start_index]) ** 2, axis=1)
     for i in range(1, num_samples):
-        nxt = int(np.argmax(dist))
+        # equidistant candidates (common on voxel grids) go to the lowest row, so that
+        # rounding differences of a rotated copy cannot change the pick
+        m = dist.max()
+        nxt = int(np.argmax(dist >= m * (1 - 1e-9)))
         chosen[i] = nxt
         np.minimum(dist, np.sum((pts - pts[nxt]) ** 2, axis=1), out=dist)
     return chosen

@@ -1,0 +1,211 @@
+"""The ``riga`` command line: register | demo | evaluate | benchmark | train | visualize.
+
+Exit codes: 0 success, 2 bad input (one line on stderr naming the problem, no
+traceback), 1 for anything else (a bug: please report it with its traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from riga.errors import RigaError
+
+PRESETS = ("indoor", "object", "outdoor", "paper-3dmatch", "paper-modelnet")
+
+# subcommands whose arguments and runner live beside the code they drive
+_PLUGINS = {
+    "evaluate": ("riga.evaluation.evaluate", "add_evaluate_arguments", "run_evaluate",
+                 "score per-scene est.log files against a 3DMatch benchmark folder"),
+    "benchmark": ("riga.evaluation.benchmark", "add_benchmark_arguments", "run_benchmark",
+                  "the paper's tables on the data here, side by side with baselines"),
+    "train": ("riga.training.trainer", "add_train_arguments", "run_train",
+              "train RIGA (checkpoints, --resume, torchrun for several processes)"),
+    "visualize": ("riga.viz.report", "add_visualize_arguments", "run_visualize",
+                  "PNG pictures of a pair before/after alignment, correspondences, t-SNE"),
+}
+
+
+def _floats3(parser_name: str):
+    def parse(values):
+        return np.asarray(values, dtype=np.float64)
+    return parse
+
+
+def _add_common_model_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--preset", default="indoor",
+                   help=f"one of {', '.join(PRESETS)}, or a YAML config path (default: indoor)")
+    p.add_argument("--weights", default="default",
+                   help="a .safetensors file; 'default' = the weights shipped for the preset; 'none' = untrained")
+    p.add_argument("--voxel-size", type=float, default=None, metavar="M",
+                   help="voxel size in the clouds' units; 0 disables downsampling (default: the preset's)")
+    p.add_argument("--seed", type=int, default=0)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="riga", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=_version())
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    r = sub.add_parser("register", help="register SOURCE into TARGET and print the 4x4 transform")
+    r.add_argument("source", metavar="SOURCE")
+    r.add_argument("target", metavar="TARGET")
+    _add_common_model_args(r)
+    r.add_argument("--estimator", choices=("ransac", "lgr", "svd"), default=None,
+                   help="pose estimator (default: the preset's, ransac)")
+    r.add_argument("--icp", action="store_true", help="refine with point-to-plane ICP")
+    r.add_argument("--source-sensor", nargs=3, type=float, metavar=("X", "Y", "Z"),
+                   help="sensor position in the source's frame (default: its origin)")
+    r.add_argument("--target-sensor", nargs=3, type=float, metavar=("X", "Y", "Z"))
+    r.add_argument("--use-file-normals", action="store_true", help="use normals stored in the files")
+    r.add_argument("--out-transform", metavar="FILE", help="write the 4x4 as text (np.savetxt)")
+    r.add_argument("--out-aligned", metavar="FILE", help="write the aligned source (.ply .pcd .xyz .npy)")
+    r.add_argument("--save-descriptors", metavar="FILE.npz", help="write node and point descriptors")
+    r.add_argument("--json", action="store_true", help="print a JSON object instead of the matrix")
+    r.add_argument("--quiet", action="store_true", help="no warnings")
+
+    d = sub.add_parser("demo", help="register a built-in pair under a large random rotation")
+    d.add_argument("--preset", default="indoor", choices=("indoor", "object"))
+    d.add_argument("--weights", default="default")
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--estimator", choices=("ransac", "lgr", "svd"), default=None)
+    d.add_argument("--json", action="store_true")
+    d.add_argument("--quiet", action="store_true")
+
+    for name, (module, add, _run, help_text) in _PLUGINS.items():
+        sp = sub.add_parser(name, help=help_text)
+        sp.set_defaults(_plugin=name)
+        try:
+            getattr(importlib.import_module(module), add)(sp)
+        except ImportError:  # part not installed in this build
+            sp.add_argument("rest", nargs=argparse.REMAINDER)
+    return parser
+
+
+def _version() -> str:
+    from riga import __version__
+
+    return f"riga {__version__}"
+
+
+def _weights_arg(value: str | None):
+    if value is None or value == "default":
+        return "default"
+    return None if value.lower() == "none" else value
+
+
+def cmd_register(args) -> int:
+    from riga.geometry.io import load_cloud, save_cloud
+    from riga.registration.pipeline import register
+
+    src = load_cloud(args.source, use_file_normals=args.use_file_normals, name="source")
+    tgt = load_cloud(args.target, use_file_normals=args.use_file_normals, name="target")
+    for name, path in (("--out-transform", args.out_transform), ("--out-aligned", args.out_aligned),
+                       ("--save-descriptors", args.save_descriptors)):
+        if path and not Path(path).resolve().parent.is_dir():
+            raise RigaError(f"{name}: folder does not exist: {Path(path).parent}")
+    if args.out_aligned:
+        from riga.geometry.io import SAVE_EXTENSIONS
+
+        if Path(args.out_aligned).suffix.lower() not in SAVE_EXTENSIONS:
+            raise RigaError(f"--out-aligned: unsupported extension {Path(args.out_aligned).suffix!r}; "
+                            f"use one of {', '.join(SAVE_EXTENSIONS)}")
+    result = register(
+        src, tgt, preset=args.preset, weights=_weights_arg(args.weights), estimator=args.estimator,
+        icp=args.icp or None, voxel_size=args.voxel_size, seed=args.seed,
+        source_sensor=args.source_sensor, target_sensor=args.target_sensor,
+        use_file_normals=args.use_file_normals, keep_descriptors=bool(args.save_descriptors),
+    )
+    T = result.transformation
+    if args.out_transform:
+        np.savetxt(args.out_transform, T, fmt="%.10f")
+    if args.out_aligned:
+        save_cloud(args.out_aligned, src.transformed(T))
+    if args.save_descriptors:
+        _save_descriptors(args.save_descriptors, result)
+    if args.json:
+        print(json.dumps(result.to_json(), indent=2))
+    else:
+        for row in T:
+            print(" ".join(f"{v: .8f}" for v in row))
+        if not args.quiet:
+            status = "ok" if result.success else "LOW CONFIDENCE: do not trust this transform"
+            print(f"# {result.num_inliers}/{result.num_correspondences} inlier correspondences, "
+                  f"fitness {result.fitness:.3f}: {status}; description {result.timings.description_s:.2f} s, "
+                  f"registration {result.timings.registration_s:.2f} s", file=sys.stderr)
+    return 0
+
+
+def _save_descriptors(path: str, result) -> None:
+    out = {}
+    for prefix, d in (("src", result.source_descriptors), ("tgt", result.target_descriptors)):
+        out[f"{prefix}_node_indices"] = d.node_rows
+        out[f"{prefix}_node_local"] = d.node_local.astype(np.float32)
+        if d.node_structural is not None:
+            out[f"{prefix}_node_structural"] = d.node_structural.astype(np.float32)
+        out[f"{prefix}_node_final"] = d.node_final.astype(np.float32)
+        out[f"{prefix}_point_indices"] = d.point_rows
+        out[f"{prefix}_point_desc"] = d.point_desc.astype(np.float32)
+        out[f"{prefix}_point_desc_proj"] = d.point_desc_proj.astype(np.float32)
+    out["transformation"] = result.transformation
+    out["correspondences"] = result.correspondences
+    np.savez(path, **out)
+
+
+def cmd_demo(args) -> int:
+    from riga.demo import run_demo
+
+    report = run_demo(preset=args.preset, weights=_weights_arg(args.weights), seed=args.seed,
+                      estimator=args.estimator)
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        print(report["text"])
+    return 0
+
+
+def _configure_warnings(quiet: bool) -> None:
+    if quiet:
+        warnings.simplefilter("ignore")
+        return
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"riga: warning: {message}", file=sys.stderr)
+
+    warnings.showwarning = show
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    _configure_warnings(getattr(args, "quiet", False))
+    try:
+        import torch
+
+        torch.set_num_threads(int(os.environ.get("RIGA_THREADS", torch.get_num_threads())))
+        if getattr(args, "_plugin", None):
+            module, _add, run, _help = _PLUGINS[args._plugin]
+            try:
+                runner = getattr(importlib.import_module(module), run)
+            except ImportError as e:
+                raise RigaError(f"'riga {args._plugin}' is not available in this build ({e})") from e
+            return int(runner(args) or 0)
+        return {"register": cmd_register, "demo": cmd_demo}[args.command](args)
+    except RigaError as e:
+        print(f"riga: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("riga: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

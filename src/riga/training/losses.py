@@ -1,0 +1,137 @@
+"""Training losses of RIGA (paper Sec. 3.7): L = L_c + λ L_f.
+
+* :func:`circle_loss` -- overlap-weighted circle loss on node descriptors (Eq. 16).
+* :func:`fine_nll` -- negative log-likelihood of the slack-augmented confidence matrices
+  (Eq. 20), averaged over the node pairs.
+* :func:`total_loss` -- both together.
+
+Both are finite with finite gradients in every degenerate case (no positives, no
+negatives, no node pairs): such cases contribute 0, never NaN.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+_NEG = -1e4  # masked logits: exp() is exactly 0, no inf arithmetic anywhere
+
+
+def feature_distance(desc_x: torch.Tensor, desc_y: torch.Tensor) -> torch.Tensor:
+    """(N, M) Euclidean distances ‖x_i − y_j‖, with a finite gradient at 0."""
+    sq = (desc_x * desc_x).sum(-1, keepdim=True) + (desc_y * desc_y).sum(-1).unsqueeze(0) - 2 * desc_x @ desc_y.T
+    return sq.clamp_min(1e-12).sqrt()
+
+
+def _direction(d: torch.Tensor, ratio: torch.Tensor, pos: torch.Tensor, neg: torch.Tensor, margin_pos: float,
+               margin_neg: float, gamma: float, overlap_weighting: str, normalize: bool) -> torch.Tensor:
+    """Mean over anchor rows (≥1 positive and ≥1 negative) of the row losses; 0 if none."""
+    rows = pos.any(1) & neg.any(1)
+    if not bool(rows.any()):
+        return d.sum() * 0.0  # keeps the graph, gradient exactly 0
+    d, ratio, pos, neg = d[rows], ratio[rows], pos[rows], neg[rows]
+    beta_p = gamma * (d - margin_pos).detach().clamp_min(0)  # β_p = γ[d − Δp]_+
+    beta_n = gamma * (margin_neg - d).detach().clamp_min(0)  # β_n = γ[Δn − d]_+
+    if overlap_weighting == "linear":  # paper Eq. 16: r in the exponent
+        r = ratio
+    elif overlap_weighting == "sqrt":  # reference code: √r
+        r = ratio.sqrt()
+    elif overlap_weighting == "none":
+        r = torch.ones_like(ratio)
+    else:
+        raise ValueError(f"overlap_weighting must be linear, sqrt or none, got {overlap_weighting!r}")
+    logit_p = torch.where(pos, r * beta_p * (d - margin_pos), torch.full_like(d, _NEG))
+    logit_n = torch.where(neg, beta_n * (margin_neg - d), torch.full_like(d, _NEG))
+    # log(1 + Σ_p e^{a_p} · Σ_n e^{b_n}) = softplus(LSE(a) + LSE(b))
+    loss = F.softplus(torch.logsumexp(logit_p, 1) + torch.logsumexp(logit_n, 1))
+    if normalize:
+        loss = loss / gamma
+    return loss.mean()
+
+
+def circle_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, positive_overlap: float = 0.1,
+                margin_pos: float = 0.1, margin_neg: float = 1.4, gamma: float = 24.0,
+                overlap_weighting: str = "linear", normalize: bool = False) -> torch.Tensor:
+    """Overlap-weighted circle loss L_c = ½(L^X + L^Y) (paper Eq. 16).
+
+    For an anchor node i of X with positives E_p (r_ij > ``positive_overlap``) and
+    negatives E_n (r_il == 0)::
+
+        L_i = log(1 + Σ_{j∈E_p} exp(r_ij β_p (d_ij − Δp)) · Σ_{l∈E_n} exp(β_n (Δn − d_il)))
+
+    with β_p = γ·max(0, d − Δp), β_n = γ·max(0, Δn − d) treated as constants (detached,
+    as in circle loss), evaluated as softplus(logsumexp + logsumexp). L^X is the mean over
+    the rows that have at least one positive and one negative, L^Y the same over columns.
+    A direction without such anchors contributes 0 (so L_c = ½ L^X if only X has anchors);
+    pairs with 0 < r ≤ ``positive_overlap`` are neither positive nor negative.
+
+    Args:
+        desc_x: (N', c), desc_y: (M', c) node descriptors (L2-normalised d̂).
+        overlap: (N', M') ratios r (tensor, array, or :class:`~riga.training.targets.NodeOverlap`).
+        overlap_weighting: ``"linear"`` (paper: r scales the exponent), ``"sqrt"`` (the
+            reference code's √r) or ``"none"``.
+        normalize: divide each row loss by γ (the reference code's scaling); the paper
+            does not.
+    Returns:
+        scalar tensor.
+    """
+    ratio = getattr(overlap, "ratio", overlap)
+    ratio = torch.as_tensor(np.asarray(ratio) if not isinstance(ratio, torch.Tensor) else ratio)
+    ratio = ratio.to(device=desc_x.device, dtype=desc_x.dtype)
+    d = feature_distance(desc_x, desc_y)
+    pos = ratio > positive_overlap
+    neg = ratio == 0
+    kw = dict(margin_pos=margin_pos, margin_neg=margin_neg, gamma=gamma, overlap_weighting=overlap_weighting,
+              normalize=normalize)
+    lx = _direction(d, ratio, pos, neg, **kw)
+    ly = _direction(d.T, ratio.T, pos.T, neg.T, **kw)
+    return 0.5 * (lx + ly)
+
+
+def fine_nll(log_z: torch.Tensor, targets) -> torch.Tensor:
+    """Fine-level loss L_f (paper Eq. 20): −Σ log Z over the target entries, mean over pairs.
+
+    Args:
+        log_z: (P, V+1, V+1) log confidence matrices (``RigaOutput.log_z``).
+        targets: (P, V+1, V+1) bool (``FineTargets.assignment`` or the object itself).
+    Returns:
+        scalar; 0 (with a zero gradient) when P == 0.
+    """
+    t = getattr(targets, "assignment", targets)
+    t = torch.as_tensor(t, device=log_z.device).bool()
+    if t.shape != log_z.shape:
+        raise ValueError(f"targets {tuple(t.shape)} do not match log_z {tuple(log_z.shape)}")
+    P = log_z.shape[0]
+    if P == 0:
+        return log_z.sum() * 0.0
+    picked = torch.where(t, log_z, torch.zeros_like(log_z))
+    return -picked.sum() / P
+
+
+class LossTerms(NamedTuple):
+    """total = coarse + λ·fine (scalar tensors)."""
+
+    total: torch.Tensor
+    coarse: torch.Tensor
+    fine: torch.Tensor
+
+
+def total_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, log_z: torch.Tensor, targets,
+               fine_weight: float = 1.0, training_cfg=None, **circle_kw) -> LossTerms:
+    """L = L_c + λ L_f.
+
+    Args:
+        training_cfg: a :class:`~riga.model.config.TrainingConfig`; when given, its
+            positive_overlap, circle margins, γ and λ (fine_weight) are used.
+        circle_kw: further :func:`circle_loss` options (overlap_weighting, normalize).
+    """
+    if training_cfg is not None:
+        circle_kw = {"positive_overlap": training_cfg.positive_overlap, "margin_pos": training_cfg.circle_margin_pos,
+                     "margin_neg": training_cfg.circle_margin_neg, "gamma": training_cfg.circle_gamma, **circle_kw}
+        fine_weight = training_cfg.fine_weight
+    coarse = circle_loss(desc_x, desc_y, overlap, **circle_kw)
+    fine = fine_nll(log_z, targets)
+    return LossTerms(coarse + fine_weight * fine, coarse, fine)

@@ -1,0 +1,930 @@
+"""Training loop of RIGA (paper Sec. 3.7, 4.1): Adam, per-epoch exponential decay, L = L_c + λ L_f.
+
+One pair at a time through the network (clouds differ in size); a batch is the mean
+loss of ``batch_size`` pairs, accumulated by one backward pass per pair. Ground truth
+(node overlaps, node pairs, fine assignments) comes from :mod:`riga.training.targets`;
+the network only ever receives the sampled node pairs.
+
+Determinism: every random choice of a training step (epoch order, augmentation
+rotation, node-pair sampling) comes from a generator seeded by
+``(training.seed, epoch, pair index)``, and frames are prepared with a fixed seed, so a
+run resumed from a checkpoint continues with exactly the steps of an uninterrupted run.
+The global torch / NumPy / Python RNG states are saved and restored as well, for hooks
+that use them.
+
+Multi-process: launched under ``torchrun`` (RANK / WORLD_SIZE set) the model is wrapped
+in DistributedDataParallel (gloo on CPU, nccl on CUDA), each rank trains on its shard
+of every epoch's order with ``batch_size`` pairs per step (global batch
+``batch_size × world_size``), gradients are all-reduced once per step (``no_sync`` for
+all but the last pair), and only rank 0 validates, logs and writes checkpoints.
+
+Output folder::
+
+    out_dir/config.yaml                 resolved RigaConfig + data + run sections
+    out_dir/train_log.csv               kind,step,epoch,loss,coarse,fine,lr,... (+ val rows)
+    out_dir/checkpoints/step-000123/    model.safetensors + state.pt (weights_only-loadable)
+    out_dir/checkpoints/latest.txt      name of the newest checkpoint
+    out_dir/riga-final.safetensors      written by export_weights / run_train
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import json
+import math
+import os
+import random
+import shutil
+import time
+import warnings
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import asdict, dataclass, field, replace as dc_replace
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+import torch
+import yaml
+
+from riga.errors import InputError, RigaError
+from riga.model.config import RigaConfig, _build, preset_dict
+from riga.model.frame import Frame, prepare_frame
+from riga.model.matching import NodePairs
+from riga.model.riga import RIGA
+from riga.model.weights import load_weights, save_weights
+from riga.registration.preprocess import preprocess
+from riga.training.losses import LossTerms, circle_loss, fine_nll
+from riga.training.targets import fine_targets, node_overlap, sample_node_pairs
+
+DATA_KINDS = ("synthetic-indoor", "synthetic-object", "modelnet", "3dmatch", "kitti")
+LOG_FIELDS = ("kind", "step", "epoch", "loss", "coarse", "fine", "lr", "num_pairs", "node_pairs", "time_s",
+              "val_loss", "val_coarse", "val_fine", "val_ir", "val_fmr", "val_rr", "val_rmse")
+
+
+# ============================================================================ configuration
+
+
+@dataclass
+class DataConfig:
+    """The ``data:`` section of a training YAML.
+
+    kind: synthetic-indoor | synthetic-object | modelnet | 3dmatch | kitti.
+    root: data folder (modelnet, 3dmatch, kitti).
+    train_pairs / val_pairs: use the first this many pairs (None: all; synthetic: required
+        size of the generated sets).
+    seed: seed of the synthetic training pairs (validation uses ``val_seed``, default
+        seed + 1, so the two sets differ).
+    options / val_options: keyword arguments for the data-set constructor (val_options
+        default to options). For 3dmatch put ``metadata:`` (a train / val pickle) in each.
+    """
+
+    kind: str = "synthetic-indoor"
+    root: str | None = None
+    train_pairs: int | None = 200
+    val_pairs: int | None = 16
+    seed: int = 0
+    val_seed: int | None = None
+    options: dict = field(default_factory=dict)
+    val_options: dict | None = None
+
+
+@dataclass
+class TrainRunConfig:
+    """The ``run:`` section of a training YAML: everything that is not the method's config.
+
+    out_dir: output folder. checkpoint_every: optimizer steps between checkpoints (0: only
+    at epoch ends and on exit); keep_checkpoints: newest kept (0: all). val_every: epochs
+    between validations (0: never). max_steps: stop after this many optimizer steps.
+    num_workers: threads preparing the next batch's frames ahead of time (0: inline).
+    augment_rotation / rotation_max_deg: random rotation of the source frame per step
+    (Euler angles in [0, max) as 3DMatch training; the network is invariant, but the xyz
+    ablations are not). cache_frames: keep prepared frames (None: when the data set is
+    deterministic, i.e. has no ``set_epoch``). rr_threshold: RR success if the RMSE over
+    the source points is below it (0.2 m for scans; in the data's units, so scale it for
+    objects in the unit sphere); ir_threshold: inlier distance of IR (0.1 m);
+    fmr_threshold: IR above which a pair
+    counts for FMR (0.05). val_estimator: ransac | lgr | svd (None: the config's).
+    node_pair_weighting: uniform | overlap (how training node pairs are drawn).
+    circle_overlap_weighting: linear (paper) | sqrt | none; circle_normalize: divide by γ.
+    grad_clip: max gradient norm (None: no clipping, as the paper). device: auto|cpu|cuda.
+    dtype: float32 | float64. use_file_normals: take normals from the data set.
+    """
+
+    out_dir: str = "runs/riga"
+    checkpoint_every: int = 500
+    keep_checkpoints: int = 3
+    val_every: int = 1
+    max_steps: int | None = None
+    num_workers: int = 0
+    augment_rotation: bool = True
+    rotation_max_deg: float = 360.0
+    cache_frames: bool | None = None
+    rr_threshold: float = 0.2
+    ir_threshold: float = 0.1
+    fmr_threshold: float = 0.05
+    val_estimator: str | None = None
+    val_loss: bool = True
+    node_pair_weighting: str = "uniform"
+    circle_overlap_weighting: str = "linear"
+    circle_normalize: bool = False
+    grad_clip: float | None = None
+    device: str = "auto"
+    dtype: str = "float32"
+    use_file_normals: bool = False
+    quiet: bool = False
+
+
+@dataclass
+class TrainSetup:
+    """A parsed training YAML."""
+
+    config: RigaConfig
+    data: DataConfig
+    run: TrainRunConfig
+
+    def to_dict(self) -> dict:
+        return {**self.config.to_dict(), "data": asdict(self.data), "run": asdict(self.run)}
+
+
+def _merge(a: dict, b: dict) -> dict:
+    out = dict(a)
+    for k, v in (b or {}).items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def load_train_config(path: str | Path) -> TrainSetup:
+    """Read a training YAML: RigaConfig sections (optionally on a ``base:`` preset), plus
+    ``data:`` (:class:`DataConfig`) and ``run:`` (:class:`TrainRunConfig`)."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"training config not found: {p}")
+    try:
+        raw = yaml.safe_load(p.read_text()) or {}
+    except yaml.YAMLError as e:
+        raise InputError(f"training config {p} is not valid YAML: {e}") from e
+    if not isinstance(raw, dict):
+        raise InputError(f"training config {p} must hold a mapping")
+    return setup_from_dict(raw)
+
+
+def setup_from_dict(raw: dict) -> TrainSetup:
+    raw = dict(raw)
+    data = _build(DataConfig, raw.pop("data", None) or {}, "data")
+    run = _build(TrainRunConfig, raw.pop("run", None) or {}, "run")
+    base = raw.pop("base", None)
+    cfg_dict = _merge(preset_dict(base), raw) if base else raw
+    cfg = RigaConfig.from_dict(cfg_dict).validate()
+    if data.kind not in DATA_KINDS:
+        raise InputError(f"data.kind must be one of {', '.join(DATA_KINDS)}, got {data.kind!r}")
+    return TrainSetup(cfg, data, run)
+
+
+# ============================================================================ data sets
+
+
+class _Subset:
+    def __init__(self, base, n: int | None):
+        self.base = base
+        self.n = len(base) if n is None else min(int(n), len(base))
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __getitem__(self, i: int):
+        if not 0 <= int(i) < self.n:
+            raise IndexError(i)
+        return self.base[int(i)]
+
+    def set_epoch(self, epoch: int) -> None:
+        if hasattr(self.base, "set_epoch"):
+            self.base.set_epoch(epoch)
+
+    def __getattr__(self, name):  # deterministic / other flags of the base set
+        if name in ("base", "n"):
+            raise AttributeError(name)
+        return getattr(self.base, name)
+
+
+def _lazy(module: str, name: str, kind: str):
+    import importlib
+
+    try:
+        return getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as e:
+        raise InputError(f"data kind {kind!r} needs {module}.{name}, which is not available in this "
+                         f"installation ({e})") from e
+
+
+def build_datasets(data: DataConfig) -> tuple[Any, Any]:
+    """(train set, validation set) for a :class:`DataConfig`; lazily imports the loaders."""
+    opts = dict(data.options or {})
+    vopts = dict(data.val_options if data.val_options is not None else opts)
+    kind = data.kind
+    if kind in ("synthetic-indoor", "synthetic-object"):
+        SyntheticPairs = _lazy("riga.data.synthetic", "SyntheticPairs", kind)
+        k = kind.split("-", 1)[1]
+        vseed = data.seed + 1 if data.val_seed is None else data.val_seed
+        train = SyntheticPairs(kind=k, n=int(data.train_pairs or 200), seed=data.seed, **opts)
+        val = SyntheticPairs(kind=k, n=int(data.val_pairs or 0), seed=vseed, **vopts)
+        return train, val
+    if data.root is None:
+        raise InputError(f"data kind {kind!r} needs data.root")
+    if kind == "modelnet":
+        ModelNet40Pairs = _lazy("riga.data.modelnet", "ModelNet40Pairs", kind)
+        Protocol = _lazy("riga.data.modelnet", "ModelNetProtocol", kind)
+
+        def make(split, o):
+            o = dict(o)
+            proto = o.pop("protocol", None)
+            return ModelNet40Pairs(data.root, split=split, protocol=Protocol(**proto) if proto else None, **o)
+
+        return _Subset(make("train", opts), data.train_pairs), _Subset(make("test", vopts), data.val_pairs)
+    if kind == "3dmatch":
+        Pairs = _lazy("riga.data.threedmatch", "ThreeDMatchPairs", kind)
+        return (_Subset(Pairs(data.root, **opts), data.train_pairs),
+                _Subset(Pairs(data.root, **vopts), data.val_pairs))
+    if kind == "kitti":
+        Pairs = _lazy("riga.data.kitti", "KittiPairs", kind)
+        o = {"split": "train", **opts}
+        v = {"split": "val", **vopts}
+        return _Subset(Pairs(data.root, **o), data.train_pairs), _Subset(Pairs(data.root, **v), data.val_pairs)
+    raise InputError(f"unknown data kind {kind!r}")
+
+
+# ============================================================================ augmentation
+
+
+def rotate_frame(frame: Frame, R: np.ndarray) -> Frame:
+    """The frame with points and normals rotated by R about the origin.
+
+    Every other field (nodes, groups, interpolation distances) depends only on distances
+    and row indices, so it is unchanged -- the frame of a rotated copy of the cloud.
+    """
+    Rt = torch.as_tensor(np.asarray(R).T, dtype=torch.float64)
+    pts = (frame.points.double() @ Rt).to(frame.points.dtype)
+    nrm = (frame.normals.double() @ Rt).to(frame.normals.dtype)
+    return dc_replace(frame, points=pts, normals=nrm)
+
+
+class RotateSource:
+    """Default augmentation hook: rotate the source frame by Euler angles in [0, max_deg).
+
+    Hook signature: ``hook(src_frame, tgt_frame, T, rng) -> (src_frame, tgt_frame, T)``
+    with T the (4, 4) source-to-target ground truth of the returned frames.
+    """
+
+    def __init__(self, max_deg: float = 360.0):
+        self.max_deg = float(max_deg)
+
+    def __call__(self, src: Frame, tgt: Frame, T: np.ndarray, rng: np.random.Generator):
+        from riga.data.augment import random_euler_rotation
+
+        R, _ = random_euler_rotation(rng, math.radians(self.max_deg))
+        A = np.eye(4)
+        A[:3, :3] = R
+        return rotate_frame(src, R), tgt, T @ np.linalg.inv(A)
+
+
+# ============================================================================ state (de)serialisation
+
+
+def _rng_state() -> dict:
+    np_key, np_keys, np_pos, np_has_gauss, np_gauss = np.random.get_state()
+    py_version, py_internal, py_gauss = random.getstate()
+    out = {
+        "torch": torch.get_rng_state(),
+        "numpy": {"key": str(np_key), "keys": torch.as_tensor(np.asarray(np_keys, dtype=np.int64)),
+                  "pos": int(np_pos), "has_gauss": int(np_has_gauss), "cached_gaussian": float(np_gauss)},
+        "python": {"version": int(py_version), "internal": torch.as_tensor(list(py_internal), dtype=torch.int64),
+                   "gauss_next": py_gauss},
+    }
+    if torch.cuda.is_available() and torch.cuda.is_initialized():
+        out["cuda"] = torch.cuda.get_rng_state_all()
+    return out
+
+
+def _set_rng_state(s: dict) -> None:
+    torch.set_rng_state(s["torch"])
+    n = s["numpy"]
+    np.random.set_state((n["key"], n["keys"].numpy().astype(np.uint32), n["pos"], n["has_gauss"],
+                         n["cached_gaussian"]))
+    p = s["python"]
+    random.setstate((p["version"], tuple(int(x) for x in p["internal"].tolist()), p["gauss_next"]))
+    if "cuda" in s and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(s["cuda"])
+
+
+def generator_state(rng: np.random.Generator) -> str:
+    """A NumPy Generator's state as a JSON string (its big integers survive exactly)."""
+    return json.dumps(rng.bit_generator.state)
+
+
+def generator_from_state(state: str) -> np.random.Generator:
+    st = json.loads(state)
+    bg = getattr(np.random, st["bit_generator"])()
+    bg.state = st
+    return np.random.Generator(bg)
+
+
+# ============================================================================ distributed
+
+
+@dataclass
+class _Dist:
+    rank: int = 0
+    world: int = 1
+    local_rank: int = 0
+    initialized_here: bool = False
+
+    @property
+    def enabled(self) -> bool:
+        return self.world > 1
+
+    @property
+    def main(self) -> bool:
+        return self.rank == 0
+
+
+def _init_distributed(device_kind: str) -> _Dist:
+    import torch.distributed as dist
+
+    if "RANK" not in os.environ or "WORLD_SIZE" not in os.environ:
+        return _Dist()
+    world = int(os.environ["WORLD_SIZE"])
+    rank = int(os.environ["RANK"])
+    local = int(os.environ.get("LOCAL_RANK", rank))
+    if world <= 1:
+        return _Dist(rank, world, local)
+    here = False
+    if not dist.is_initialized():
+        dist.init_process_group(backend="nccl" if device_kind == "cuda" else "gloo")
+        here = True
+    return _Dist(dist.get_rank(), dist.get_world_size(), local, here)
+
+
+# ============================================================================ trainer
+
+
+@dataclass
+class _Prepared:
+    src: Frame
+    tgt: Frame
+    T: np.ndarray
+    index: int
+
+
+class Trainer:
+    """Trains RIGA on any indexable data set of :class:`~riga.data.pair.RegistrationPair`.
+
+    Args:
+        config: the method's configuration (sizes, matching, estimator, training section).
+        train_set, val_set: ``len()`` + ``[i] -> RegistrationPair``; an optional
+            ``set_epoch(epoch)`` is called at each epoch start (and disables frame caching
+            by default, as such sets change per epoch). val_set may be None or empty.
+        out_dir: output folder (overrides ``run.out_dir``).
+        run: :class:`TrainRunConfig` (defaults if None); keyword overrides via ``**overrides``.
+        augment: hook ``(src, tgt, T, rng) -> (src, tgt, T)``; None: :class:`RotateSource`
+            when ``run.augment_rotation``; False: none.
+        model: an existing model to train (default: ``RIGA.from_config`` seeded by
+            ``training.seed``); init_weights: a safetensors file to start from.
+    """
+
+    def __init__(self, config: RigaConfig, train_set, val_set=None, out_dir: str | Path | None = None,
+                 run: TrainRunConfig | None = None, augment: Callable | None | bool = None,
+                 model: torch.nn.Module | None = None, init_weights: str | Path | None = None,
+                 data: DataConfig | None = None, **overrides):
+        self.config = config.validate()
+        self.run = dc_replace(run or TrainRunConfig(), **overrides)
+        if out_dir is not None:
+            self.run.out_dir = str(out_dir)
+        self.out_dir = Path(self.run.out_dir)
+        self.data_cfg = data
+        self.train_set = train_set
+        self.val_set = val_set
+        if len(train_set) == 0:
+            raise InputError("the training set is empty")
+        tc = self.config.training
+        self.seed = int(tc.seed)
+
+        dev = self.run.device
+        if dev == "auto":
+            dev = "cuda" if torch.cuda.is_available() else "cpu"
+        self.dist = _init_distributed("cuda" if str(dev).startswith("cuda") else "cpu")
+        if str(dev) == "cuda" and self.dist.enabled:
+            dev = f"cuda:{self.dist.local_rank}"
+        self.device = torch.device(dev)
+        if self.device.type == "cuda":
+            torch.cuda.set_device(self.device)
+        self.dtype = {"float32": torch.float32, "float64": torch.float64}[self.run.dtype]
+        if self.dist.world > len(train_set):
+            raise InputError(f"{len(train_set)} training pairs cannot be shared by {self.dist.world} processes")
+
+        torch.manual_seed(self.seed)
+        np.random.seed(self.seed % 2**32)
+        random.seed(self.seed)
+        self.model = model if model is not None else RIGA.from_config(self.config)
+        if init_weights is not None:
+            load_weights(self.model, init_weights, self.config)
+        self.model.to(device=self.device, dtype=self.dtype)
+        self.net = self.model
+        if self.dist.enabled:
+            from torch.nn.parallel import DistributedDataParallel as DDP
+
+            ids = [self.device.index] if self.device.type == "cuda" else None
+            self.net = DDP(self.model, device_ids=ids, find_unused_parameters=True)
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=tc.learning_rate)
+        self.scheduler = torch.optim.lr_scheduler.ExponentialLR(self.optimizer, gamma=tc.lr_decay)
+
+        if augment is None:
+            augment = RotateSource(self.run.rotation_max_deg) if self.run.augment_rotation else False
+        self.augment = augment or None
+        cache = self.run.cache_frames
+        if cache is None:
+            cache = not hasattr(train_set, "set_epoch") and getattr(train_set, "deterministic", True)
+        self.cache_train = bool(cache)
+        self._cache: dict[tuple[str, int], _Prepared] = {}
+        self._futures: dict[tuple[str, int, int], Future] = {}
+        self._pool = ThreadPoolExecutor(self.run.num_workers) if self.run.num_workers > 0 else None
+        self._bad: set[int] = set()
+
+        self.step = 0  # optimizer steps done
+        self.epoch = 0  # current epoch
+        self.batch_in_epoch = 0  # batches of the current epoch done
+        self.history: list[dict] = []  # rows logged by this process (rank 0)
+        self.last_val: dict | None = None
+        self._last_ckpt_step = -1
+
+    # ------------------------------------------------------------------ preparation
+    def _prepare_pair(self, pair, index: int) -> _Prepared:
+        s = self.config.sampling
+        out = []
+        for cloud, name in ((pair.source, "source"), (pair.target, "target")):
+            prep = preprocess(cloud, s, f"{pair.name or index} {name}", self.run.use_file_normals, self.seed)
+            f = prepare_frame(prep.points, prep.normals, s, self.config.matching, self.seed, torch.float64, name)
+            out.append(f.to(dtype=self.dtype))
+        return _Prepared(out[0], out[1], np.asarray(pair.transform, dtype=np.float64), index)
+
+    def _load(self, split: str, index: int, epoch: int) -> _Prepared:
+        """Prepared (unaugmented) frames of pair ``index``; unusable pairs are replaced by
+        the next usable one (deterministically), with a warning."""
+        ds = self.train_set if split == "train" else self.val_set
+        cacheable = self.cache_train if split == "train" else True
+        tries = 0
+        i = index
+        while True:
+            if (split, i) in self._cache:
+                return self._cache[(split, i)]
+            fut = self._futures.pop((split, i, epoch), None)
+            try:
+                prepared = fut.result() if fut is not None else self._prepare_pair(ds[i], i)
+                if cacheable:
+                    self._cache[(split, i)] = prepared
+                return prepared
+            except RigaError as e:
+                if split == "train" and i not in self._bad:
+                    warnings.warn(f"training pair {i} is unusable ({e}); using the next pair instead")
+                self._bad.add(i)
+                tries += 1
+                if tries >= min(len(ds), 20):
+                    raise
+                i = (i + 1) % len(ds)
+
+    def _prefetch(self, indices: Sequence[int], epoch: int) -> None:
+        if self._pool is None:
+            return
+        for i in indices:
+            key = ("train", int(i), epoch)
+            if ("train", int(i)) in self._cache or key in self._futures:
+                continue
+            self._futures[key] = self._pool.submit(self._prepare_index, int(i))
+
+    def _prepare_index(self, index: int) -> _Prepared:
+        """Worker-thread job: read pair ``index`` and prepare its frames (the data set's
+        ``__getitem__`` must tolerate being called from a second thread)."""
+        return self._prepare_pair(self.train_set[index], index)
+
+    def _pair_rng(self, epoch: int, index: int) -> np.random.Generator:
+        return np.random.default_rng([self.seed, epoch, index, 0x5151])
+
+    # ------------------------------------------------------------------ losses
+    def pair_loss(self, src: Frame, tgt: Frame, T: np.ndarray, rng: np.random.Generator | None = None,
+                  net: torch.nn.Module | None = None) -> tuple[LossTerms, int]:
+        """Loss terms of one pair (frames on the model's device) and the number of node pairs."""
+        tc = self.config.training
+        net = net or self.net
+        rng = rng if rng is not None else np.random.default_rng(0)
+        ov = node_overlap(src, tgt, T, tc.overlap_threshold, tc.positive_overlap)
+        pairs = sample_node_pairs(ov, tc.train_node_pairs, rng, self.run.node_pair_weighting)
+        P = len(pairs.src)
+        if P == 0:  # nothing overlaps: one dummy pair keeps every parameter in the graph
+            pairs = NodePairs(torch.zeros(1, dtype=torch.long), torch.zeros(1, dtype=torch.long), torch.zeros(1))
+        dev = self.device
+        pairs_dev = NodePairs(pairs.src.to(dev), pairs.tgt.to(dev), pairs.score.to(dev))
+        out = net(src, tgt, pairs_dev)
+        ft = fine_targets(src, tgt, pairs, T, tc.overlap_threshold)
+        fine = fine_nll(out.log_z, ft.assignment.to(dev))
+        if P == 0:
+            fine = fine * 0.0
+        coarse = circle_loss(out.src.node_proj, out.tgt.node_proj, torch.as_tensor(ov.ratio, device=dev),
+                             tc.positive_overlap, tc.circle_margin_pos, tc.circle_margin_neg, tc.circle_gamma,
+                             self.run.circle_overlap_weighting, self.run.circle_normalize)
+        return LossTerms(coarse + tc.fine_weight * fine, coarse, fine), P
+
+    def _train_frames(self, index: int, epoch: int) -> tuple[Frame, Frame, np.ndarray, np.random.Generator]:
+        p = self._load("train", index, epoch)
+        rng = self._pair_rng(epoch, index)
+        src, tgt, T = p.src, p.tgt, p.T
+        if self.augment is not None:
+            src, tgt, T = self.augment(src, tgt, T, rng)
+        return src.to(self.device), tgt.to(self.device), np.asarray(T, dtype=np.float64), rng
+
+    def train_step(self, indices: Sequence[int], epoch: int) -> dict:
+        """One optimizer step on the pairs ``indices`` (this rank's part of the batch)."""
+        self.model.train()
+        self.optimizer.zero_grad(set_to_none=True)
+        n = len(indices)
+        sums = torch.zeros(3, dtype=torch.float64)
+        node_pairs = 0
+        for k, idx in enumerate(indices):
+            sync = (not self.dist.enabled) or k == n - 1
+            ctx = contextlib.nullcontext() if sync else self.net.no_sync()
+            with ctx:
+                src, tgt, T, rng = self._train_frames(int(idx), epoch)
+                terms, P = self.pair_loss(src, tgt, T, rng)
+                (terms.total / n).backward()
+            sums += torch.stack([t.detach().double().cpu() for t in terms])
+            node_pairs += P
+        if self.run.grad_clip:
+            torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.run.grad_clip)
+        self.optimizer.step()
+        stats = torch.cat([sums / n, torch.tensor([float(node_pairs) / n])])
+        if self.dist.enabled:
+            import torch.distributed as dist
+
+            t = stats.to(self.device if self.device.type == "cuda" else "cpu")
+            dist.all_reduce(t)
+            stats = t.cpu() / self.dist.world
+        return {"loss": float(stats[0]), "coarse": float(stats[1]), "fine": float(stats[2]),
+                "node_pairs": float(stats[3]), "num_pairs": n * self.dist.world}
+
+    # ------------------------------------------------------------------ epochs
+    def epoch_order(self, epoch: int) -> list[int]:
+        """This rank's pair indices for ``epoch`` (same permutation on all ranks, sharded)."""
+        n = len(self.train_set)
+        perm = np.random.default_rng([self.seed, epoch, 0xE90C]).permutation(n)
+        w = self.dist.world
+        perm = perm[: (n // w) * w]
+        return [int(i) for i in perm[self.dist.rank::w]]
+
+    def batches(self, epoch: int) -> list[list[int]]:
+        order = self.epoch_order(epoch)
+        bs = max(1, int(self.config.training.batch_size))
+        return [order[i:i + bs] for i in range(0, len(order), bs)]
+
+    def total_steps(self) -> int:
+        per = len(self.batches(0))
+        total = per * int(self.config.training.epochs)
+        if self.run.max_steps is not None:
+            total = min(total, int(self.run.max_steps))
+        return total
+
+    def _done(self) -> bool:
+        return self.run.max_steps is not None and self.step >= int(self.run.max_steps)
+
+    def fit(self) -> list[dict]:
+        """Train until ``training.epochs`` or ``run.max_steps``; checkpoint on exit (also on
+        KeyboardInterrupt, which is then re-raised). Returns the logged rows."""
+        from tqdm import tqdm
+
+        if self.dist.main:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            (self.out_dir / "config.yaml").write_text(yaml.safe_dump(_plain(self._setup_dict()), sort_keys=False))
+        quiet = self.run.quiet or not self.dist.main
+        bar = tqdm(total=self.total_steps(), initial=min(self.step, self.total_steps()), disable=quiet,
+                   desc="train", dynamic_ncols=True)
+        try:
+            epochs = int(self.config.training.epochs)
+            while self.epoch < epochs and not self._done():
+                epoch = self.epoch
+                if hasattr(self.train_set, "set_epoch"):
+                    self.train_set.set_epoch(epoch)
+                batches = self.batches(epoch)
+                for b in range(self.batch_in_epoch, len(batches)):
+                    if self._done():
+                        break
+                    if b + 1 < len(batches):
+                        self._prefetch(batches[b + 1], epoch)
+                    t0 = time.perf_counter()
+                    stats = self.train_step(batches[b], epoch)
+                    self.step += 1
+                    self.batch_in_epoch = b + 1
+                    lr = self.optimizer.param_groups[0]["lr"]
+                    row = {"kind": "train", "step": self.step, "epoch": epoch, "lr": lr,
+                           "time_s": time.perf_counter() - t0, **stats}
+                    self._log(row)
+                    bar.update(1)
+                    bar.set_postfix(loss=f"{stats['loss']:.4f}", c=f"{stats['coarse']:.3f}",
+                                    f=f"{stats['fine']:.3f}", lr=f"{lr:.2e}", ep=epoch)
+                    if self.run.checkpoint_every and self.step % self.run.checkpoint_every == 0:
+                        self.save_checkpoint()
+                if self.batch_in_epoch >= len(batches):  # epoch complete
+                    self.scheduler.step()
+                    self.epoch = epoch + 1
+                    self.batch_in_epoch = 0
+                    self._futures.clear()
+                    if self.run.val_every and self.epoch % self.run.val_every == 0:
+                        self.validate()
+                    self.save_checkpoint()
+        except KeyboardInterrupt:
+            bar.close()
+            if self.dist.main:
+                path = self.save_checkpoint()
+                print(f"\ninterrupted: checkpoint at step {self.step} written to {path}")
+            raise
+        finally:
+            bar.close()
+        self.save_checkpoint()
+        return self.history
+
+    # ------------------------------------------------------------------ validation
+    @torch.no_grad()
+    def validate(self) -> dict | None:
+        """IR, FMR, RR (and the loss with ground-truth node pairs) on the validation set.
+
+        Rank 0 computes; other ranks wait. RR: ``rmse_rms`` over the source frame points
+        below ``run.rr_threshold``. Returns the metrics (None without a validation set).
+        """
+        if self.val_set is None or len(self.val_set) == 0:
+            return None
+        res = None
+        if self.dist.main:
+            res = self._validate()
+            self.last_val = res
+            self._log({"kind": "val", "step": self.step, "epoch": self.epoch,
+                       "lr": self.optimizer.param_groups[0]["lr"], **res})
+            if not self.run.quiet:
+                print(f"\nval epoch {self.epoch} step {self.step}: " +
+                      " ".join(f"{k}={v:.4f}" for k, v in res.items()))
+        if self.dist.enabled:
+            import torch.distributed as dist
+
+            dist.barrier()
+        return res
+
+    def _validate(self) -> dict:
+        from riga.evaluation.metrics import feature_match_recall, inlier_ratio, rmse_rms
+
+        model = self.model
+        was_training = model.training
+        model.eval()
+        method = self.run.val_estimator or self.config.estimator.method
+        irs, rr, rmses, losses = [], [], [], []
+        try:
+            for i in range(len(self.val_set)):
+                try:
+                    p = self._load("val", i, 0)
+                except RigaError as e:
+                    warnings.warn(f"validation pair {i} skipped: {e}")
+                    continue
+                src, tgt = p.src.to(self.device), p.tgt.to(self.device)
+                if self.run.val_loss:
+                    terms, _ = self.pair_loss(src, tgt, p.T, np.random.default_rng([self.seed, i, 0x7A1]), net=model)
+                    losses.append([float(t) for t in terms])
+                out = model(src, tgt)
+                sp = src.points.double().cpu().numpy()
+                tp = tgt.points.double().cpu().numpy()
+                xs, ys = sp[out.src_rows.cpu().numpy()], tp[out.tgt_rows.cpu().numpy()]
+                irs.append(inlier_ratio(xs, ys, p.T, self.run.ir_threshold) if len(xs) else 0.0)
+                T_est = self._estimate(xs, ys, out.confidence.double().cpu().numpy(),
+                                       out.matches.pair.cpu().numpy(), method)
+                e = rmse_rms(sp, p.T, T_est)
+                rmses.append(e)
+                rr.append(e < self.run.rr_threshold)
+        finally:
+            model.train(was_training)
+        res = {"val_ir": float(np.mean(irs)) if irs else 0.0,
+               "val_fmr": feature_match_recall(irs, self.run.fmr_threshold),
+               "val_rr": float(np.mean(rr)) if rr else 0.0,
+               "val_rmse": float(np.median(rmses)) if rmses else float("nan")}
+        if losses:
+            m = np.mean(np.asarray(losses), 0)
+            res.update(val_loss=float(m[0]), val_coarse=float(m[1]), val_fine=float(m[2]))
+        return res
+
+    def _estimate(self, xs, ys, conf, groups, method) -> np.ndarray:
+        from riga.registration.estimators import estimate_local_to_global, estimate_ransac, estimate_svd
+
+        e = self.config.estimator
+        if len(xs) < 3:
+            return np.eye(4)
+        try:
+            if method == "ransac":
+                return estimate_ransac(xs, ys, e.inlier_threshold, e.ransac_iterations, e.ransac_confidence,
+                                       e.ransac_n, e.ransac_edge_length, self.seed).transformation
+            if method == "lgr":
+                return estimate_local_to_global(xs, ys, groups, conf, e.lgr_inlier_threshold,
+                                                e.lgr_min_correspondences, e.lgr_refine_iterations).transformation
+            if method == "svd":
+                return estimate_svd(xs, ys, conf, e.inlier_threshold).transformation
+        except RigaError:
+            return np.eye(4)
+        raise InputError(f"unknown estimator {method!r}; choose ransac, lgr or svd")
+
+    # ------------------------------------------------------------------ logging
+    def _log(self, row: dict) -> None:
+        if not self.dist.main:
+            return
+        self.history.append(row)
+        path = self.out_dir / "train_log.csv"
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        new = not path.exists()
+        with open(path, "a", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=LOG_FIELDS, extrasaction="ignore")
+            if new:
+                w.writeheader()
+            w.writerow({k: (f"{v:.8g}" if isinstance(v, float) else v) for k, v in row.items()})
+
+    def _truncate_log(self) -> None:
+        """After a resume: drop log rows of steps after the checkpoint (they will be redone)."""
+        path = self.out_dir / "train_log.csv"
+        if not self.dist.main or not path.exists():
+            return
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+        keep = [r for r in rows if r.get("step", "") == "" or int(r["step"]) <= self.step]
+        with open(path, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=LOG_FIELDS, extrasaction="ignore")
+            w.writeheader()
+            w.writerows(keep)
+
+    def _setup_dict(self) -> dict:
+        d = self.config.to_dict()
+        if self.data_cfg is not None:
+            d["data"] = asdict(self.data_cfg)
+        d["run"] = asdict(self.run)
+        return d
+
+    # ------------------------------------------------------------------ checkpoints
+    @property
+    def checkpoint_dir(self) -> Path:
+        return self.out_dir / "checkpoints"
+
+    def state_dict(self) -> dict:
+        """Training state: only tensors, numbers, strings, lists and dicts (weights_only)."""
+        return {
+            "format": "riga-train-state-1",
+            "step": int(self.step),
+            "epoch": int(self.epoch),
+            "batch_in_epoch": int(self.batch_in_epoch),
+            "optimizer": self.optimizer.state_dict(),
+            "scheduler": self.scheduler.state_dict(),
+            "rng": _rng_state(),
+            "world_size": int(self.dist.world),
+            "config": json.dumps(self.config.to_dict()),
+        }
+
+    def save_checkpoint(self) -> Path | None:
+        """Write ``checkpoints/step-XXXXXX/{model.safetensors,state.pt}`` (rank 0 only)."""
+        if not self.dist.main:
+            return None
+        d = self.checkpoint_dir / f"step-{self.step:06d}"
+        if self._last_ckpt_step == self.step and d.is_dir():
+            return d
+        tmp = self.checkpoint_dir / f".tmp-step-{self.step:06d}"
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir(parents=True)
+        save_weights(self.model, tmp / "model.safetensors", self.config,
+                     {"step": self.step, "epoch": self.epoch})
+        torch.save(self.state_dict(), tmp / "state.pt")
+        if d.exists():
+            shutil.rmtree(d)
+        os.replace(tmp, d)
+        latest = self.checkpoint_dir / "latest.txt"
+        (self.checkpoint_dir / "latest.tmp").write_text(d.name + "\n")
+        os.replace(self.checkpoint_dir / "latest.tmp", latest)
+        self._last_ckpt_step = self.step
+        keep = int(self.run.keep_checkpoints)
+        if keep > 0:
+            old = sorted(p for p in self.checkpoint_dir.glob("step-*") if p.is_dir())
+            for p in old[:-keep]:
+                if p != d:
+                    shutil.rmtree(p, ignore_errors=True)
+        return d
+
+    def latest_checkpoint(self) -> Path | None:
+        f = self.checkpoint_dir / "latest.txt"
+        if f.is_file():
+            d = self.checkpoint_dir / f.read_text().strip()
+            if (d / "state.pt").is_file():
+                return d
+        cands = sorted(p for p in self.checkpoint_dir.glob("step-*") if (p / "state.pt").is_file())
+        return cands[-1] if cands else None
+
+    def resume(self, path: str | Path | None = None) -> Path:
+        """Continue from a checkpoint folder (default: the newest in ``out_dir``)."""
+        d = Path(path) if path is not None else self.latest_checkpoint()
+        if d is None:
+            raise InputError(f"no checkpoint to resume from in {self.checkpoint_dir}")
+        if d.is_file():
+            d = d.parent
+        if not (d / "state.pt").is_file() or not (d / "model.safetensors").is_file():
+            raise InputError(f"{d} is not a checkpoint folder (model.safetensors + state.pt)")
+        load_weights(self.model, d / "model.safetensors", self.config)
+        self.model.to(device=self.device, dtype=self.dtype)
+        state = torch.load(d / "state.pt", map_location="cpu", weights_only=True)
+        if state.get("format") != "riga-train-state-1":
+            raise InputError(f"{d / 'state.pt'} is not a riga training state")
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.scheduler.load_state_dict(state["scheduler"])
+        self.step = int(state["step"])
+        self.epoch = int(state["epoch"])
+        self.batch_in_epoch = int(state["batch_in_epoch"])
+        if int(state.get("world_size", 1)) != self.dist.world:
+            warnings.warn(f"checkpoint was written by {state.get('world_size')} processes, resuming with "
+                          f"{self.dist.world}: the epoch shards differ from an uninterrupted run")
+        _set_rng_state(state["rng"])
+        self._last_ckpt_step = self.step
+        self._truncate_log()
+        return d
+
+    def export_weights(self, path: str | Path | None = None) -> Path | None:
+        """Write the current model as safetensors (config in the metadata); rank 0 only."""
+        if not self.dist.main:
+            return None
+        path = Path(path) if path is not None else self.out_dir / "riga-final.safetensors"
+        return save_weights(self.model, path, self.config, {"step": self.step, "epoch": self.epoch,
+                                                            "trained_by": "riga.training"})
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+        if self.dist.initialized_here:
+            import torch.distributed as dist
+
+            if dist.is_initialized():
+                dist.destroy_process_group()
+            self.dist.initialized_here = False
+
+
+def _plain(x):
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    return x
+
+
+# ============================================================================ command line
+
+
+def add_train_arguments(parser) -> None:
+    """Arguments of ``riga train`` (the lead wires this into the CLI)."""
+    parser.add_argument("--config", required=True, metavar="FILE",
+                        help="training YAML: RigaConfig sections (optionally 'base: <preset>'), "
+                             "'data:' and 'run:' sections (see configs/train-indoor.yaml)")
+    parser.add_argument("--resume", nargs="?", const=True, default=None, metavar="CHECKPOINT",
+                        help="continue from the newest checkpoint in the output folder, or from CHECKPOINT")
+    parser.add_argument("--out", metavar="DIR", default=None, help="output folder (overrides run.out_dir)")
+    parser.add_argument("--max-steps", type=int, default=None, metavar="N",
+                        help="stop after N optimizer steps in total (overrides run.max_steps)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar or validation printout")
+    parser.add_argument("--device", default=None, help="auto | cpu | cuda (overrides run.device)")
+    parser.add_argument("--init-weights", default=None, metavar="FILE",
+                        help="start from these safetensors weights instead of a random initialisation")
+
+
+def run_train(args) -> int:
+    """``riga train``: returns 0 when done, 130 after Ctrl-C (a checkpoint is written)."""
+    setup = load_train_config(args.config)
+    run = setup.run
+    if getattr(args, "out", None):
+        run.out_dir = str(args.out)
+    if getattr(args, "max_steps", None) is not None:
+        run.max_steps = int(args.max_steps)
+    if getattr(args, "quiet", False):
+        run.quiet = True
+    if getattr(args, "device", None):
+        run.device = args.device
+    train_set, val_set = build_datasets(setup.data)
+    trainer = Trainer(setup.config, train_set, val_set, run=run, data=setup.data,
+                      init_weights=getattr(args, "init_weights", None))
+    try:
+        resume = getattr(args, "resume", None)
+        if resume:
+            d = trainer.resume(None if resume is True else resume)
+            if not run.quiet and trainer.dist.main:
+                print(f"resuming from {d} (step {trainer.step}, epoch {trainer.epoch})")
+        try:
+            trainer.fit()
+        except KeyboardInterrupt:
+            return 130
+        path = trainer.export_weights()
+        if path is not None and not run.quiet:
+            print(f"weights written to {path}")
+        return 0
+    finally:
+        trainer.close()

@@ -1,0 +1,66 @@
+"""Pose estimators recover a known pose (RANSAC/LGR with 80 % outliers, SVD clean)."""
+
+import numpy as np
+import pytest
+
+from riga.errors import InputError
+from riga.geometry.se3 import make_transform, random_rotation, rotation_angle
+from riga.registration.estimators import estimate_local_to_global, estimate_ransac, estimate_svd
+
+
+def _problem(seed=0, n_in=200, n_out=800):
+    rng = np.random.default_rng(seed)
+    T = make_transform(random_rotation(rng), rng.uniform(-2, 2, 3))
+    src_in = rng.uniform(-1.5, 1.5, (n_in, 3))
+    tgt_in = src_in @ T[:3, :3].T + T[:3, 3]
+    src_out = rng.uniform(-1.5, 1.5, (n_out, 3))
+    tgt_out = rng.uniform(-1.5, 1.5, (n_out, 3)) + T[:3, 3]
+    return T, src_in, tgt_in, src_out, tgt_out, rng
+
+
+def _errors(T, E):
+    D = np.linalg.inv(T) @ E
+    return rotation_angle(D[:3, :3]), np.linalg.norm(T[:3, 3] - E[:3, 3])
+
+
+def test_ransac_80_percent_outliers():
+    T, si, ti, so, to, rng = _problem(0)
+    src, tgt = np.vstack([si, so]), np.vstack([ti, to])
+    perm = rng.permutation(len(src))
+    est = estimate_ransac(src[perm], tgt[perm], distance_threshold=0.05, max_iterations=50000, confidence=0.999)
+    r, t = _errors(T, est.transformation)
+    assert r < 1e-3 and t < 1e-3
+    assert est.num_inliers >= 200
+
+
+def test_lgr_80_percent_outliers():
+    T, si, ti, so, to, rng = _problem(1)
+    # 10 correct node pairs of 20 matches each, 40 wrong node pairs of 20 random matches
+    src, tgt = np.vstack([si, so]), np.vstack([ti, to])
+    groups = np.repeat(np.arange(50), 20)
+    perm = rng.permutation(len(src))
+    est = estimate_local_to_global(src[perm], tgt[perm], groups[perm], inlier_threshold=0.1)
+    r, t = _errors(T, est.transformation)
+    assert r < 1e-3 and t < 1e-3
+    # and when the correct node pairs also hold 30 % outliers
+    mixed_src, mixed_tgt = si.copy(), ti.copy()
+    bad = rng.random(len(si)) < 0.3
+    mixed_tgt[bad] = rng.uniform(-1.5, 1.5, (bad.sum(), 3))
+    est = estimate_local_to_global(np.vstack([mixed_src, so]), np.vstack([mixed_tgt, to]), groups)
+    r, t = _errors(T, est.transformation)
+    assert r < 1e-3 and t < 1e-3
+
+
+def test_svd_clean():
+    T, si, ti, *_ = _problem(2)
+    est = estimate_svd(si, ti)
+    r, t = _errors(T, est.transformation)
+    assert r < 1e-9 and t < 1e-9
+    assert np.isclose(np.linalg.det(est.transformation[:3, :3]), 1.0)
+
+
+def test_estimators_refuse_bad_input():
+    with pytest.raises(InputError):
+        estimate_svd(np.zeros((2, 3)), np.zeros((2, 3)))
+    with pytest.raises(InputError):
+        estimate_ransac(np.zeros((5, 3)), np.zeros((4, 3)))

@@ -1,0 +1,378 @@
+"""Training: losses, ground-truth targets, trainer steps, resume, DDP (tiny sizes, CPU)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from riga.data.pair import RegistrationPair
+from riga.errors import InputError
+from riga.geometry.cloud import PointCloud
+from riga.geometry.se3 import random_rotation
+from riga.model.frame import prepare_frame
+from riga.model.matching import NodePairs
+from riga.training.losses import circle_loss, fine_nll, total_loss
+from riga.training.targets import fine_targets, node_overlap, sample_node_pairs
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ROOT / "configs" / "train-tiny.yaml"
+
+
+# ----------------------------------------------------------------------------- toy data
+
+
+def shape_points(rng: np.random.Generator, n: int = 600) -> np.ndarray:
+    """Points on the surfaces of two boxes and a sphere (about unit size)."""
+    parts = []
+    for lo, size in (((-0.6, -0.4, -0.3), (0.7, 0.5, 0.4)), ((0.15, -0.1, -0.3), (0.35, 0.45, 0.7))):
+        m = n // 3
+        u = rng.random((m, 3))
+        f = rng.integers(0, 3, m)
+        u[np.arange(m), f] = rng.integers(0, 2, m)
+        parts.append(np.asarray(lo) + u * np.asarray(size))
+    d = rng.normal(size=(n - 2 * (n // 3), 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    parts.append(np.array([-0.2, 0.45, 0.3]) + 0.25 * d)
+    return np.concatenate(parts)
+
+
+def make_pair(seed: int, n: int = 600, keep: float = 0.8) -> RegistrationPair:
+    """Two overlapping crops of one cloud; the source is expressed in its own moved frame."""
+    rng = np.random.default_rng(seed)
+    P = shape_points(rng, n)
+    a, b = rng.normal(size=3), rng.normal(size=3)
+    src = P[P @ a > np.quantile(P @ a, 1 - keep)]
+    tgt = P[P @ b > np.quantile(P @ b, 1 - keep)]
+    T = np.eye(4)
+    T[:3, :3] = random_rotation(rng)
+    T[:3, 3] = rng.normal(size=3) * 0.3
+    Ti = np.linalg.inv(T)
+    src_local = src @ Ti[:3, :3].T + Ti[:3, 3]
+    return RegistrationPair(PointCloud(src_local, sensor=Ti[:3, 3]), PointCloud(tgt, sensor=np.zeros(3)), T,
+                            name=f"toy-{seed}")
+
+
+class Toy:
+    """A deterministic indexable data set of toy pairs."""
+
+    def __init__(self, n: int, seed: int = 0):
+        self.n, self.seed = n, seed
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __getitem__(self, i: int) -> RegistrationPair:
+        if not 0 <= int(i) < self.n:
+            raise IndexError(i)
+        return make_pair(self.seed * 1000 + int(i))
+
+
+def tiny_setup():
+    from riga.training.trainer import load_train_config
+
+    return load_train_config(TINY)
+
+
+def frame_of(points: np.ndarray, cfg, seed: int = 0):
+    normals = np.tile([0.0, 0.0, 1.0], (len(points), 1))
+    return prepare_frame(points, normals, cfg.sampling, cfg.matching, seed=seed)
+
+
+# ----------------------------------------------------------------------------- losses
+
+
+def _unit(angle: float) -> list[float]:
+    return [math.cos(angle), math.sin(angle)]
+
+
+def test_circle_loss_hand_value_one_row_two_columns():
+    a, b, r, gamma, dp, dn = 0.6, 1.2, 0.5, 24.0, 0.1, 1.4
+    x = torch.tensor([[1.0, 0.0]], dtype=torch.float64)
+    y = torch.tensor([_unit(a), _unit(b)], dtype=torch.float64)
+    overlap = torch.tensor([[r, 0.0]], dtype=torch.float64)
+    d_p, d_n = 2 * math.sin(a / 2), 2 * math.sin(b / 2)  # chord lengths on the unit circle
+    assert d_n < dn
+    # L^X = log(1 + exp(r γ (d_p − Δp)^2) · exp(γ (Δn − d_n)^2)); no column has both a
+    # positive and a negative, so L^Y = 0 and L_c = ½ L^X.
+    lx = math.log(1 + math.exp(r * gamma * (d_p - dp) ** 2) * math.exp(gamma * (dn - d_n) ** 2))
+    got = circle_loss(x, y, overlap, positive_overlap=0.1, margin_pos=dp, margin_neg=dn, gamma=gamma)
+    assert got.item() == pytest.approx(0.5 * lx, rel=1e-9)
+    # with a second source row the columns get anchors too: symmetric 2x2 case
+    x2 = torch.tensor([[1.0, 0.0], _unit(a + b)], dtype=torch.float64)
+    y2 = torch.tensor([_unit(a), _unit(b)], dtype=torch.float64)
+    ov2 = torch.tensor([[r, 0.0], [0.0, r]], dtype=torch.float64)
+    got2 = circle_loss(x2, y2, ov2, gamma=gamma).item()
+    assert math.isfinite(got2) and got2 > 0
+
+
+def test_circle_loss_gradient_pulls_positive_closer():
+    x = torch.tensor([[1.0, 0.0]], dtype=torch.float64)
+    overlap = torch.tensor([[0.7, 0.0]], dtype=torch.float64)
+
+    def loss(a):
+        y = torch.tensor([_unit(a), _unit(1.0)], dtype=torch.float64, requires_grad=True)
+        return circle_loss(x, y, overlap), y
+
+    far, y = loss(0.8)
+    near, _ = loss(0.5)
+    assert near.item() < far.item()
+    far.backward()
+    toward_x = x[0] - y.detach()[0]
+    assert float(y.grad[0] @ toward_x) < 0  # descending the gradient moves the positive toward x
+    assert float(y.grad[1] @ (x[0] - y.detach()[1])) > 0  # and pushes the negative away
+
+
+@pytest.mark.parametrize("ratio", [0.0, 0.5, 0.05])
+def test_circle_loss_empty_sets_are_zero_with_finite_gradients(ratio):
+    # 0.0: no positives; 0.5: no negatives; 0.05: neither (0 < r <= positive_overlap)
+    x = torch.nn.functional.normalize(torch.randn(4, 8), dim=1).requires_grad_()
+    y = torch.nn.functional.normalize(torch.randn(5, 8), dim=1).requires_grad_()
+    loss = circle_loss(x, y, torch.full((4, 5), ratio))
+    assert loss.item() == 0.0
+    loss.backward()
+    assert torch.isfinite(x.grad).all() and torch.isfinite(y.grad).all()
+    # identical descriptors (distance 0) keep finite gradients too
+    z = torch.nn.functional.normalize(torch.randn(3, 8), dim=1).requires_grad_()
+    ov = torch.tensor([[0.9, 0, 0], [0, 0.9, 0], [0, 0, 0.9]])
+    l2 = circle_loss(z, z, ov)
+    l2.backward()
+    assert torch.isfinite(l2) and torch.isfinite(z.grad).all()
+
+
+def test_fine_nll_value_and_empty():
+    log_z = torch.log(torch.tensor([[[0.5, 0.2, 0.3], [0.1, 0.6, 0.3], [0.4, 0.2, 0.0 + 1e-9]]]))
+    t = torch.zeros(1, 3, 3, dtype=torch.bool)
+    t[0, 0, 0] = True  # matched pair
+    t[0, 1, 2] = True  # source slot 1 -> slack column
+    t[0, 2, 1] = True  # target slot 1 -> slack row
+    assert fine_nll(log_z, t).item() == pytest.approx(-(math.log(0.5) + math.log(0.3) + math.log(0.2)))
+    empty = torch.zeros(0, 3, 3, requires_grad=True)
+    v = fine_nll(empty, torch.zeros(0, 3, 3, dtype=torch.bool))
+    v.backward()
+    assert v.item() == 0.0
+    terms = total_loss(torch.eye(2), torch.eye(2), torch.zeros(2, 2), log_z, t, fine_weight=2.0)
+    assert terms.total.item() == pytest.approx(terms.coarse.item() + 2 * terms.fine.item())
+
+
+# ----------------------------------------------------------------------------- targets
+
+
+def _brute_overlap(fx, fy, T, tau):
+    X = fx.points.double().numpy() @ T[:3, :3].T + T[:3, 3]
+    Y = fy.points.double().numpy()
+    N, M = fx.num_nodes, fy.num_nodes
+    r = np.zeros((N, M))
+    for i in range(N):
+        xi = X[fx.vicinity_index[i][fx.vicinity_mask[i]].numpy()]
+        for j in range(M):
+            yj = Y[fy.vicinity_index[j][fy.vicinity_mask[j]].numpy()]
+            d = np.linalg.norm(xi[:, None] - yj[None], axis=2) < tau
+            r[i, j] = 0.5 * (d.any(1).mean() + d.any(0).mean())
+    return r
+
+
+def test_node_overlap_matches_brute_force_and_identity():
+    cfg = tiny_setup().config
+    pair = make_pair(3, n=400)
+    fx = frame_of(pair.source.points, cfg)
+    fy = frame_of(pair.target.points, cfg)
+    ov = node_overlap(fx, fy, pair.transform, 0.08)
+    np.testing.assert_allclose(ov.ratio, _brute_overlap(fx, fy, pair.transform, 0.08), atol=1e-12)
+    assert ov.ratio.max() > 0.5 and (ov.ratio == 0).any()
+    # identical clouds: every node overlaps itself completely
+    same = node_overlap(fx, fx, np.eye(4), 0.05)
+    np.testing.assert_allclose(np.diag(same.ratio), 1.0)
+    assert same.positive.any(1).all()
+
+
+def test_targets_identity_and_disjoint():
+    cfg = tiny_setup().config
+    pts = make_pair(4, n=400).target.points
+    f = frame_of(pts, cfg)
+    n = f.num_nodes
+    diag = NodePairs(torch.arange(n), torch.arange(n), torch.ones(n))
+    ft = fine_targets(f, f, diag, np.eye(4), 1e-6)  # below the point spacing: exactly identity
+    V = f.vicinity_index.shape[1]
+    A = ft.assignment
+    assert A.shape == (n, V + 1, V + 1)
+    for p in range(n):
+        m = f.vicinity_mask[p]
+        expect = torch.zeros(V + 1, V + 1, dtype=torch.bool)
+        expect[:V, :V] = torch.diag(m)
+        assert torch.equal(A[p], expect)
+    # the disjoint half: moved far away, nothing overlaps, valid slots go to the slacks
+    far = np.eye(4)
+    far[:3, 3] = [10.0, 0, 0]
+    ov = node_overlap(f, f, far, 0.05)
+    assert (ov.ratio == 0).all()
+    assert len(sample_node_pairs(ov, 16, 0).src) == 0
+    ft2 = fine_targets(f, f, diag, far, 0.05)
+    assert ft2.num_matches.sum() == 0
+    assert torch.equal(ft2.num_unmatched_src, f.vicinity_mask.sum(1))
+    assert torch.equal(ft2.assignment[:, :V, V], f.vicinity_mask)
+    assert torch.equal(ft2.assignment[:, V, :V], f.vicinity_mask)
+    assert not ft2.assignment[:, V, V].any()
+
+
+def test_sample_node_pairs_only_overlapping_and_deterministic():
+    ratio = np.zeros((10, 12))
+    rng = np.random.default_rng(0)
+    ratio[rng.random((10, 12)) < 0.4] = rng.random(1) + 0.01
+    a = sample_node_pairs(ratio, 8, rng=1)
+    b = sample_node_pairs(ratio, 8, rng=1)
+    assert len(a.src) == 8 and torch.equal(a.src, b.src) and torch.equal(a.tgt, b.tgt)
+    assert (ratio[a.src.numpy(), a.tgt.numpy()] > 0).all()
+    every = sample_node_pairs(ratio, 1000, rng=0, weighting="overlap")
+    assert len(every.src) == int((ratio > 0).sum())
+
+
+# ----------------------------------------------------------------------------- trainer
+
+
+def _trainer(tmp_path, name="run", n_train=4, n_val=1, **over):
+    from riga.training.trainer import Trainer
+
+    s = tiny_setup()
+    run = s.run
+    over.setdefault("quiet", True)
+    return Trainer(s.config, Toy(n_train), Toy(n_val, seed=7) if n_val else None, out_dir=tmp_path / name,
+                   run=run, **over)
+
+
+def test_steps_reduce_the_loss_on_a_fixed_batch(tmp_path):
+    from riga.training.trainer import Trainer
+
+    s = tiny_setup()
+    cfg = s.config.replace(training={"learning_rate": 3e-3})
+    tr = Trainer(cfg, Toy(2), None, out_dir=tmp_path / "fixed", run=s.run, augment=False, quiet=True)
+
+    def batch_loss():
+        with torch.no_grad():
+            tot = 0.0
+            for i in (0, 1):
+                src, tgt, T, rng = tr._train_frames(i, 0)
+                tot += tr.pair_loss(src, tgt, T, rng)[0].total.item()
+        return tot / 2
+
+    before = batch_loss()
+    for _ in range(6):
+        stats = tr.train_step([0, 1], 0)
+        assert math.isfinite(stats["loss"])
+    after = batch_loss()
+    assert after < before - 1e-3, (before, after)
+
+
+def test_resume_reproduces_the_uninterrupted_run(tmp_path):
+    # 4 pairs, batch 2: step 3 is the first of epoch 1 (after the lr decay and a validation)
+    full = _trainer(tmp_path, "full", max_steps=3, checkpoint_every=0)
+    ref = [r for r in full.fit() if r["kind"] == "train"]
+    assert [r["step"] for r in ref] == [1, 2, 3]
+
+    part = _trainer(tmp_path, "part", max_steps=2, checkpoint_every=0)
+    part.fit()
+    ck = part.latest_checkpoint()
+    assert ck is not None and ck.name == "step-000002"
+    state = torch.load(ck / "state.pt", weights_only=True)  # plain containers only
+    assert state["step"] == 2 and state["epoch"] == 1 and state["batch_in_epoch"] == 0
+
+    again = _trainer(tmp_path, "part", max_steps=3, checkpoint_every=0)
+    again.resume()
+    assert again.step == 2 and again.optimizer.param_groups[0]["lr"] == pytest.approx(ref[2]["lr"])
+    rows = [r for r in again.fit() if r["kind"] == "train"]
+    assert rows[0]["step"] == 3
+    for k in ("loss", "coarse", "fine"):
+        assert rows[0][k] == pytest.approx(ref[2][k], abs=1e-6, rel=1e-6)
+    log = (tmp_path / "part" / "train_log.csv").read_text().splitlines()
+    assert log[0].startswith("kind,step,epoch,loss,coarse,fine,lr")
+    assert sum(1 for line in log if line.startswith("train,")) == 3
+    assert any(line.startswith("val,") for line in log)
+    w = again.export_weights(tmp_path / "final.safetensors")
+    from riga.model.riga import RIGA
+    from riga.model.weights import load_weights
+
+    load_weights(RIGA.from_config(again.config), w, again.config)
+
+
+def test_keyboard_interrupt_writes_a_checkpoint(tmp_path):
+    calls = {"n": 0}
+
+    def hook(src, tgt, T, rng):
+        calls["n"] += 1
+        if calls["n"] == 3:  # first pair of the second step
+            raise KeyboardInterrupt
+        return src, tgt, T
+
+    tr = _trainer(tmp_path, "intr", n_val=0, augment=hook, checkpoint_every=0)
+    with pytest.raises(KeyboardInterrupt):
+        tr.fit()
+    ck = tr.latest_checkpoint()
+    assert ck is not None and ck.name == "step-000001"
+    assert (ck / "model.safetensors").is_file() and (ck / "state.pt").is_file()
+
+
+def test_cli_glue(tmp_path, monkeypatch):
+    from riga.training import trainer as T
+
+    p = argparse.ArgumentParser()
+    T.add_train_arguments(p)
+    args = p.parse_args(["--config", str(TINY), "--out", str(tmp_path / "cli"), "--max-steps", "1", "--quiet"])
+    original = T.build_datasets
+    monkeypatch.setattr(T, "build_datasets", lambda data: (Toy(2), None))
+    assert T.run_train(args) == 0
+    assert (tmp_path / "cli" / "riga-final.safetensors").is_file()
+    assert (tmp_path / "cli" / "checkpoints" / "step-000001" / "state.pt").is_file()
+    args = p.parse_args(["--config", str(TINY), "--out", str(tmp_path / "cli"), "--max-steps", "2", "--quiet",
+                         "--resume"])
+    assert T.run_train(args) == 0
+    assert (tmp_path / "cli" / "checkpoints" / "step-000002").is_dir()
+    with pytest.raises(InputError, match="needs data.root"):
+        original(T.DataConfig(kind="modelnet"))
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("base: object\ndata: {kind: nonsense}\n")
+    with pytest.raises(InputError):
+        T.load_train_config(bad)
+
+
+DDP_SCRIPT = """
+import sys
+sys.path.insert(0, {tests!r})
+from test_training import Toy
+from riga.training.trainer import Trainer, load_train_config
+s = load_train_config({config!r})
+tr = Trainer(s.config, Toy(4), Toy(1, seed=7), out_dir={out!r}, run=s.run, quiet=True, max_steps=2,
+             checkpoint_every=0)
+assert tr.dist.world == 2, tr.dist
+tr.fit()
+tr.export_weights()
+tr.close()
+"""
+
+
+def test_ddp_two_processes(tmp_path):
+    out = tmp_path / "ddp"
+    script = tmp_path / "ddp_train.py"
+    script.write_text(DDP_SCRIPT.format(tests=str(Path(__file__).parent), config=str(TINY), out=str(out)))
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
+    proc = subprocess.run(
+        [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+         str(script)],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert (out / "checkpoints" / "step-000002" / "model.safetensors").is_file()
+    assert (out / "riga-final.safetensors").is_file()
+    import csv
+
+    with open(out / "train_log.csv", newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["kind"] == "train"]
+    assert [r["step"] for r in rows] == ["1", "2"]
+    assert all(r["num_pairs"] == "4" for r in rows)  # 2 pairs per rank x 2 ranks
+    assert all(math.isfinite(float(r["loss"])) for r in rows)
