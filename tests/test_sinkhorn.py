@@ -2,7 +2,7 @@
 
 import torch
 
-from riga.model.matching import SlackMatcher, log_sinkhorn, mutual_max_matches
+from riga.model.matching import SlackMatcher, log_sinkhorn, mutual_max_matches, sinkhorn_scaling
 
 
 def _scores(P, R, C, seed=0):
@@ -63,3 +63,15 @@ def test_identical_descriptors_match_themselves():
     log_z = SlackMatcher(1.0, 100).double()(f, f, mask, mask)
     m = mutual_max_matches(log_z, mask, mask)
     assert len(m.row) > 0 and torch.equal(m.row, m.col)
+
+
+def test_fast_inference_path_equals_log_domain():
+    P, R, C = 5, 9, 7
+    scores = _scores(P, R, C, seed=3)
+    row_mask = torch.rand(P, R, generator=torch.Generator().manual_seed(4)) > 0.3
+    col_mask = torch.rand(P, C, generator=torch.Generator().manual_seed(5)) > 0.3
+    row_mask[:, 0] = True
+    col_mask[:, 0] = True
+    a = log_sinkhorn(scores, row_mask, col_mask, 100).exp()
+    b = sinkhorn_scaling(scores, row_mask, col_mask, 100).exp()
+    assert torch.allclose(a, b, atol=1e-9)

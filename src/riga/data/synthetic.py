@@ -995,6 +995,17 @@ def _rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.einsum("ij,ij->i", a, b)
 
 
+def _rot(P: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """``P @ R.T`` for (N, 3) rows without BLAS: threaded BLAS on tiny inner dimensions
+    fights Open3D's ray-casting threads and was 10-25x slower on a busy 2-core machine."""
+    return np.einsum("ij,kj->ik", P, np.asarray(R, dtype=P.dtype))
+
+
+def _apply(T: np.ndarray, P: np.ndarray) -> np.ndarray:
+    T = np.asarray(T, dtype=np.float64)
+    return _rot(np.asarray(P, dtype=np.float64), T[:3, :3]) + T[:3, 3]
+
+
 def scan(
     mesh_or_scene,
     camera_pose: np.ndarray,
@@ -1033,7 +1044,7 @@ def scan(
         jit = rng.standard_normal((2, H * W), dtype=np.float32) * np.float32(nz.lateral_px * ps)
         d_cam[:, 0] += jit[0] / K.fx
         d_cam[:, 1] += jit[1] / K.fy
-    d_w = (d_cam @ R.T).astype(np.float32)
+    d_w = _rot(d_cam, R).astype(np.float32)
     z_all, n_all = sc.cast(np.broadcast_to(t, d_w.shape), d_w)
     hit = np.isfinite(z_all) & (z_all > 0)
     if hit.all():
@@ -1111,9 +1122,9 @@ def scan(
     nrm[_rowdot(nrm, d[sel]) > 0] *= -1.0  # face the sensor
     ranges = np.sqrt(_rowdot(pts, pts))
     if frame == "world":
-        pts, nrm_out, sensor = pts @ R.T + t, nrm, t.copy()
+        pts, nrm_out, sensor = _rot(pts, R) + t, nrm, t.copy()
     else:
-        nrm_out, sensor = nrm @ R, np.zeros(3)
+        nrm_out, sensor = _rot(nrm, R.T), np.zeros(3)
     rows, cols = np.divmod(flat, W)
     return Scan(
         depth=depth, points=pts, normals=nrm_out, pixels=np.stack([rows, cols], -1), cos_incidence=cos_inc[sel],
@@ -1175,7 +1186,7 @@ def _free(sc: RayScene, positions: np.ndarray, clearance: float) -> np.ndarray:
 def _view_ok(sc: RayScene, pose: np.ndarray, K: Intrinsics, min_valid: float, min_median: float, max_depth: float,
              min_content: float = 0.3) -> bool:
     Kp = K.scaled(24 / K.width)
-    d = _pixel_rays(Kp) @ pose[:3, :3].T
+    d = _rot(_pixel_rays(Kp), pose[:3, :3])
     z, _, ids = sc.cast(np.broadcast_to(pose[:3, 3], d.shape), d, ids=True)
     good = np.isfinite(z) & (z > 0.45) & (z < max_depth)
     ok = good.mean() >= min_valid and np.median(np.where(np.isfinite(z), z, 1e3)) >= min_median
@@ -1337,8 +1348,8 @@ def make_fragment(
         s = scan(sc, P, K, noise, rng, frame="camera")
         T = inv0 @ P
         rel.append(T)
-        pts.append(apply_transform(T, s.points))
-        nrm.append(s.normals @ T[:3, :3].T)
+        pts.append(_apply(T, s.points))
+        nrm.append(_rot(s.normals, T[:3, :3]))
     P, N = _fuse(pts, nrm, voxel, rng, max_points)
     return PointCloud(
         P, normals=N if with_normals else None, sensor=np.zeros(3),
@@ -1362,7 +1373,7 @@ def overlap_ratio(source: np.ndarray, target: np.ndarray, transform: np.ndarray 
 
     src = np.asarray(source, dtype=np.float64)
     if transform is not None:
-        src = apply_transform(transform, src)
+        src = _apply(transform, src)
     if len(src) == 0 or len(target) == 0:
         return 0.0
     d, _ = cKDTree(np.asarray(target, dtype=np.float64)).query(src, k=1, distance_upper_bound=radius)
@@ -1456,10 +1467,13 @@ def make_indoor_pair(
             ov = overlap_ratio(proxy_b, proxy_a, radius=overlap_radius)
             cands.append((abs(ov - want), ov, traj_b))
         cands.sort(key=lambda c: c[0])
-        for _score, ov_proxy, traj_b in cands[:2]:
-            if not (lo_ov - 0.1 <= ov_proxy <= hi_ov + 0.1):
+        margin = 0.1 * (hi_ov - lo_ov) + 0.03
+        tgt = None
+        for _score, ov_proxy, traj_b in cands[:3]:
+            if not (lo_ov - margin <= ov_proxy <= hi_ov + margin):
                 continue
-            tgt = make_fragment(sc, traj_a, K, noise, rng, voxel, max_points, with_normals, resolution_scale)
+            if tgt is None:  # the target fragment is rendered once per round
+                tgt = make_fragment(sc, traj_a, K, noise, rng, voxel, max_points, with_normals, resolution_scale)
             src = make_fragment(sc, traj_b, K, noise, rng, voxel, max_points, with_normals, resolution_scale)
             T = inverse_transform(traj_a[0]) @ traj_b[0]
             ov = overlap_ratio(src.points, tgt.points, T, overlap_radius)
@@ -1474,7 +1488,6 @@ def make_indoor_pair(
                           "overlap_proxy": ov_proxy, "pose_source": traj_b[0], "pose_target": traj_a[0],
                           "benchmark": "3DLoMatch-like" if hi_ov <= 0.3 else "3DMatch-like"},
                 )
-            break  # rendered but missed: new round
     raise RuntimeError(f"no pair with overlap in {overlap_range} after {max_rounds} rounds")
 
 

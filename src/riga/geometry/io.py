@@ -225,7 +225,7 @@ def save_cloud(path: str | os.PathLike, cloud: PointCloud) -> Path:
 
 
 def _load_path(path: Path, use_file_normals: bool, mesh_samples: int, seed: int, name: str | None) -> PointCloud:
-    label = name or str(path)
+    label = f"{name} ({path})" if name else str(path)
     if not path.exists():
         raise InputError(f"file not found: {path}")
     if path.is_dir():

@@ -39,6 +39,44 @@ def top_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, k: int) -> NodePa
     return NodePairs(flat // m, flat % m, 1.0 / (-neg).clamp_min(1e-12))
 
 
+def _marginals(row_mask: torch.Tensor, col_mask: torch.Tensor, dtype) -> tuple[torch.Tensor, ...]:
+    P = row_mask.shape[0]
+    ones = torch.ones(P, 1, dtype=torch.bool, device=row_mask.device)
+    rmask = torch.cat([row_mask, ones], 1)
+    cmask = torch.cat([col_mask, ones], 1)
+    m = row_mask.sum(1, keepdim=True).to(dtype)
+    n = col_mask.sum(1, keepdim=True).to(dtype)
+    return rmask, cmask, m, n
+
+
+def sinkhorn_scaling(scores: torch.Tensor, row_mask: torch.Tensor, col_mask: torch.Tensor,
+                     iterations: int) -> torch.Tensor:
+    """The same iteration as :func:`log_sinkhorn` in the exponential domain, for inference.
+
+    u ← μ / (K v), v ← ν / (Kᵀ u) with K = exp(S − rowmax) in float64: one batched
+    matrix-vector product per step instead of a log-sum-exp over every entry, about 5x
+    faster on a CPU. Row maxima are subtracted (a rescaling of u), so no valid row of K
+    underflows; entries more than ~700 below their row maximum get zero mass, as they
+    would in the log domain to double precision. Not differentiable by design (no grad).
+    """
+    dtype = scores.dtype
+    S = scores.double()
+    rmask, cmask, m, n = _marginals(row_mask, col_mask, torch.float64)
+    valid = rmask.unsqueeze(2) & cmask.unsqueeze(1)
+    S = S.masked_fill(~valid, float("-inf"))
+    rowmax = S.amax(2, keepdim=True)
+    K = (S - torch.where(torch.isfinite(rowmax), rowmax, 0.0)).exp()  # padded entries exactly 0
+    mu = torch.cat([row_mask.double(), n], 1) / (m + n)
+    nu = torch.cat([col_mask.double(), m], 1) / (m + n)
+    v = cmask.double()
+    for _ in range(iterations):
+        u = mu / (K @ v.unsqueeze(2)).squeeze(2).clamp_min(1e-300)
+        v = nu / (K.transpose(1, 2) @ u.unsqueeze(2)).squeeze(2).clamp_min(1e-300)
+    Z = u.unsqueeze(2) * K * v.unsqueeze(1) * (m + n).unsqueeze(2)
+    out = torch.where(valid & (Z > 0), Z.clamp_min(1e-300).log(), torch.full_like(Z, _NEG))
+    return out.to(dtype)
+
+
 def log_sinkhorn(scores: torch.Tensor, row_mask: torch.Tensor, col_mask: torch.Tensor, iterations: int) -> torch.Tensor:
     """Log-domain Sinkhorn on slack-augmented score matrices.
 
@@ -54,13 +92,8 @@ def log_sinkhorn(scores: torch.Tensor, row_mask: torch.Tensor, col_mask: torch.T
     Returns:
         (P, R+1, C+1) log of the scaled assignment Z; padded entries are ≈ -1e4 (Z = 0).
     """
-    P = scores.shape[0]
     dtype = scores.dtype
-    ones = torch.ones(P, 1, dtype=torch.bool, device=scores.device)
-    rmask = torch.cat([row_mask, ones], 1)
-    cmask = torch.cat([col_mask, ones], 1)
-    m = row_mask.sum(1, keepdim=True).to(dtype)
-    n = col_mask.sum(1, keepdim=True).to(dtype)
+    rmask, cmask, m, n = _marginals(row_mask, col_mask, dtype)
     norm = -torch.log(m + n)
     neg = torch.tensor(_NEG, dtype=dtype, device=scores.device)
     log_mu = torch.where(row_mask, norm, neg)
@@ -97,7 +130,9 @@ class SlackMatcher(nn.Module):
         col = alpha.expand(P, R, 1)
         row = alpha.expand(P, 1, fy.shape[1] + 1)
         S = torch.cat([torch.cat([S, col], 2), row], 1)
-        return log_sinkhorn(S, mask_x, mask_y, self.iterations)
+        if torch.is_grad_enabled():
+            return log_sinkhorn(S, mask_x, mask_y, self.iterations)
+        return sinkhorn_scaling(S, mask_x, mask_y, self.iterations)
 
 
 class Matches(NamedTuple):

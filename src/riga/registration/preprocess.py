@@ -57,6 +57,7 @@ def preprocess(cloud: PointCloud, cfg: SamplingConfig, name: str = "cloud", use_
         raise InputError(f"{name} contains no points")
     if not np.all(np.isfinite(cloud.points)):
         raise InputError(f"{name} has non-finite coordinates")
+    check_not_degenerate(cloud.points, name)
     rows = voxel_downsample(cloud.points, cfg.voxel_size)
     if cfg.max_points is not None and len(rows) > cfg.max_points:
         rng = np.random.default_rng(seed)
@@ -67,7 +68,6 @@ def preprocess(cloud: PointCloud, cfg: SamplingConfig, name: str = "cloud", use_
             f"{name} has {len(pts)} points after voxel downsampling at {cfg.voxel_size:g}; "
             f"at least {cfg.min_points} are needed (use a smaller --voxel-size)"
         )
-    check_not_degenerate(pts, name)
     check_units(pts, cfg, name)
     if use_file_normals and cloud.normals is not None:
         normals = cloud.normals[rows]

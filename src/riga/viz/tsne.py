@@ -87,9 +87,15 @@ def _dedupe(X: np.ndarray, rtol: float) -> np.ndarray:
 
 
 def embed(desc: np.ndarray, seed: int = 0, max_points: int = TSNE_POINTS, perplexity: float = 30.0,
-          dedupe_tol: float = 1e-2, max_iter: int | None = None) -> np.ndarray:
-    """(N, 3) t-SNE coordinates for every row of ``desc`` (subset + 1-NN; see module doc)."""
+          dedupe_tol: float = 1e-2, max_iter: int | None = None, n_threads: int | None = 1) -> np.ndarray:
+    """(N, 3) t-SNE coordinates for every row of ``desc`` (subset + 1-NN; see module doc).
+
+    ``n_threads``: OpenMP/BLAS threads of the t-SNE (default 1: on shared or small
+    machines OpenMP threads that wait for busy cores make it many times slower; None
+    leaves the libraries' default).
+    """
     from sklearn.manifold import TSNE
+    from threadpoolctl import threadpool_limits
 
     X = _as_desc(desc, "descriptors")
     if not (isinstance(max_points, (int, np.integer)) and max_points >= 5):
@@ -102,7 +108,8 @@ def embed(desc: np.ndarray, seed: int = 0, max_points: int = TSNE_POINTS, perple
         return np.zeros((len(X), 3))
     perp = float(min(perplexity, max(1.0, (len(sub) - 1) / 3.0)))
     kw = {} if max_iter is None else {"max_iter": int(max_iter)}
-    Y_sub = TSNE(n_components=3, random_state=seed, init="pca", perplexity=perp, **kw).fit_transform(X[sub])
+    with threadpool_limits(limits=n_threads):
+        Y_sub = TSNE(n_components=3, random_state=seed, init="pca", perplexity=perp, **kw).fit_transform(X[sub])
     return np.asarray(Y_sub, dtype=np.float64)[_nearest(X, X[sub])]
 
 
@@ -114,7 +121,7 @@ def to_rgb(Y: np.ndarray, robust: tuple[float, float] = (1.0, 99.0)) -> np.ndarr
 
 def tsne_colors(desc_src, desc_tgt, seed: int = 0, max_points: int = TSNE_POINTS, perplexity: float = 30.0,
                 robust: tuple[float, float] = (1.0, 99.0), dedupe_tol: float = 1e-2,
-                max_iter: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+                max_iter: int | None = None, n_threads: int | None = 1) -> tuple[np.ndarray, np.ndarray]:
     """RGB colours of both clouds' descriptors from ONE joint 3-D t-SNE.
 
     Args:
@@ -125,6 +132,8 @@ def tsne_colors(desc_src, desc_tgt, seed: int = 0, max_points: int = TSNE_POINTS
         robust: percentiles used as min/max of each axis (over both clouds).
         dedupe_tol: near-duplicates within this fraction of the median neighbour distance
             are embedded once.
+        max_iter: t-SNE iterations (sklearn's default 1000 when None, at least 250).
+        n_threads: threads of the t-SNE (see :func:`embed`).
     Returns:
         (rgb_src (N, 3), rgb_tgt (M, 3)) in [0, 1]; identical descriptors get identical
         colours, and the same inputs and seed give the same colours.
@@ -133,7 +142,7 @@ def tsne_colors(desc_src, desc_tgt, seed: int = 0, max_points: int = TSNE_POINTS
     b = _as_desc(desc_tgt, "target descriptors")
     if a.shape[1] != b.shape[1]:
         raise InputError(f"source descriptors have {a.shape[1]} channels, target {b.shape[1]}")
-    rgb = to_rgb(embed(np.concatenate([a, b]), seed, max_points, perplexity, dedupe_tol, max_iter), robust)
+    rgb = to_rgb(embed(np.concatenate([a, b]), seed, max_points, perplexity, dedupe_tol, max_iter, n_threads), robust)
     return rgb[:len(a)], rgb[len(a):]
 
 

@@ -1,0 +1,125 @@
+"""The methods a user would otherwise pick, run through the same code path and metrics:
+Open3D FPFH + RANSAC (feature matching) and point-to-plane ICP from the identity."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from riga.geometry.cloud import PointCloud
+from riga.geometry.normals import estimate_normals, orient_normals
+from riga.geometry.sampling import voxel_downsample
+
+
+@dataclass
+class BaselineResult:
+    """Same fields a benchmark reads from a RIGA result.
+
+    correspondences: (C, 2) rows of the (downsampled) source/target points used,
+    with the points themselves in ``source_points``/``target_points``.
+    """
+
+    transformation: np.ndarray
+    source_points: np.ndarray
+    target_points: np.ndarray
+    description_s: float
+    registration_s: float
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def num_correspondences(self) -> int:
+        return int(len(self.source_points))
+
+
+def _o3d_cloud(points: np.ndarray, normals: np.ndarray | None = None):
+    import open3d as o3d
+
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    if normals is not None:
+        pc.normals = o3d.utility.Vector3dVector(normals)
+    return pc
+
+
+def _prepare(cloud: PointCloud, voxel: float, normal_radius: float):
+    rows = voxel_downsample(cloud.points, voxel)
+    pts = cloud.points[rows]
+    nrm = orient_normals(pts, estimate_normals(pts, k=30, radius=normal_radius), "sensor", cloud.sensor)
+    return pts, nrm
+
+
+def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.025, seed: int = 0,
+                max_iterations: int = 100000, confidence: float = 0.999, mutual_filter: bool = True,
+                distance_factor: float = 1.5) -> BaselineResult:
+    """Open3D FPFH (radius 5·voxel, 100 nn) + ``registration_ransac_based_on_feature_matching``.
+
+    Normals with radius 2·voxel (30 nn), distance threshold ``distance_factor``·voxel,
+    edge-length 0.9 and distance checkers, criteria (max_iterations, confidence): the
+    settings of Open3D's global registration tutorial.
+    """
+    import open3d as o3d
+
+    reg = o3d.pipelines.registration
+    t0 = time.perf_counter()
+    feats = []
+    for cloud in (source, target):
+        pts, nrm = _prepare(cloud, voxel_size, 2 * voxel_size)
+        pc = _o3d_cloud(pts, nrm)
+        f = reg.compute_fpfh_feature(pc, o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_size, max_nn=100))
+        feats.append((pc, f))
+    t1 = time.perf_counter()
+    o3d.utility.random.seed(int(seed))
+    thr = distance_factor * voxel_size
+    res = reg.registration_ransac_based_on_feature_matching(
+        feats[0][0], feats[1][0], feats[0][1], feats[1][1], mutual_filter, thr,
+        reg.TransformationEstimationPointToPoint(False), 3,
+        [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9), reg.CorrespondenceCheckerBasedOnDistance(thr)],
+        reg.RANSACConvergenceCriteria(int(max_iterations), float(confidence)),
+    )
+    t2 = time.perf_counter()
+    corr = np.asarray(res.correspondence_set, dtype=np.int64).reshape(-1, 2)
+    sp, tp = np.asarray(feats[0][0].points), np.asarray(feats[1][0].points)
+    return BaselineResult(np.asarray(res.transformation).copy(), sp[corr[:, 0]], tp[corr[:, 1]],
+                          t1 - t0, t2 - t1, {"fitness": res.fitness})
+
+
+def fpfh_correspondences(source: PointCloud, target: PointCloud, voxel_size: float = 0.025):
+    """Mutual nearest neighbours in FPFH space: (src_points, tgt_points) (C, 3) each, for IR/FMR."""
+    import open3d as o3d
+    from scipy.spatial import cKDTree
+
+    reg = o3d.pipelines.registration
+    out = []
+    for cloud in (source, target):
+        pts, nrm = _prepare(cloud, voxel_size, 2 * voxel_size)
+        f = reg.compute_fpfh_feature(_o3d_cloud(pts, nrm),
+                                     o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_size, max_nn=100))
+        out.append((pts, np.asarray(f.data).T))
+    (sp, sf), (tp, tf) = out
+    _, st = cKDTree(tf).query(sf, k=1, workers=-1)
+    _, ts = cKDTree(sf).query(tf, k=1, workers=-1)
+    mutual = ts[st] == np.arange(len(sf))
+    return sp[mutual], tp[st[mutual]]
+
+
+def icp_point_to_plane(source: PointCloud, target: PointCloud, voxel_size: float = 0.025,
+                       threshold: float | None = None, init: np.ndarray | None = None,
+                       max_iterations: int = 50) -> BaselineResult:
+    """Open3D point-to-plane ICP from the identity (or ``init``): what works without features
+    when the clouds are already roughly aligned, and fails under large rotations."""
+    import open3d as o3d
+
+    reg = o3d.pipelines.registration
+    t0 = time.perf_counter()
+    sp, _ = _prepare(source, voxel_size, 2 * voxel_size)
+    tp, tn = _prepare(target, voxel_size, 2 * voxel_size)
+    t1 = time.perf_counter()
+    thr = threshold if threshold is not None else 4 * voxel_size
+    res = reg.registration_icp(_o3d_cloud(sp), _o3d_cloud(tp, tn), thr, np.eye(4) if init is None else init,
+                               reg.TransformationEstimationPointToPlane(),
+                               reg.ICPConvergenceCriteria(max_iteration=max_iterations))
+    t2 = time.perf_counter()
+    corr = np.asarray(res.correspondence_set, dtype=np.int64).reshape(-1, 2)
+    return BaselineResult(np.asarray(res.transformation).copy(), sp[corr[:, 0]], tp[corr[:, 1]],
+                          t1 - t0, t2 - t1, {"fitness": res.fitness})
