@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from riga.errors import InputError
-from riga.geometry.cloud import PointCloud
 from riga.geometry.io import load_cloud, save_cloud
 from riga.geometry.se3 import random_rotation
 from riga.viz.render import SOURCE_COLOR, TARGET_COLOR
@@ -50,13 +49,8 @@ def real_pair(data_root):
 
 @pytest.fixture(scope="module")
 def moved_copy(data_root):
-    """A subsampled real fragment and an exact rigidly moved copy of it.
-
-    A 0.1 mm jitter breaks the exact distance ties of the voxelized fragment, so that
-    floating-point rounding of the motion cannot reorder farthest point sampling.
-    """
+    """A subsampled real fragment (first 4000 points) and an exact rigidly moved copy."""
     c = load_cloud(data_root / SCENE / "cloud_bin_0.pth").select(np.arange(4000))
-    c = PointCloud(c.points + np.random.default_rng(0).normal(scale=1e-4, size=c.points.shape))
     T = np.eye(4)
     T[:3, :3] = random_rotation(np.random.default_rng(1))
     T[:3, 3] = [0.3, -0.2, 0.5]

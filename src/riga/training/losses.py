@@ -91,12 +91,15 @@ def circle_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, positive_ov
     return 0.5 * (lx + ly)
 
 
-def fine_nll(log_z: torch.Tensor, targets) -> torch.Tensor:
+def fine_nll(log_z: torch.Tensor, targets, reduction: str = "sum") -> torch.Tensor:
     """Fine-level loss L_f (paper Eq. 20): −Σ log Z over the target entries, mean over pairs.
 
     Args:
         log_z: (P, V+1, V+1) log confidence matrices (``RigaOutput.log_z``).
         targets: (P, V+1, V+1) bool (``FineTargets.assignment`` or the object itself).
+        reduction: ``"sum"`` over the target entries of a pair (Eq. 20), then the mean over
+            pairs; ``"mean"``: the mean over all target entries (scale-free, easier to
+            balance against the coarse term).
     Returns:
         scalar; 0 (with a zero gradient) when P == 0.
     """
@@ -108,6 +111,8 @@ def fine_nll(log_z: torch.Tensor, targets) -> torch.Tensor:
     if P == 0:
         return log_z.sum() * 0.0
     picked = torch.where(t, log_z, torch.zeros_like(log_z))
+    if reduction == "mean":
+        return -picked.sum() / t.sum().clamp_min(1)
     return -picked.sum() / P
 
 
@@ -120,7 +125,7 @@ class LossTerms(NamedTuple):
 
 
 def total_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, log_z: torch.Tensor, targets,
-               fine_weight: float = 1.0, training_cfg=None, **circle_kw) -> LossTerms:
+               fine_weight: float = 1.0, training_cfg=None, fine_reduction: str = "sum", **circle_kw) -> LossTerms:
     """L = L_c + λ L_f.
 
     Args:
@@ -130,8 +135,9 @@ def total_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, log_z: torch
     """
     if training_cfg is not None:
         circle_kw = {"positive_overlap": training_cfg.positive_overlap, "margin_pos": training_cfg.circle_margin_pos,
-                     "margin_neg": training_cfg.circle_margin_neg, "gamma": training_cfg.circle_gamma, **circle_kw}
+                     "margin_neg": training_cfg.circle_margin_neg, "gamma": training_cfg.circle_gamma,
+                     **circle_kw}
         fine_weight = training_cfg.fine_weight
     coarse = circle_loss(desc_x, desc_y, overlap, **circle_kw)
-    fine = fine_nll(log_z, targets)
+    fine = fine_nll(log_z, targets, fine_reduction)
     return LossTerms(coarse + fine_weight * fine, coarse, fine)

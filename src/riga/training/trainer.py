@@ -107,6 +107,7 @@ class TrainRunConfig:
     counts for FMR (0.05). val_estimator: ransac | lgr | svd (None: the config's).
     node_pair_weighting: uniform | overlap (how training node pairs are drawn).
     circle_overlap_weighting: linear (paper) | sqrt | none; circle_normalize: divide by γ.
+    fine_reduction: sum (paper Eq. 20: over a pair's targets) | mean (over all target entries).
     grad_clip: max gradient norm (None: no clipping, as the paper). device: auto|cpu|cuda.
     dtype: float32 | float64. use_file_normals: take normals from the data set.
     """
@@ -128,6 +129,7 @@ class TrainRunConfig:
     node_pair_weighting: str = "uniform"
     circle_overlap_weighting: str = "linear"
     circle_normalize: bool = False
+    fine_reduction: str = "sum"
     grad_clip: float | None = None
     device: str = "auto"
     dtype: str = "float32"
@@ -524,7 +526,7 @@ class Trainer:
         pairs_dev = NodePairs(pairs.src.to(dev), pairs.tgt.to(dev), pairs.score.to(dev))
         out = net(src, tgt, pairs_dev)
         ft = fine_targets(src, tgt, pairs, T, tc.overlap_threshold)
-        fine = fine_nll(out.log_z, ft.assignment.to(dev))
+        fine = fine_nll(out.log_z, ft.assignment.to(dev), self.run.fine_reduction)
         if P == 0:
             fine = fine * 0.0
         coarse = circle_loss(out.src.node_proj, out.tgt.node_proj, torch.as_tensor(ov.ratio, device=dev),

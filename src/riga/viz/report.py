@@ -109,6 +109,8 @@ def show_tsne(result, gt_transform=None, size=DEFAULT_SIZE, dpi: int = DEFAULT_D
     if colors is None:
         sp, tp, cs, ct = result_tsne_colors(result, seed, tsne_points, which)
     else:
+        if result.source_descriptors is None or result.target_descriptors is None:
+            raise InputError("the result carries no descriptors: register with keep_descriptors=True")
         sp = result.source.points[result.source_descriptors.point_rows]
         tp = result.target.points[result.target_descriptors.point_rows]
         cs, ct = colors

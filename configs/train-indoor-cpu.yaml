@@ -1,0 +1,39 @@
+# The configuration that trained the shipped weights/riga-indoor: the CPU "indoor" preset on
+# synthetic indoor fragments from riga's virtual scanner, sized to train on a 2-core CPU
+# in about an hour. Departures from the paper's schedule (for CPU): lr 5e-4 instead of 1e-4,
+# 128 ground-truth node pairs per pair instead of 256, at most 12k points per fragment.
+# riga train --config configs/train-indoor-cpu.yaml
+name: indoor
+base: indoor
+sampling:
+  max_points: 12000
+training:
+  learning_rate: 5.0e-4
+  lr_decay: 0.95
+  epochs: 100
+  batch_size: 1
+  train_node_pairs: 128
+  overlap_threshold: 0.0375
+  seed: 0
+data:
+  kind: synthetic-indoor
+  train_pairs: 400
+  val_pairs: 12
+  seed: 0
+  options: {}
+run:
+  out_dir: runs/indoor-cpu
+  checkpoint_every: 200
+  keep_checkpoints: 2
+  val_every: 1
+  num_workers: 1
+  augment_rotation: true
+  rotation_max_deg: 360.0
+  rr_threshold: 0.2
+  ir_threshold: 0.1
+  fmr_threshold: 0.05
+  val_estimator: lgr
+  # loss scaling of the reference code: circle loss / γ, fine NLL averaged per target entry
+  circle_normalize: true
+  circle_overlap_weighting: sqrt
+  fine_reduction: mean

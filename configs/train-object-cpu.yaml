@@ -1,0 +1,35 @@
+# The configuration that trained the shipped weights/riga-object: the CPU "object" preset on
+# synthetic object pairs (procedural objects, ModelNet-style 768-of-1024 partial crops, noise
+# N(0, 0.01) clipped at 0.05, full rotations), sized to train on a 2-core CPU in about an hour.
+# riga train --config configs/train-object-cpu.yaml
+name: object
+base: object
+training:
+  learning_rate: 5.0e-4
+  lr_decay: 0.95
+  epochs: 100
+  batch_size: 4
+  train_node_pairs: 128
+  overlap_threshold: 0.02
+  seed: 0
+data:
+  kind: synthetic-object
+  train_pairs: 2000
+  val_pairs: 24
+  seed: 0
+  options: {}
+run:
+  out_dir: runs/object-cpu
+  checkpoint_every: 200
+  keep_checkpoints: 2
+  val_every: 1
+  num_workers: 1
+  augment_rotation: true
+  rotation_max_deg: 360.0
+  rr_threshold: 0.1        # unit-sphere objects
+  ir_threshold: 0.05
+  fmr_threshold: 0.05
+  val_estimator: lgr
+  circle_normalize: true
+  circle_overlap_weighting: sqrt
+  fine_reduction: mean
