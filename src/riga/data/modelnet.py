@@ -369,67 +369,22 @@ class ModelNet40Pairs:
 # --------------------------------------------------------------------------- arbitrary meshes
 
 
-def _read_off(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (V, 3) and triangles (F, 3) of an OFF file (header may be glued: ``OFF1892 3780 0``)."""
-    tokens: list[str] = []
-    for line in path.read_text(errors="replace").splitlines():
-        line = line.split("#", 1)[0].strip()
-        if line:
-            tokens.extend(line.split())
-    if not tokens or not tokens[0].upper().startswith("OFF"):
-        raise InputError(f"{path}: not an OFF file")
-    head = tokens[0][3:]
-    rest = tokens[1:]
-    if head:
-        if not re.fullmatch(r"\d+", head):
-            raise InputError(f"{path}: unreadable OFF header {tokens[0]!r}")
-        rest = [head] + rest
-    try:
-        nv, nf = int(rest[0]), int(rest[1])
-        pos = 3
-        verts = np.array(rest[pos : pos + 3 * nv], dtype=np.float64).reshape(nv, 3)
-        pos += 3 * nv
-        tris = []
-        for _ in range(nf):
-            k = int(rest[pos])
-            idx = [int(v) for v in rest[pos + 1 : pos + 1 + k]]
-            pos += 1 + k
-            for j in range(1, k - 1):
-                tris.append((idx[0], idx[j], idx[j + 1]))
-    except (IndexError, ValueError) as exc:
-        raise InputError(f"{path}: truncated or malformed OFF file ({exc})") from exc
-    faces = np.array(tris, dtype=np.int64).reshape(-1, 3)
-    if faces.size and (faces.min() < 0 or faces.max() >= nv):
-        raise InputError(f"{path}: face indices out of range")
-    return verts, faces
-
-
 def _read_mesh_or_cloud(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
     """(vertices or points (V, 3), triangles (F, 3) or None for a point cloud)."""
     if not path.is_file():
         raise InputError(f"mesh file not found: {path}")
+    from riga.geometry.io import load_cloud, read_mesh
+
     suffix = path.suffix.lower()
-    if suffix == ".off":
-        v, f = _read_off(path)
-        return v, (f if len(f) else None)
-    if suffix in (".obj", ".ply", ".stl", ".gltf", ".glb"):
-        import open3d as o3d
-
-        mesh = o3d.io.read_triangle_mesh(str(path))
-        v = np.asarray(mesh.vertices, dtype=np.float64)
-        f = np.asarray(mesh.triangles, dtype=np.int64)
-        if len(v) and len(f):
-            return v, f
-    try:
-        from riga.geometry.io import load_cloud  # lazy: written by another module
-
-        cloud = load_cloud(path)
-        pts = np.asarray(getattr(cloud, "points", cloud), dtype=np.float64)
-    except ImportError:
-        import open3d as o3d
-
-        pts = np.asarray(o3d.io.read_point_cloud(str(path)).points, dtype=np.float64)
-    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if suffix in (".off", ".obj", ".ply", ".stl"):
+        try:
+            v, f = read_mesh(path)
+            if len(v) and len(f):
+                return v, f
+        except InputError:
+            if suffix != ".ply":  # a .ply may be a plain point cloud
+                raise
+    pts = load_cloud(path).points
     if len(pts) == 0:
         raise InputError(f"{path}: no points or triangles could be read")
     return pts, None

@@ -797,35 +797,6 @@ def normalize_mesh(mesh):
     return out
 
 
-def _read_off(path: Path):
-    """OFF reader that accepts headers glued to the counts (``OFF1892 3780 0``)."""
-    import open3d as o3d
-
-    tokens = []
-    for line in path.read_text(errors="replace").splitlines():
-        line = line.split("#", 1)[0].strip()
-        if line:
-            tokens.extend(line.split())
-    if not tokens or not tokens[0].upper().startswith("OFF"):
-        raise InputError(f"{path}: not an OFF file")
-    head = tokens[0][3:]
-    rest = tokens[1:]
-    if head:
-        rest = [head] + rest
-    nv, nf = int(rest[0]), int(rest[1])
-    vals = rest[3:]
-    V = np.array(vals[: 3 * nv], dtype=np.float64).reshape(nv, 3)
-    pos = 3 * nv
-    tris = []
-    for _ in range(nf):
-        c = int(vals[pos])
-        idx = [int(x) for x in vals[pos + 1 : pos + 1 + c]]
-        pos += 1 + c
-        for j in range(1, c - 1):
-            tris.append((idx[0], idx[j], idx[j + 1]))
-    return o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(V), o3d.utility.Vector3iVector(np.array(tris, dtype=np.int32).reshape(-1, 3)))
-
-
 def load_mesh_file(path: str | Path, normalize: bool = False):
     """Read a user mesh (.obj, .off, .stl, .ply) as an ``open3d.geometry.TriangleMesh``.
 
@@ -835,33 +806,13 @@ def load_mesh_file(path: str | Path, normalize: bool = False):
     """
     import open3d as o3d
 
+    from riga.geometry.io import read_mesh
+
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"mesh file not found: {p}")
-    suffix = p.suffix.lower()
-    if suffix not in (".obj", ".off", ".stl", ".ply"):
-        raise InputError(f"{p}: unsupported mesh type {suffix!r} (use .obj, .off, .stl or .ply)")
-    mesh = None
-    try:
-        mesh = o3d.io.read_triangle_mesh(str(p))
-    except Exception as exc:  # open3d raises RuntimeError on some corrupt files
-        if suffix != ".off":
-            raise InputError(f"{p}: cannot read mesh ({exc})") from exc
-    if (mesh is None or len(mesh.triangles) == 0) and suffix == ".off":
-        try:
-            mesh = _read_off(p)
-        except InputError:
-            raise
-        except Exception as exc:
-            raise InputError(f"{p}: cannot parse OFF file ({exc})") from exc
-    if mesh is None or len(mesh.triangles) == 0 or len(mesh.vertices) == 0:
+    V, F = read_mesh(p)
+    if len(F) == 0:
         raise InputError(f"{p}: no triangles could be read")
-    V = np.asarray(mesh.vertices)
-    if not np.all(np.isfinite(V)):
-        raise InputError(f"{p}: mesh has non-finite vertices")
-    F = np.asarray(mesh.triangles)
-    if F.min() < 0 or F.max() >= len(V):
-        raise InputError(f"{p}: triangle indices out of range")
+    mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(V), o3d.utility.Vector3iVector(F.astype(np.int32)))
     mesh.compute_triangle_normals()
     return normalize_mesh(mesh) if normalize else mesh
 

@@ -61,7 +61,7 @@ import numpy as np
 from riga.errors import InputError
 from riga.geometry.cloud import PointCloud
 
-__all__ = ["SUPPORTED_EXTENSIONS", "SAVE_EXTENSIONS", "load_cloud", "save_cloud"]
+__all__ = ["SUPPORTED_EXTENSIONS", "SAVE_EXTENSIONS", "load_cloud", "save_cloud", "read_mesh"]
 
 #: Extensions :func:`load_cloud` reads (lower case, with the dot).
 SUPPORTED_EXTENSIONS: tuple[str, ...] = (
@@ -753,6 +753,26 @@ def _read_kitti_bin(path: Path, label: str, size: int) -> tuple[np.ndarray, np.n
 # --------------------------------------------------------------------------------------
 # meshes
 # --------------------------------------------------------------------------------------
+
+
+def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (V, 3) float64 and triangles (F, 3) int64 of a mesh file (.obj .off .stl .ply).
+
+    OFF files are parsed here (ModelNet's glued ``OFF1892 3780 0`` header included);
+    the others through Open3D. Raises InputError for missing/unreadable files.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"mesh file not found: {p}")
+    ext = p.suffix.lower()
+    if ext not in (".obj", ".off", ".stl", ".ply"):
+        raise InputError(f"{p}: unsupported mesh type {ext!r} (use .obj, .off, .stl or .ply)")
+    v, f, _ = _read_mesh(p, ext, str(p))
+    if not np.all(np.isfinite(v)):
+        raise InputError(f"{p}: mesh has non-finite vertices")
+    if len(f) and (f.min() < 0 or f.max() >= len(v)):
+        raise InputError(f"{p}: triangle indices out of range")
+    return v, f
 
 
 def _read_mesh(path: Path, ext: str, label: str) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:

@@ -58,9 +58,11 @@ def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = Non
     Args:
         points: (N, 3) float64.
         k: neighbours per point (the RIGA lineage uses 33).
-        radius: if given, neighbours farther than this are dropped (hybrid search).
+        radius: if given, neighbours farther than this are dropped (hybrid search); points
+            left with fewer than 3 or collinear neighbours fall back to the plain k-NN.
     Returns:
-        (N, 3) float64 unit normals with arbitrary sign; orient them with
+        (N, 3) float64 unit normals with arbitrary sign (zero where undefined: an
+        arbitrary direction there would break invariance); orient them with
         :func:`orient_normals`.
     """
     from scipy.spatial import cKDTree
@@ -74,19 +76,27 @@ def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = Non
     k = int(min(k, n))
     kk = min(n, k + 8)
     d, idx = cKDTree(pts).query(pts, k=kk, workers=-1)
-    mask = d <= d[:, k - 1 : k] * (1 + TIE_RTOL) + 1e-300
-    if radius is not None:
-        mask &= d <= radius
-        mask[:, 0] = True
-    w = mask.astype(np.float64)
-    cnt = w.sum(1, keepdims=True)
+    knn_mask = d <= d[:, k - 1 : k] * (1 + TIE_RTOL) + 1e-300
     nb = pts[idx]  # (N, kk, 3)
-    mean = (nb * w[..., None]).sum(1) / cnt
-    c = (nb - mean[:, None, :]) * w[..., None]
-    cov = np.einsum("nki,nkj->nij", c, c) / cnt[..., None]
-    evals, evecs = np.linalg.eigh(cov)
-    normals = evecs[:, :, 0]
-    bad = (cnt[:, 0] < 3) | (evals[:, 1] <= 1e-12 * np.maximum(evals[:, 2], 1e-300))
+
+    def pca(mask):
+        w = mask.astype(np.float64)
+        cnt = w.sum(1, keepdims=True)
+        mean = (nb * w[..., None]).sum(1) / cnt
+        c = (nb - mean[:, None, :]) * w[..., None]
+        evals, evecs = np.linalg.eigh(np.einsum("nki,nkj->nij", c, c) / cnt[..., None])
+        bad = (cnt[:, 0] < 3) | (evals[:, 1] <= 1e-12 * np.maximum(evals[:, 2], 1e-300))
+        return evecs[:, :, 0], bad
+
+    if radius is None:
+        normals, bad = pca(knn_mask)
+    else:
+        mask = knn_mask & (d <= radius)
+        mask[:, 0] = True
+        normals, bad = pca(mask)
+        if bad.any():  # too few or collinear neighbours inside the radius: widen to the k-NN
+            wide, still = pca(knn_mask)
+            normals[bad], bad = wide[bad], bad & still
     if bad.any():
         warnings.warn(f"{int(bad.sum())} points have no defined normal (isolated or collinear neighbourhood)")
         normals[bad] = 0.0
