@@ -181,9 +181,9 @@ def test_bad_weights_exit_2(pair_files, tmp_path, capsys):
     torch.save({"a": torch.zeros(2)}, tmp_path / "ckpt.pth")
     code, err = _run_main(["register", src, src, "--weights", str(tmp_path / "ckpt.pth")], capsys)
     assert code == 2 and "safetensors" in err
-    other = RigaConfig.preset("object")
-    save_weights(RIGA.from_config(other), tmp_path / "object.safetensors", other)
-    code, err = _run_main(["register", src, src, "--weights", str(tmp_path / "object.safetensors")], capsys)
+    other = RigaConfig.preset("paper-modelnet")  # 256-wide network: does not fit "indoor"
+    save_weights(RIGA.from_config(other), tmp_path / "other.safetensors", other)
+    code, err = _run_main(["register", src, src, "--weights", str(tmp_path / "other.safetensors")], capsys)
     assert code == 2 and "configuration" in err and "Traceback" not in err
     code, err = _run_main(["register", src, src, "--weights", str(tmp_path / "missing.safetensors")], capsys)
     assert code == 2 and "not found" in err

@@ -75,3 +75,21 @@ def test_fast_inference_path_equals_log_domain():
     a = log_sinkhorn(scores, row_mask, col_mask, 100).exp()
     b = sinkhorn_scaling(scores, row_mask, col_mask, 100).exp()
     assert torch.allclose(a, b, atol=1e-9)
+
+
+def test_scaling_gradients_equal_log_domain():
+    P, R, C = 3, 6, 5
+    base = _scores(P, R, C, seed=7)
+    row_mask = torch.ones(P, R, dtype=torch.bool)
+    col_mask = torch.ones(P, C, dtype=torch.bool)
+    row_mask[0, 4:] = False
+    col_mask[1, 3:] = False
+    w = torch.randn(P, R + 1, C + 1, generator=torch.Generator().manual_seed(8), dtype=torch.float64)
+    grads = []
+    for fn in (log_sinkhorn, sinkhorn_scaling):
+        s = base.clone().requires_grad_(True)
+        valid = torch.cat([row_mask, torch.ones(P, 1, dtype=torch.bool)], 1).unsqueeze(2) & \
+            torch.cat([col_mask, torch.ones(P, 1, dtype=torch.bool)], 1).unsqueeze(1)
+        (fn(s, row_mask, col_mask, 100) * w * valid).sum().backward()
+        grads.append(s.grad)
+    assert torch.allclose(grads[0], grads[1], atol=1e-7)

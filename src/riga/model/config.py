@@ -63,6 +63,7 @@ class MatchingConfig:
     num_node_pairs: int = 256  # top-K node correspondences at test time
     interpolation_k: int = 3
     sinkhorn_iterations: int = 100
+    sinkhorn_mode: str = "scaling"  # exp-domain scaling (fast) | log (log-domain reference)
     slack_init: float = 1.0
     min_confidence: float = 0.0  # drop correspondences below this confidence
     slack_rejects: bool = False  # also drop matches that lose to the slack entry

@@ -51,30 +51,33 @@ def _marginals(row_mask: torch.Tensor, col_mask: torch.Tensor, dtype) -> tuple[t
 
 def sinkhorn_scaling(scores: torch.Tensor, row_mask: torch.Tensor, col_mask: torch.Tensor,
                      iterations: int) -> torch.Tensor:
-    """The same iteration as :func:`log_sinkhorn` in the exponential domain, for inference.
+    """The same iteration as :func:`log_sinkhorn` in the exponential domain.
 
-    u ← μ / (K v), v ← ν / (Kᵀ u) with K = exp(S − rowmax) in float64: one batched
-    matrix-vector product per step instead of a log-sum-exp over every entry, about 5x
-    faster on a CPU. Row maxima are subtracted (a rescaling of u), so no valid row of K
-    underflows; entries more than ~700 below their row maximum get zero mass, as they
-    would in the log domain to double precision. Not differentiable by design (no grad).
+    u ← μ / (K v), v ← ν / (Kᵀ u) with K = exp(S − rowmax): a multiply-and-sum per step
+    instead of a log-sum-exp over every entry — 3–5x faster forward and backward on a
+    CPU. Subtracting the (detached) row maxima only rescales u, so Z = u K v is unchanged
+    at every iteration and no valid row of K underflows; entries far below their row
+    maximum (≈ 87 in float32, 700 in float64) get zero mass, as in the log domain to that
+    precision. Differentiable; computes in the scores' dtype.
     """
     dtype = scores.dtype
-    S = scores.double()
-    rmask, cmask, m, n = _marginals(row_mask, col_mask, torch.float64)
+    tiny = torch.finfo(dtype).tiny
+    rmask, cmask, m, n = _marginals(row_mask, col_mask, dtype)
     valid = rmask.unsqueeze(2) & cmask.unsqueeze(1)
-    S = S.masked_fill(~valid, float("-inf"))
-    rowmax = S.amax(2, keepdim=True)
-    K = (S - torch.where(torch.isfinite(rowmax), rowmax, 0.0)).exp()  # padded entries exactly 0
-    mu = torch.cat([row_mask.double(), n], 1) / (m + n)
-    nu = torch.cat([col_mask.double(), m], 1) / (m + n)
-    v = cmask.double()
+    S = scores.masked_fill(~valid, float("-inf"))
+    rowmax = S.detach().amax(2, keepdim=True)
+    S = S - torch.where(torch.isfinite(rowmax), rowmax, torch.zeros_like(rowmax))
+    K = S.exp()  # padded entries exactly 0
+    total = m + n
+    mu = torch.cat([row_mask.to(dtype), n], 1) / total
+    nu = torch.cat([col_mask.to(dtype), m], 1) / total
+    v = cmask.to(dtype)
+    u = mu
     for _ in range(iterations):
-        u = mu / (K @ v.unsqueeze(2)).squeeze(2).clamp_min(1e-300)
-        v = nu / (K.transpose(1, 2) @ u.unsqueeze(2)).squeeze(2).clamp_min(1e-300)
-    Z = u.unsqueeze(2) * K * v.unsqueeze(1) * (m + n).unsqueeze(2)
-    out = torch.where(valid & (Z > 0), Z.clamp_min(1e-300).log(), torch.full_like(Z, _NEG))
-    return out.to(dtype)
+        u = mu / (K * v.unsqueeze(1)).sum(2).clamp_min(tiny)
+        v = nu / (K * u.unsqueeze(2)).sum(1).clamp_min(tiny)
+    logZ = u.clamp_min(tiny).log().unsqueeze(2) + S + v.clamp_min(tiny).log().unsqueeze(1) + total.log().unsqueeze(2)
+    return torch.where(valid & (logZ > _NEG), logZ, torch.full_like(logZ, _NEG))
 
 
 def log_sinkhorn(scores: torch.Tensor, row_mask: torch.Tensor, col_mask: torch.Tensor, iterations: int) -> torch.Tensor:
@@ -114,10 +117,11 @@ def log_sinkhorn(scores: torch.Tensor, row_mask: torch.Tensor, col_mask: torch.T
 class SlackMatcher(nn.Module):
     """Similarity ⟨d̂x_u, d̂y_v⟩/√C of vicinity points, slack α, Sinkhorn -> log Z."""
 
-    def __init__(self, slack_init: float = 1.0, iterations: int = 100):
+    def __init__(self, slack_init: float = 1.0, iterations: int = 100, mode: str = "scaling"):
         super().__init__()
         self.alpha = nn.Parameter(torch.tensor(float(slack_init)))
         self.iterations = iterations
+        self.mode = mode  # "scaling" (exp domain, fast) or "log" (log domain, reference)
 
     def forward(self, fx: torch.Tensor, fy: torch.Tensor, mask_x: torch.Tensor, mask_y: torch.Tensor) -> torch.Tensor:
         """fx: (P, R, C), fy: (P, Cy, C) grouped point descriptors; masks (P, R), (P, Cy).
@@ -130,7 +134,7 @@ class SlackMatcher(nn.Module):
         col = alpha.expand(P, R, 1)
         row = alpha.expand(P, 1, fy.shape[1] + 1)
         S = torch.cat([torch.cat([S, col], 2), row], 1)
-        if torch.is_grad_enabled():
+        if self.mode == "log":
             return log_sinkhorn(S, mask_x, mask_y, self.iterations)
         return sinkhorn_scaling(S, mask_x, mask_y, self.iterations)
 

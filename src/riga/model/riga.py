@@ -90,7 +90,7 @@ class RIGA(nn.Module):
         self.context = GlobalContext(c, network.num_blocks, network.num_heads, network.sequential_cross)
         self.node_head = ProjectionHead(c, network.head_widths)  # MLP_c
         self.point_head = ProjectionHead(c, network.head_widths)  # MLP_f
-        self.matcher = SlackMatcher(matching.slack_init, matching.sinkhorn_iterations)
+        self.matcher = SlackMatcher(matching.slack_init, matching.sinkhorn_iterations, matching.sinkhorn_mode)
 
     @classmethod
     def from_config(cls, cfg: RigaConfig) -> "RIGA":

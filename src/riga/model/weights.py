@@ -18,10 +18,21 @@ from riga.model.config import RigaConfig
 WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
 
 
-def shipped_weights(preset: str) -> Path | None:
-    """The weights shipped for a preset (``riga/weights/riga-<preset>.safetensors``), if any."""
-    p = WEIGHTS_DIR / f"riga-{preset}.safetensors"
-    return p if p.is_file() else None
+# Which shipped file a preset uses. "outdoor" is the indoor model at a 12x rescaled
+# resolution (its YAML multiplies every length), so it shares the indoor weights.
+SHIPPED_WEIGHTS = {"indoor": "riga-indoor", "outdoor": "riga-indoor", "object": "riga-object"}
+
+# Network fields that define tensor shapes or what the tensors mean. The distance scales
+# are input units, not architecture: a model may be run at a rescaled resolution.
+ARCHITECTURE_KEYS = ("descriptor_dim", "pointnet_widths", "pointnet_norm", "num_blocks", "num_heads",
+                     "head_widths", "local_input", "global_input", "sequential_cross")
+
+
+def shipped_weights(preset: str | None) -> Path | None:
+    """The weights shipped for a preset (``riga/weights/riga-<name>.safetensors``), if any."""
+    name = SHIPPED_WEIGHTS.get(preset or "")
+    p = WEIGHTS_DIR / f"{name}.safetensors" if name else None
+    return p if p is not None and p.is_file() else None
 
 
 def file_sha256(path: str | Path) -> str:
@@ -79,7 +90,7 @@ def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | 
     if config is not None and "riga_config" in meta:
         stored = json.loads(meta["riga_config"]).get("network", {})
         mine = config.to_dict()["network"]
-        diff = [k for k in mine if k in stored and _norm(stored[k]) != _norm(mine[k])]
+        diff = [k for k in ARCHITECTURE_KEYS if k in stored and k in mine and _norm(stored[k]) != _norm(mine[k])]
         if diff:
             details = ", ".join(f"{k}: file {stored[k]!r} vs config {mine[k]!r}" for k in diff[:4])
             raise WeightsError(f"weights {path} were trained with another network configuration ({details})")
