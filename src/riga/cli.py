@@ -18,6 +18,7 @@ import numpy as np
 
 from riga.errors import RigaError
 
+LARGE_CLOUD = 100_000  # points; above this `riga register` reports its stages as it goes
 PRESETS = ("indoor", "object", "outdoor", "paper-3dmatch", "paper-modelnet")
 
 # subcommands whose arguments and runner live beside the code they drive
@@ -118,8 +119,10 @@ def cmd_register(args) -> int:
         if Path(args.out_aligned).suffix.lower() not in SAVE_EXTENSIONS:
             raise RigaError(f"--out-aligned: unsupported extension {Path(args.out_aligned).suffix!r}; "
                             f"use one of {', '.join(SAVE_EXTENSIONS)}")
+    large = max(len(src), len(tgt)) > LARGE_CLOUD
+    progress = (lambda msg: print(f"riga: {msg}", file=sys.stderr, flush=True)) if large and not args.quiet else None
     result = register(
-        src, tgt, preset=args.preset, weights=_weights_arg(args.weights), estimator=args.estimator,
+        src, tgt, preset=args.preset, progress=progress, weights=_weights_arg(args.weights), estimator=args.estimator,
         icp=args.icp or None, voxel_size=args.voxel_size, seed=args.seed,
         source_sensor=args.source_sensor, target_sensor=args.target_sensor,
         use_file_normals=args.use_file_normals, keep_descriptors=bool(args.save_descriptors),

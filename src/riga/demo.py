@@ -36,7 +36,7 @@ def demo_pair(preset: str, seed: int, trained: bool) -> tuple[RegistrationPair, 
         what = "two fused depth-camera fragments of a procedural room (2.5 cm voxels)"
     if not trained:
         pair = RegistrationPair(pair.source, pair.source, np.eye(4), 1.0, pair.name + "-copy")
-        what = "a scanned fragment and an exact moved copy of it (no trained weights shipped)"
+        what = f"{what}, reduced to the source and an exact moved copy of it (no trained weights shipped)"
     rng = np.random.default_rng(seed + 1)
     M = large_motion(rng)
     moved = pair.source.transformed(M)  # the sensor moves along, as a real re-scan would

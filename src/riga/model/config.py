@@ -118,7 +118,7 @@ class RigaConfig:
     # ---- construction -------------------------------------------------------------
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "RigaConfig":
-        return _build(cls, data or {}, "config")
+        return build_dataclass(cls, data or {}, "config")
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> "RigaConfig":
@@ -133,7 +133,7 @@ class RigaConfig:
             raise InputError(f"config file {p} must hold a mapping")
         base = data.pop("base", None)
         if base is not None:
-            merged = _deep_merge(preset_dict(base), data)
+            merged = deep_merge(preset_dict(base), data)
             return cls.from_dict(merged)
         return cls.from_dict(data)
 
@@ -150,7 +150,7 @@ class RigaConfig:
 
     def replace(self, **sections: dict[str, Any]) -> "RigaConfig":
         """A copy with some fields changed: ``cfg.replace(sampling={"voxel_size": 0})``."""
-        return RigaConfig.from_dict(_deep_merge(self.to_dict(), sections))
+        return RigaConfig.from_dict(deep_merge(self.to_dict(), sections))
 
     def validate(self) -> "RigaConfig":
         s, n, m, e = self.sampling, self.network, self.matching, self.estimator
@@ -183,13 +183,13 @@ def preset_dict(name: str) -> dict[str, Any]:
         raise InputError(f"unknown preset {name!r}; available: {', '.join(available_presets())}")
     data = yaml.safe_load(p.read_text()) or {}
     base = data.pop("base", None)
-    return _deep_merge(preset_dict(base), data) if base else data
+    return deep_merge(preset_dict(base), data) if base else data
 
 
-def _deep_merge(a: dict, b: dict) -> dict:
+def deep_merge(a: dict, b: dict) -> dict:
     out = dict(a)
     for k, v in (b or {}).items():
-        out[k] = _deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+        out[k] = deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
     return out
 
 
@@ -201,7 +201,7 @@ def _lists(x):
     return x
 
 
-def _build(cls, data: dict, where: str):
+def build_dataclass(cls, data: dict, where: str):
     if not isinstance(data, dict):
         raise InputError(f"{where} must be a mapping, got {type(data).__name__}")
     hints = get_type_hints(cls)
@@ -215,7 +215,7 @@ def _build(cls, data: dict, where: str):
             continue
         v, tp = data[f.name], hints[f.name]
         if dataclasses.is_dataclass(tp):
-            kwargs[f.name] = _build(tp, v, f"{where}.{f.name}")
+            kwargs[f.name] = build_dataclass(tp, v, f"{where}.{f.name}")
         else:
             kwargs[f.name] = _coerce(v, tp, f"{where}.{f.name}")
     return cls(**kwargs)

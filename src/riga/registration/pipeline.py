@@ -211,7 +211,7 @@ class Registrator:
     # ---- the whole path ---------------------------------------------------------------
     def register(self, source, target, *, source_sensor=None, target_sensor=None, estimator: str | None = None,
                  icp: bool | None = None, use_file_normals: bool = False,
-                 keep_descriptors: bool = False) -> RegistrationResult:
+                 keep_descriptors: bool = False, progress=None) -> RegistrationResult:
         """Register ``source`` into ``target``.
 
         Args:
@@ -221,7 +221,9 @@ class Registrator:
             estimator: ``ransac`` | ``lgr`` | ``svd`` (default from the config).
             icp: refine with point-to-plane ICP (default from the config).
             keep_descriptors: attach :class:`Descriptors` of both clouds to the result.
+            progress: optional callable receiving a short message as each stage starts.
         """
+        say = progress or (lambda msg: None)
         timings = Timings()
         t0 = time.perf_counter()
         src_cloud = _as_cloud(source, "source")
@@ -233,17 +235,21 @@ class Registrator:
         timings.stages["load_s"] = time.perf_counter() - t0
 
         t = time.perf_counter()
+        say(f"preprocessing source ({len(src_cloud)} points): downsampling, normals, nodes")
         sp, sf = self.prepare(src_cloud, "source", use_file_normals)
+        say(f"preprocessing target ({len(tgt_cloud)} points)")
         tp, tf = self.prepare(tgt_cloud, "target", use_file_normals)
         timings.stages["preprocess_s"] = time.perf_counter() - t
 
         t = time.perf_counter()
+        say(f"describing {len(sp.points)} + {len(tp.points)} points")
         with torch.no_grad():
             ds, dt = self.model.describe(sf, tf)
         timings.stages["network_s"] = time.perf_counter() - t
         timings.description_s = time.perf_counter() - t0
 
         t1 = time.perf_counter()
+        say("matching coarse to fine")
         with torch.no_grad():
             out = self._match_described(sf, tf, ds, dt)
         timings.stages["matching_s"] = time.perf_counter() - t1
@@ -254,6 +260,7 @@ class Registrator:
         src_pts, tgt_pts = sp.points[src_rows_local], tp.points[tgt_rows_local]
 
         method = estimator or self.config.estimator.method
+        say(f"estimating the pose ({method}, {len(src_pts)} correspondences)")
         t = time.perf_counter()
         pose = self.estimate(src_pts, tgt_pts, conf, groups, method)
         T = pose.transformation
@@ -341,7 +348,7 @@ _DEFAULT: dict = {}
 def register(source, target, *, preset: str = "indoor", weights: str | Path | None = "default",
              estimator: str | None = None, icp: bool | None = None, voxel_size: float | None = None,
              seed: int = 0, source_sensor=None, target_sensor=None, use_file_normals: bool = False,
-             keep_descriptors: bool = False, device: str = "cpu") -> RegistrationResult:
+             keep_descriptors: bool = False, device: str = "cpu", progress=None) -> RegistrationResult:
     """Register two point clouds with RIGA (one call; see :class:`Registrator` for many pairs).
 
     Args:
@@ -370,4 +377,4 @@ def register(source, target, *, preset: str = "indoor", weights: str | Path | No
         _DEFAULT[key] = reg
     return reg.register(source, target, source_sensor=source_sensor, target_sensor=target_sensor,
                         estimator=estimator, icp=icp, use_file_normals=use_file_normals,
-                        keep_descriptors=keep_descriptors)
+                        keep_descriptors=keep_descriptors, progress=progress)

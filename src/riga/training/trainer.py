@@ -32,6 +32,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import json
+import threading
 import math
 import os
 import random
@@ -48,7 +49,7 @@ import torch
 import yaml
 
 from riga.errors import InputError, RigaError
-from riga.model.config import RigaConfig, _build, preset_dict
+from riga.model.config import RigaConfig, build_dataclass, deep_merge, preset_dict
 from riga.model.frame import Frame, prepare_frame
 from riga.model.matching import NodePairs
 from riga.model.riga import RIGA
@@ -149,13 +150,6 @@ class TrainSetup:
         return {**self.config.to_dict(), "data": asdict(self.data), "run": asdict(self.run)}
 
 
-def _merge(a: dict, b: dict) -> dict:
-    out = dict(a)
-    for k, v in (b or {}).items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
-    return out
-
-
 def load_train_config(path: str | Path) -> TrainSetup:
     """Read a training YAML: RigaConfig sections (optionally on a ``base:`` preset), plus
     ``data:`` (:class:`DataConfig`) and ``run:`` (:class:`TrainRunConfig`)."""
@@ -173,10 +167,10 @@ def load_train_config(path: str | Path) -> TrainSetup:
 
 def setup_from_dict(raw: dict) -> TrainSetup:
     raw = dict(raw)
-    data = _build(DataConfig, raw.pop("data", None) or {}, "data")
-    run = _build(TrainRunConfig, raw.pop("run", None) or {}, "run")
+    data = build_dataclass(DataConfig, raw.pop("data", None) or {}, "data")
+    run = build_dataclass(TrainRunConfig, raw.pop("run", None) or {}, "run")
     base = raw.pop("base", None)
-    cfg_dict = _merge(preset_dict(base), raw) if base else raw
+    cfg_dict = deep_merge(preset_dict(base), raw) if base else raw
     cfg = RigaConfig.from_dict(cfg_dict).validate()
     if data.kind not in DATA_KINDS:
         raise InputError(f"data.kind must be one of {', '.join(DATA_KINDS)}, got {data.kind!r}")
@@ -900,7 +894,14 @@ def add_train_arguments(parser) -> None:
 
 
 def run_train(args) -> int:
-    """``riga train``: returns 0 when done, 130 after Ctrl-C (a checkpoint is written)."""
+    """``riga train``: returns 0 when done, 130 after Ctrl-C or SIGTERM (a checkpoint is written)."""
+    import signal
+
+    def _stop(signum, frame):  # background jobs ignore SIGINT: make `kill PID` stop cleanly
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _stop)
     setup = load_train_config(args.config)
     run = setup.run
     if getattr(args, "out", None):
