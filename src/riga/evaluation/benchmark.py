@@ -1008,7 +1008,8 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> argparse.Argumen
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quiet", action="store_true", help="no progress bar, no warnings")
     p.add_argument("--json", action="store_true", help="also print the JSON to stdout")
-    p.add_argument("--data-root", default=None, metavar="DIR", help="real-data folder (default $RIGA_DATA or ../shared/data)")
+    p.add_argument("--data-root", default=None, metavar="DIR",
+                   help="real-data folder (default $RIGA_DATA or ../shared/data)")
     p.add_argument("--motions", type=int, default=1, metavar="K", help="random motions per real pair (default 1)")
     p.add_argument("--include-raw", action="store_true", help="also the raw-dense pairs of pairs.json")
     p.add_argument("--samples", nargs="*", type=int, default=list(DEFAULT_SAMPLES), metavar="N",
