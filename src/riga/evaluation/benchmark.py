@@ -123,16 +123,29 @@ class Method:
 
 
 class RigaMethod(Method):
-    """RIGA through :meth:`Registrator.register` with one estimator."""
+    """RIGA through :meth:`Registrator.register` with one estimator.
 
-    def __init__(self, registrator, estimator: str = "ransac", name: str | None = None, label: str | None = None):
+    Methods sharing a ``cache`` (a dict) describe and match each pair once; the other
+    estimators re-estimate from the same correspondences (``Registrator.reestimate``), so
+    their timings share the description and matching and differ in the estimation.
+    """
+
+    def __init__(self, registrator, estimator: str = "ransac", name: str | None = None, label: str | None = None,
+                 cache: dict | None = None):
         self.registrator = registrator
         self.estimator = estimator
         self.name = name or f"riga-{estimator}"
         self.label = label or METHOD_LABELS.get(self.name, self.name)
+        self.cache = cache
 
     def run(self, pair: RegistrationPair) -> MethodOutput:
-        res = self.registrator.register(pair.source, pair.target, estimator=self.estimator)
+        key = id(pair)
+        if self.cache is not None and self.cache.get("key") == key:
+            res = self.registrator.reestimate(self.cache["result"], self.estimator)
+        else:
+            res = self.registrator.register(pair.source, pair.target, estimator=self.estimator)
+            if self.cache is not None:
+                self.cache.update(key=key, result=res)
         return MethodOutput(
             np.asarray(res.transformation, dtype=np.float64), res.source_points, res.target_points,
             res.timings.description_s, res.timings.registration_s, np.asarray(res.confidence, dtype=np.float64),
@@ -598,10 +611,11 @@ def _make_registrator(preset: str, weights, seed: int):
 
 def _methods(names: Sequence[str], registrator, voxel: float, seed: int) -> list[Method]:
     out: list[Method] = []
+    shared: dict = {}  # one description per pair for all RIGA estimators
     for n in names:
         if n.startswith("riga-"):
             if registrator is not None:
-                out.append(RigaMethod(registrator, n.split("-", 1)[1]))
+                out.append(RigaMethod(registrator, n.split("-", 1)[1], cache=shared))
         elif n == "fpfh-ransac":
             out.append(FpfhRansacMethod(voxel, seed))
         elif n == "icp":

@@ -93,6 +93,7 @@ class RegistrationResult:
     source_descriptors: Descriptors | None = None
     target_descriptors: Descriptors | None = None
     info: dict = field(default_factory=dict)
+    node_pair: np.ndarray | None = None  # (C,) index of the node pair each correspondence came from
 
     @property
     def num_correspondences(self) -> int:
@@ -289,11 +290,35 @@ class Registrator:
             target=tgt_cloud,
             info={"config": self.config.name, "num_source_points": len(sp.points),
                   "num_target_points": len(tp.points), "seed": self.seed},
+            node_pair=groups,
         )
         if keep_descriptors:
             result.source_descriptors = _descriptors(sp, sf, ds)
             result.target_descriptors = _descriptors(tp, tf, dt)
         return result
+
+    def reestimate(self, result: RegistrationResult, estimator: str) -> RegistrationResult:
+        """The same correspondences, another pose estimator (no new description/matching).
+
+        Timings keep the description and matching of ``result`` and replace the estimation.
+        """
+        src_pts, tgt_pts = result.source_points, result.target_points
+        groups = result.node_pair if result.node_pair is not None else np.zeros(len(src_pts), dtype=np.int64)
+        t = time.perf_counter()
+        pose = self.estimate(src_pts, tgt_pts, result.confidence, groups, estimator)
+        est_s = time.perf_counter() - t
+        T = pose.transformation
+        thr = self.config.estimator.inlier_threshold
+        inl = inliers_under(T, src_pts, tgt_pts, thr)
+        stages = {k: v for k, v in result.timings.stages.items() if k not in ("estimation_s", "icp_s")}
+        stages["estimation_s"] = est_s
+        timings = Timings(result.timings.description_s, stages.get("matching_s", 0.0) + est_s, stages)
+        from dataclasses import replace
+
+        return replace(result, transformation=T, inliers=inl, num_inliers=int(inl.sum()),
+                       inlier_ratio=float(inl.mean()) if len(inl) else 0.0, timings=timings, estimator=estimator,
+                       success=bool(inl.sum() >= self.config.estimator.min_inliers),
+                       fitness=float("nan"))
 
     def _match_described(self, sf, tf, ds, dt) -> RigaOutput:
         """Matching half of ``RIGA.forward`` on already computed descriptors."""
