@@ -84,7 +84,7 @@ def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = Non
         cnt = w.sum(1, keepdims=True)
         mean = (nb * w[..., None]).sum(1) / cnt
         c = (nb - mean[:, None, :]) * w[..., None]
-        evals, evecs = np.linalg.eigh(np.einsum("nki,nkj->nij", c, c) / cnt[..., None])
+        evals, evecs = np.linalg.eigh(np.matmul(c.transpose(0, 2, 1), c) / cnt[..., None])
         bad = (cnt[:, 0] < 3) | (evals[:, 1] <= 1e-12 * np.maximum(evals[:, 2], 1e-300))
         return evecs[:, :, 0], bad
 

@@ -26,7 +26,11 @@ def voxel_downsample(points: np.ndarray, voxel_size: float) -> np.ndarray:
         return np.arange(len(pts), dtype=np.int64)
     keys = np.floor(pts / float(voxel_size)).astype(np.int64)
     keys -= keys.min(0)
-    _, first = np.unique(keys, axis=0, return_index=True)
+    dims = keys.max(0) + 1
+    if float(dims[0]) * float(dims[1]) * float(dims[2]) < 2**62:  # one integer per voxel: fast 1-D unique
+        _, first = np.unique((keys[:, 0] * dims[1] + keys[:, 1]) * dims[2] + keys[:, 2], return_index=True)
+    else:
+        _, first = np.unique(keys, axis=0, return_index=True)
     return np.sort(first).astype(np.int64)
 
 
@@ -51,14 +55,23 @@ def farthest_point_sampling(points: np.ndarray, num_samples: int, start_index: i
         raise InputError(f"cannot sample {num_samples} nodes from {n} points")
     if not 0 <= start_index < n:
         raise InputError(f"start_index {start_index} out of range for {n} points")
+    # coordinates as three contiguous columns: ~10x faster than reducing (N, 3) rows
+    x, y, z = (np.ascontiguousarray(pts[:, i]) for i in range(3))
     chosen = np.empty(num_samples, dtype=np.int64)
     chosen[0] = start_index
-    dist = np.sum((pts - pts[start_index]) ** 2, axis=1)
+    dist = (x - x[start_index]) ** 2 + (y - y[start_index]) ** 2 + (z - z[start_index]) ** 2
+    d, tmp = np.empty_like(dist), np.empty_like(dist)
     for i in range(1, num_samples):
         # equidistant candidates (common on voxel grids) go to the lowest row, so that
         # rounding differences of a rotated copy cannot change the pick
-        m = dist.max()
+        m = dist[int(np.argmax(dist))]
         nxt = int(np.argmax(dist >= m * (1 - 1e-9)))
         chosen[i] = nxt
-        np.minimum(dist, np.sum((pts - pts[nxt]) ** 2, axis=1), out=dist)
+        np.subtract(x, x[nxt], out=d)
+        np.square(d, out=d)
+        for c in (y, z):
+            np.subtract(c, c[nxt], out=tmp)
+            np.square(tmp, out=tmp)
+            d += tmp
+        np.minimum(dist, d, out=dist)
     return chosen
