@@ -44,6 +44,8 @@ def _rotations(seed):
 
 def _check(cfg, src, tgt, dtype, tol, seed=0, min_jaccard=1.0):
     torch.manual_seed(0)
+    # random (non-identity) attention residuals, so the K blocks take part in the check
+    cfg = cfg.replace(network={"zero_init_residual": False})
     model = RIGA.from_config(cfg).to(dtype).eval()
     base = _run(model, cfg, src, tgt, dtype)
     base_corr = set(zip(base.src_rows.tolist(), base.tgt_rows.tolist()))

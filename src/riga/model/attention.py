@@ -16,7 +16,7 @@ class AttentionModule(nn.Module):
     and projected to the message m; d' = d + MLP([d, m]) with MLP 2d -> 2d -> d.
     """
 
-    def __init__(self, dim: int, heads: int = 4):
+    def __init__(self, dim: int, heads: int = 4, zero_init: bool = False):
         super().__init__()
         self.heads = heads
         self.q = nn.Linear(dim, dim)
@@ -26,6 +26,8 @@ class AttentionModule(nn.Module):
         self.mlp = nn.Sequential(nn.Linear(2 * dim, 2 * dim), nn.LayerNorm(2 * dim), nn.ReLU(),
                                  nn.Linear(2 * dim, dim))
         nn.init.zeros_(self.mlp[-1].bias)
+        if zero_init:  # start as the identity d' = d (see NetworkConfig.zero_init_residual)
+            nn.init.zeros_(self.mlp[-1].weight)
 
     def forward(self, x: torch.Tensor, source: torch.Tensor) -> torch.Tensor:
         """x: (N, d) the nodes to update; source: (M, d) the set S. Returns (N, d)."""
@@ -42,10 +44,10 @@ class AttentionModule(nn.Module):
 class AttentionBlock(nn.Module):
     """One intra-frame module followed by one inter-frame module."""
 
-    def __init__(self, dim: int, heads: int = 4, sequential_cross: bool = False):
+    def __init__(self, dim: int, heads: int = 4, sequential_cross: bool = False, zero_init: bool = False):
         super().__init__()
-        self.intra = AttentionModule(dim, heads)
-        self.inter = AttentionModule(dim, heads)
+        self.intra = AttentionModule(dim, heads, zero_init)
+        self.inter = AttentionModule(dim, heads, zero_init)
         self.sequential_cross = sequential_cross
 
     def forward(self, dx: torch.Tensor, dy: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -58,9 +60,10 @@ class AttentionBlock(nn.Module):
 class GlobalContext(nn.Module):
     """K attention blocks: d0 -> d~ (globally-aware node descriptors)."""
 
-    def __init__(self, dim: int, blocks: int, heads: int = 4, sequential_cross: bool = False):
+    def __init__(self, dim: int, blocks: int, heads: int = 4, sequential_cross: bool = False,
+                 zero_init: bool = False):
         super().__init__()
-        self.blocks = nn.ModuleList(AttentionBlock(dim, heads, sequential_cross) for _ in range(blocks))
+        self.blocks = nn.ModuleList(AttentionBlock(dim, heads, sequential_cross, zero_init) for _ in range(blocks))
 
     def forward(self, dx: torch.Tensor, dy: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         for block in self.blocks:

@@ -87,7 +87,8 @@ class RIGA(nn.Module):
         self.structural_net = (
             PointNet(gdim, network.pointnet_widths, c, network.pointnet_norm) if gdim else None
         )  # Ψs
-        self.context = GlobalContext(c, network.num_blocks, network.num_heads, network.sequential_cross)
+        self.context = GlobalContext(c, network.num_blocks, network.num_heads, network.sequential_cross,
+                                     network.zero_init_residual)
         self.node_head = ProjectionHead(c, network.head_widths)  # MLP_c
         self.point_head = ProjectionHead(c, network.head_widths)  # MLP_f
         self.matcher = SlackMatcher(matching.slack_init, matching.sinkhorn_iterations, matching.sinkhorn_mode)
