@@ -1,6 +1,7 @@
 # The configuration that trained the shipped weights/riga-indoor: the CPU "indoor" preset on
 # synthetic indoor fragments from riga's virtual scanner, sized to train on a 2-core CPU
-# in about an hour. Departures from the paper's schedule (for CPU): lr 5e-4 instead of 1e-4,
+# in about an hour. lr 1e-4 as in the paper (measured: 5e-4 made node matching worse than
+# the random init within 200 steps; 1e-4 improved it steadily). Departures for the CPU:
 # 128 ground-truth node pairs per pair instead of 256, at most 12k points per fragment.
 # riga train --config configs/train-indoor-cpu.yaml
 name: indoor
@@ -8,7 +9,7 @@ base: indoor
 sampling:
   max_points: 12000
 training:
-  learning_rate: 5.0e-4
+  learning_rate: 1.0e-4
   lr_decay: 0.95
   epochs: 100
   batch_size: 1

@@ -5,7 +5,7 @@
 name: object
 base: object
 training:
-  learning_rate: 5.0e-4
+  learning_rate: 1.0e-4
   lr_decay: 0.95
   epochs: 100
   batch_size: 4
