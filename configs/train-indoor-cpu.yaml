@@ -18,14 +18,14 @@ training:
   seed: 0
 data:
   kind: synthetic-indoor
-  train_pairs: 400
+  train_pairs: 2400   # fresh pairs every step: 400 pairs repeated over epochs overfit (val worse after epoch 2)
   val_pairs: 12
   seed: 0
   options: {}
 run:
   out_dir: runs/indoor-cpu
   checkpoint_every: 200
-  keep_checkpoints: 2
+  keep_checkpoints: 10
   val_every: 1
   num_workers: 1
   augment_rotation: true

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# The measurements behind the README's result tables and the weight cards, on the real data
+# in $RIGA_DATA (default ../shared/data). About 25 minutes on a 2-core CPU.
+#   bash benchmarks/acceptance.sh [OUT_DIR]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+OUT=${1:-runs/acceptance}
+DATA=${RIGA_DATA:-../shared/data}
+mkdir -p "$OUT"
+RIGA=.venv/bin/riga
+# Indoor: every voxelized pair of pairs.json, original + 3 independent random motions per pair,
+# RIGA (3 estimators) vs Open3D FPFH + RANSAC and ICP, with the #samples sweep.
+$RIGA benchmark --suite real-scans --motions 3 --out "$OUT/real-scans" --quiet
+# Objects: real meshes, ModelNet protocol (unseen/noise x 45/180 deg), 3 pairs per mesh.
+$RIGA benchmark --suite objects --pairs-per-mesh 3 --out "$OUT/objects" --quiet
+# Outdoor: the Velodyne pair with the outdoor preset (indoor model at 12x resolution), with and without ICP.
+V="$DATA/outdoor/velodyne-pair"
+$RIGA register "$V/source.ply" "$V/target.ply" --preset outdoor --json > "$OUT/outdoor.json"
+$RIGA register "$V/source.ply" "$V/target.ply" --preset outdoor --icp --json > "$OUT/outdoor-icp.json"
+.venv/bin/python - "$OUT" "$V/T_target_source.txt" <<'PY'
+import json, sys, numpy as np
+from riga.evaluation.metrics import relative_rotation_error, relative_translation_error
+out, ref = sys.argv[1], np.loadtxt(sys.argv[2])
+for name in ("outdoor", "outdoor-icp"):
+    r = json.load(open(f"{out}/{name}.json"))
+    T = np.array(r["transformation"])
+    rre = relative_rotation_error(ref[:3, :3], T[:3, :3]); rte = relative_translation_error(ref[:3, 3], T[:3, 3])
+    print(f"{name}: RRE {rre:.3f} deg, RTE {rte:.3f} m, "
+          f"{r['num_correspondences']} correspondences, {r['timings']['description_s']:.2f} s + {r['timings']['registration_s']:.2f} s")
+PY
+# Runtime (Table A1): the redkitchen 0/5 pair, subprocess per method, ratio to FPFH + RANSAC.
+.venv/bin/python benchmarks/runtime.py | tee "$OUT/runtime.md"
