@@ -76,3 +76,17 @@ def test_local_and_global_signature_shapes():
     sig = global_ppf_signature(pts[:10], nrm[:10], cheap)
     assert sig.shape == (10, 4, 4) and torch.isfinite(sig).all()
     assert (sig[..., 0] > 0).all()  # no self pair
+
+
+def test_coincident_pair_is_exactly_zero_despite_rounding():
+    """A point paired with a copy of itself that differs by rounding noise (1e-16) gets
+    the self-pair PPF (0, 0, 0, angle of the normals), not angles of the noise direction."""
+    p = torch.tensor([[1.0, 2.0, 3.0]], dtype=torch.float64)
+    n = torch.nn.functional.normalize(torch.tensor([[0.3, -0.2, 0.9]], dtype=torch.float64), dim=-1)
+    q = p + torch.tensor([[2.2e-16, -4.4e-16, 0.0]], dtype=torch.float64)
+    f = point_pair_features(p, n, q, n)
+    assert torch.equal(f[0, :3], torch.zeros(3, dtype=torch.float64))
+    assert abs(float(f[0, 3])) < 1e-12  # identical normals
+    # a real neighbour 1e-6 away keeps its geometry
+    g = point_pair_features(p, n, p + torch.tensor([[1e-6, 0.0, 0.0]], dtype=torch.float64), n)
+    assert abs(float(g[0, 0]) - 1e-6) < 1e-12 and float(g[0, 1]) > 0.1

@@ -31,11 +31,21 @@ def point_pair_features(
         points, normals: (..., 3) the paired points x_u and normals.
     Returns:
         (..., 4): distance in the points' units, then three angles in [0, π].
+
+    Coincident pairs (‖d‖ within 64 ulps of the coordinates' magnitude, e.g. a point paired
+    with itself after a rotation rounded differently) get d = 0 exactly, so the two angles
+    that involve d are atan2(0, 0) = 0 rather than the direction of rounding noise.
     """
     d = points - ref_points
+    dist = torch.linalg.vector_norm(d, dim=-1)
+    scale = torch.linalg.vector_norm(points, dim=-1) + torch.linalg.vector_norm(ref_points, dim=-1)
+    same = dist <= 64 * torch.finfo(d.dtype).eps * scale
+    if bool(same.any()):
+        d = torch.where(same.unsqueeze(-1), torch.zeros_like(d), d)
+        dist = torch.where(same, torch.zeros_like(dist), dist)
     return torch.stack(
         [
-            torch.linalg.vector_norm(d, dim=-1),
+            dist,
             vector_angle(ref_normals, d),
             vector_angle(normals, d),
             vector_angle(ref_normals, normals),
