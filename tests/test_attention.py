@@ -25,8 +25,9 @@ def test_random_init_residual_changes_descriptors_and_mixes_frames():
     torch.manual_seed(0)
     ctx = GlobalContext(32, blocks=2, heads=4, zero_init=False).double()
     dx, dy = _inputs()
-    ox, oy = ctx(dx, dy)
+    with torch.no_grad():
+        ox, oy = ctx(dx, dy)
+        ox2, _ = ctx(dx, dy + 1.0)
     assert float((ox - dx).abs().max()) > 1e-2
     # inter-frame attention: changing Y changes X's output
-    ox2, _ = ctx(dx, dy + 1.0)
     assert float((ox2 - ox).abs().max()) > 1e-3

@@ -40,9 +40,8 @@ def point_pair_features(
     dist = torch.linalg.vector_norm(d, dim=-1)
     scale = torch.linalg.vector_norm(points, dim=-1) + torch.linalg.vector_norm(ref_points, dim=-1)
     same = dist <= 64 * torch.finfo(d.dtype).eps * scale
-    if bool(same.any()):
-        d = torch.where(same.unsqueeze(-1), torch.zeros_like(d), d)
-        dist = torch.where(same, torch.zeros_like(dist), dist)
+    d = d.masked_fill(same.unsqueeze(-1), 0.0)
+    dist = dist.masked_fill(same, 0.0)
     return torch.stack(
         [
             dist,

@@ -56,7 +56,7 @@ class NetworkConfig:
     sequential_cross: bool = False  # lineage: Y's cross step uses the updated X
     # Initialisation only (not architecture): the last layer of every residual attention MLP
     # starts at zero, so the K blocks begin as the identity and d~ = d0 at step 0. Measured:
-    # overfitting one synthetic pair, K=4 reaches 99 % node hit rate in ~50 steps with it,
+    # overfitting one synthetic pair, K=4 reaches a 90 % node hit rate in 45 steps with it,
     # 63 % after 80 steps without (the random residuals first wash out d0's structure).
     zero_init_residual: bool = True
 

@@ -1,0 +1,74 @@
+"""Node-level matching quality of weights on the held-out *synthetic* pairs of a training config.
+
+    .venv/bin/python scripts/node_hit_rate.py configs/train-indoor-cpu.yaml W.safetensors [W2 ...] [--pairs 6]
+    (a weights argument ``none`` measures the untrained, seeded model)
+
+For each validation pair of the config's ``data:`` section (never real evaluation data):
+*hit* = fraction of source nodes with a positive partner (overlap > 0.1) whose nearest
+target node in descriptor space overlaps them at all under the ground truth; *top-128* =
+fraction of the 128 globally closest node-descriptor pairs that overlap. This is how the
+shipped checkpoints were chosen (weight cards in ``src/riga/weights/``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import warnings
+
+import numpy as np
+import torch
+
+from riga.model.matching import NodePairs
+from riga.model.weights import load_weights
+from riga.training.targets import node_overlap
+from riga.training.trainer import Trainer, build_datasets, load_train_config
+
+
+def hit_rates(trainer: Trainer, pairs: int) -> tuple[float, float]:
+    trainer.model.eval()
+    tau = trainer.config.training.overlap_threshold
+    dummy = NodePairs(torch.zeros(1, dtype=torch.long), torch.zeros(1, dtype=torch.long), torch.zeros(1))
+    res = []
+    for i in range(pairs):
+        p = trainer._load("val", i, 0)
+        r = node_overlap(p.src, p.tgt, p.T, tau).ratio
+        with torch.no_grad():
+            out = trainer.model(p.src, p.tgt, dummy)
+        D = torch.cdist(out.src.node_proj, out.tgt.node_proj).numpy()
+        has = r.max(1) > trainer.config.training.positive_overlap
+        nn = D.argmin(1)
+        i_top, j_top = np.unravel_index(np.argsort(D, axis=None)[:128], D.shape)
+        res.append(((r[np.arange(len(nn)), nn] > 0)[has].mean(), (r[i_top, j_top] > 0).mean()))
+    return tuple(float(v) for v in np.mean(res, 0))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("config")
+    ap.add_argument("weights", nargs="+")
+    ap.add_argument("--pairs", type=int, default=6)
+    args = ap.parse_args(argv)
+    warnings.simplefilter("ignore")
+    setup = load_train_config(args.config)
+    train_set, val_set = build_datasets(setup.data)
+    if val_set is None or len(val_set) < args.pairs:
+        raise SystemExit(f"the config has fewer than {args.pairs} validation pairs")
+    with tempfile.TemporaryDirectory() as tmp:
+        trainer = Trainer(setup.config, train_set, val_set, out_dir=tmp, run=setup.run)
+        initial = {k: v.clone() for k, v in trainer.model.state_dict().items()}
+        print("| weights | hit | top-128 |\n|---|---:|---:|")
+        for w in args.weights:
+            if w == "none":
+                trainer.model.load_state_dict(initial)
+            else:
+                load_weights(trainer.model, w, setup.config)
+            hit, top = hit_rates(trainer, args.pairs)
+            print(f"| {w} | {hit:.3f} | {top:.3f} |")
+        trainer.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
