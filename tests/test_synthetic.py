@@ -10,7 +10,7 @@ from scipy.spatial import cKDTree
 
 from riga.data import synthetic as S
 from riga.data.pair import RegistrationPair
-from riga.errors import InputError
+from riga.errors import DataGenerationError, InputError, RigaError
 from riga.geometry.normals import estimate_normals, orient_normals
 from riga.geometry.se3 import apply_transform, axis_angle_to_matrix, inverse_transform, make_transform
 
@@ -192,6 +192,16 @@ def test_glued_off_header(tmp_path):
     f.write_text("OFF4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n")
     m = S.load_mesh_file(f)
     assert len(m.triangles) == 4
+
+
+def test_generation_failures_are_riga_errors(room):
+    # the trainer skips pairs whose generation raises a RigaError (deterministically); a
+    # bare RuntimeError from a boxed-in camera used to stop a training run
+    assert issubclass(DataGenerationError, RigaError)
+    with pytest.raises(DataGenerationError, match="trajectory"):
+        S.random_trajectory(room, np.random.default_rng(0), 5, max_tries=0)
+    with pytest.raises(DataGenerationError, match="overlap"):
+        S.make_indoor_pair(3, room=room, overlap_range=(0.3, 1.0), n_views=2, resolution_scale=0.25, max_rounds=0)
 
 
 def test_synthetic_pairs_lazy_and_indexable():

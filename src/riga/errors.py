@@ -22,3 +22,8 @@ class DegenerateGeometryError(RigaError):
 
 class WeightsError(RigaError):
     """A weights file that is missing, corrupt, or does not match the model configuration."""
+
+
+class DataGenerationError(RigaError, RuntimeError):
+    """The virtual scanner found no valid scan for a seed (a boxed-in camera, no pair in
+    the overlap range); the trainer skips such a pair deterministically."""

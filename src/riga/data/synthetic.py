@@ -54,7 +54,7 @@ from typing import Iterator, NamedTuple, Sequence
 import numpy as np
 
 from riga.data.pair import RegistrationPair
-from riga.errors import InputError
+from riga.errors import DataGenerationError, InputError
 from riga.geometry.cloud import PointCloud
 from riga.geometry.se3 import (
     apply_transform,
@@ -1175,7 +1175,7 @@ def random_camera_pose(
         pose = camera_pose_from_angles(p, yaw, pitch, roll)
         if _view_ok(sc, pose, K, 0.8, 1.0, 4.5, 0.3 if i < max_tries // 2 else 0.0):
             return pose, (yaw, pitch, roll)
-    raise RuntimeError("could not place a camera in free space; is the mesh a closed room?")
+    raise DataGenerationError("could not place a camera in free space; is the mesh a closed room?")
 
 
 def random_trajectory(
@@ -1218,7 +1218,7 @@ def random_trajectory(
             for i in range(len(s))
         ])
         return poses
-    raise RuntimeError("could not find a free camera trajectory")
+    raise DataGenerationError("could not find a free camera trajectory")
 
 
 # ----------------------------------------------------------------------------- fragments
@@ -1393,7 +1393,10 @@ def make_indoor_pair(
     spread = 1.0 if lo_ov >= 0.3 else 1.8
     for _round in range(max_rounds):
         pose_a, angles_a = random_camera_pose(sc, rng, intrinsics=K)
-        traj_a = random_trajectory(sc, rng, n_views, start=(pose_a, angles_a), intrinsics=K)
+        try:
+            traj_a = random_trajectory(sc, rng, n_views, start=(pose_a, angles_a), intrinsics=K)
+        except DataGenerationError:  # boxed-in start pose: draw another one in the next round
+            continue
         proxy_a = _proxy(sc, traj_a, K, voxel)
         want = rng.uniform(lo_ov, hi_ov)
         cands = []
@@ -1412,7 +1415,7 @@ def make_indoor_pair(
                 continue
             try:
                 traj_b = random_trajectory(sc, rng, n_views, start=(pose_b, (yaw, pitch, roll)), intrinsics=K, max_tries=5)
-            except RuntimeError:
+            except DataGenerationError:
                 continue
             proxy_b = _proxy(sc, traj_b, K, voxel)
             ov = overlap_ratio(proxy_b, proxy_a, radius=overlap_radius)
@@ -1439,7 +1442,7 @@ def make_indoor_pair(
                           "overlap_proxy": ov_proxy, "pose_source": traj_b[0], "pose_target": traj_a[0],
                           "benchmark": "3DLoMatch-like" if hi_ov <= 0.3 else "3DMatch-like"},
                 )
-    raise RuntimeError(f"no pair with overlap in {overlap_range} after {max_rounds} rounds")
+    raise DataGenerationError(f"no pair with overlap in {overlap_range} after {max_rounds} rounds")
 
 
 def sample_surface(mesh, n: int, rng: np.random.Generator | int | None = None, exterior_only: bool = True,
@@ -1579,7 +1582,7 @@ def make_object_pair(
         K = Intrinsics(f, f, (w - 1) / 2, (h - 1) / 2, w, h)
         s = scan(sc, pose, K, DepthNoise.none(min_depth=0.0, max_depth=1e6), rng, frame="world")
         if len(s.points) < n_keep:
-            raise RuntimeError("object scan returned too few points")
+            raise DataGenerationError("object scan returned too few points")
         keep = np.sort(rng.choice(len(s.points), n_keep, replace=False))
         return s.points[keep], s.normals[keep], eye
 
