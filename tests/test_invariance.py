@@ -44,8 +44,9 @@ def _rotations(seed):
 
 def _check(cfg, src, tgt, dtype, tol, seed=0, min_jaccard=1.0):
     torch.manual_seed(0)
-    # random (non-identity) attention residuals, so the K blocks take part in the check
-    cfg = cfg.replace(network={"zero_init_residual": False})
+    # random (non-identity) attention residuals, and at least two blocks even where the
+    # preset has none, so the attention path always takes part in the check
+    cfg = cfg.replace(network={"zero_init_residual": False, "num_blocks": max(cfg.network.num_blocks, 2)})
     model = RIGA.from_config(cfg).to(dtype).eval()
     base = _run(model, cfg, src, tgt, dtype)
     base_corr = set(zip(base.src_rows.tolist(), base.tgt_rows.tolist()))

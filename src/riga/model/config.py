@@ -46,6 +46,10 @@ class NetworkConfig:
     descriptor_dim: int = 256  # c: g, s and d~
     pointnet_widths: tuple[int, ...] = (64, 128, 256, 512)  # 1x1 convs after the 4-d input
     pointnet_norm: str = "instance"  # "instance" (masked, over points) or "layer"
+    # Pooling of Ψg/Ψs over the set: "max" (PointNet, the paper) or "max+mean" (max and
+    # masked mean concatenated: the mean keeps how often a PPF occurs, as FPFH's histogram
+    # does, which a max alone cannot tell; meaningful with pointnet_norm "layer").
+    pointnet_pool: str = "max"
     num_blocks: int = 6  # K attention blocks
     num_heads: int = 4
     head_widths: tuple[int, ...] = (128, 64, 32)  # MLP_c / MLP_f after descriptor_dim
@@ -167,6 +171,7 @@ class RigaConfig:
             (s.normal_orientation in ("sensor", "centroid"), "sampling.normal_orientation: sensor|centroid"),
             (n.descriptor_dim % n.num_heads == 0, "network.descriptor_dim must be divisible by num_heads"),
             (n.pointnet_norm in ("instance", "layer"), "network.pointnet_norm: instance|layer"),
+            (n.pointnet_pool in ("max", "max+mean"), "network.pointnet_pool: max|max+mean"),
             (n.local_input in LOCAL_INPUTS, f"network.local_input must be one of {LOCAL_INPUTS}"),
             (n.global_input in GLOBAL_INPUTS, f"network.global_input must be one of {GLOBAL_INPUTS}"),
             (e.method in ("ransac", "lgr", "svd"), "estimator.method: ransac|lgr|svd"),

@@ -1,4 +1,5 @@
-"""PointNets Ψg and Ψs (paper Eq. 4 and 7): shared per-point MLP, masked max-pool."""
+"""PointNets Ψg and Ψs (paper Eq. 4 and 7): shared per-point MLP, masked max-pool
+(optionally max and mean)."""
 
 from __future__ import annotations
 
@@ -31,19 +32,23 @@ class PointNet(nn.Module):
     """Ψ: a set of feature vectors -> one descriptor.
 
     Per-point linear layers (1x1 convs) ``in -> widths...``, norm + ReLU after each but
-    the last, masked max-pool over the set, a linear map to ``out_dim``, optional L2
-    normalisation. Order-invariant and blind to padding.
+    the last, masked max-pool over the set (``pool="max+mean"``: max and masked mean,
+    concatenated), a linear map to ``out_dim``, optional L2 normalisation.
+    Order-invariant and blind to padding.
     """
 
     def __init__(self, in_dim: int, widths: tuple[int, ...], out_dim: int, norm: str = "instance",
-                 l2_normalize: bool = True):
+                 l2_normalize: bool = True, pool: str = "max"):
         super().__init__()
         dims = (in_dim, *widths)
         self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(dims[:-1], dims[1:]))
         make = (lambda c: MaskedInstanceNorm(c)) if norm == "instance" else (lambda c: nn.LayerNorm(c))
         self.norm_kind = norm
         self.norms = nn.ModuleList(make(c) for c in widths[:-1])
-        self.out = nn.Linear(widths[-1], out_dim)
+        if pool not in ("max", "max+mean"):
+            raise ValueError(f"pool must be 'max' or 'max+mean', got {pool!r}")
+        self.pool = pool
+        self.out = nn.Linear(widths[-1] * (2 if pool == "max+mean" else 1), out_dim)
         self.l2_normalize = l2_normalize
 
     def forward(self, x: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
@@ -57,6 +62,10 @@ class PointNet(nn.Module):
                 norm = self.norms[i]
                 h = norm(h, mask) if self.norm_kind == "instance" else norm(h)
                 h = torch.relu(h)
-        h = h.masked_fill(~mask.unsqueeze(-1), float("-inf")).amax(1)
-        h = self.out(h)
+        pooled = h.masked_fill(~mask.unsqueeze(-1), float("-inf")).amax(1)
+        if self.pool == "max+mean":
+            m = mask.unsqueeze(-1).to(h.dtype)
+            mean = (h * m).sum(1) / m.sum(1).clamp_min(1.0)
+            pooled = torch.cat([pooled, mean], -1)
+        h = self.out(pooled)
         return nn.functional.normalize(h, dim=-1) if self.l2_normalize else h

@@ -82,10 +82,11 @@ class RIGA(nn.Module):
         self.matching_cfg = matching
         c = network.descriptor_dim
         self.local_net = PointNet(local_input_dim(network.local_input), network.pointnet_widths, c,
-                                  network.pointnet_norm)  # Ψg
+                                  network.pointnet_norm, pool=network.pointnet_pool)  # Ψg
         gdim = global_input_dim(network.global_input)
         self.structural_net = (
-            PointNet(gdim, network.pointnet_widths, c, network.pointnet_norm) if gdim else None
+            PointNet(gdim, network.pointnet_widths, c, network.pointnet_norm, pool=network.pointnet_pool)
+            if gdim else None
         )  # Ψs
         self.context = GlobalContext(c, network.num_blocks, network.num_heads, network.sequential_cross,
                                      network.zero_init_residual)

@@ -24,7 +24,7 @@ SHIPPED_WEIGHTS = {"indoor": "riga-indoor", "outdoor": "riga-indoor", "object": 
 
 # Network fields that define tensor shapes or what the tensors mean. The distance scales
 # are input units, not architecture: a model may be run at a rescaled resolution.
-ARCHITECTURE_KEYS = ("descriptor_dim", "pointnet_widths", "pointnet_norm", "num_blocks", "num_heads",
+ARCHITECTURE_KEYS = ("descriptor_dim", "pointnet_widths", "pointnet_norm", "pointnet_pool", "num_blocks", "num_heads",
                      "head_widths", "local_input", "global_input", "sequential_cross")
 
 

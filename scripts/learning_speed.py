@@ -1,0 +1,98 @@
+"""How fast a network variant learns node matching that holds on *held-out* synthetic pairs.
+
+    .venv/bin/python scripts/learning_speed.py configs/train-indoor-cpu.yaml \
+        --set network.num_blocks=4 --set training.learning_rate=5e-4 --steps 120
+
+Generates ``--train-pairs`` training and ``--val-pairs`` validation pairs from the config's
+``data:`` section (data seed ``--data-seed``, so they differ from the shipped runs' pairs),
+keeps their prepared frames in memory (``--cache DIR`` stores them for the next variant),
+then trains a freshly seeded model for ``--steps`` steps, one pair per step, each pair
+once, and prints the node hit rate and the top-128 rate (see ``node_hit_rate.py``) on the
+validation pairs every ``--steps/4`` steps. This is how the CPU presets' network was chosen
+(README, "CPU presets"); no real scan is involved.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from node_hit_rate import hit_rates  # noqa: E402
+
+from riga.training.trainer import Trainer, build_datasets, setup_from_dict  # noqa: E402
+
+
+def _set(raw: dict, item: str) -> None:
+    key, _, value = item.partition("=")
+    if not value:
+        raise SystemExit(f"--set needs section.key=value, got {item!r}")
+    *path, last = key.split(".")
+    d = raw
+    for p in path:
+        d = d.setdefault(p, {})
+    d[last] = yaml.safe_load(value)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("config")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    ap.add_argument("--steps", type=int, default=120)
+    ap.add_argument("--train-pairs", type=int, default=160)
+    ap.add_argument("--val-pairs", type=int, default=10)
+    ap.add_argument("--data-seed", type=int, default=7)
+    ap.add_argument("--cache", type=Path, default=None, help="folder for the prepared frames (reused if present)")
+    args = ap.parse_args(argv)
+    warnings.simplefilter("ignore")
+    raw = yaml.safe_load(Path(args.config).read_text())
+    for item in args.set:
+        _set(raw, item)
+    raw.setdefault("data", {}).update(train_pairs=args.train_pairs, val_pairs=args.val_pairs, seed=args.data_seed)
+    setup = setup_from_dict(raw)
+    setup.run.cache_frames = True
+    setup.run.num_workers = 0
+    train_set, val_set = build_datasets(setup.data)
+    with tempfile.TemporaryDirectory() as tmp:
+        t = Trainer(setup.config, train_set, val_set, out_dir=tmp, run=setup.run)
+        t0 = time.time()
+        for split, n in (("train", args.train_pairs), ("val", args.val_pairs)):
+            for i in range(n):
+                f = args.cache / f"{split}_{i}.pt" if args.cache else None
+                if f is not None and f.is_file():
+                    t._cache[(split, i)] = torch.load(f, weights_only=False)  # our own cache
+                else:
+                    prepared = t._load(split, i, 0)
+                    if f is not None:
+                        f.parent.mkdir(parents=True, exist_ok=True)
+                        torch.save(prepared, f)
+        print(f"{args.train_pairs} + {args.val_pairs} pairs ready in {time.time() - t0:.0f} s", flush=True)
+        every = max(args.steps // 4, 1)
+        print("| step | hit | top-128 | coarse | fine |\n|---:|---:|---:|---:|---:|")
+        hit, top = hit_rates(t, args.val_pairs)
+        print(f"| 0 | {hit:.3f} | {top:.3f} | | |", flush=True)
+        losses = []
+        t0 = time.time()
+        for s in range(1, args.steps + 1):
+            i = (s - 1) % args.train_pairs
+            st = t.train_step([i], (s - 1) // args.train_pairs)
+            losses.append((st["coarse"], st["fine"]))
+            if s % every == 0 or s == args.steps:
+                hit, top = hit_rates(t, args.val_pairs)
+                c, f = np.mean(losses[-every:], 0)
+                print(f"| {s} | {hit:.3f} | {top:.3f} | {c:.3f} | {f:.3f} |", flush=True)
+        print(f"{args.steps} steps in {time.time() - t0:.0f} s")
+        t.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
