@@ -9,7 +9,7 @@ base: indoor
 sampling:
   max_points: 12000
 training:
-  learning_rate: 1.0e-4
+  learning_rate: 5.0e-4
   lr_decay: 0.95
   epochs: 100
   batch_size: 1
@@ -18,14 +18,15 @@ training:
   seed: 0
 data:
   kind: synthetic-indoor
-  train_pairs: 2400   # fresh pairs every step: 400 pairs repeated over epochs overfit (val worse after epoch 2)
+  train_pairs: 4000   # fresh pairs every step: 400 pairs repeated over epochs overfit (val worse after epoch 2)
   val_pairs: 12
   seed: 0
   options: {}
 run:
+  cache_frames: false   # every pair is seen once: keeping prepared frames only fills memory (~5 MB per indoor pair)
   out_dir: runs/indoor-cpu
   checkpoint_every: 200
-  keep_checkpoints: 10
+  keep_checkpoints: 30
   val_every: 1
   num_workers: 1
   augment_rotation: true

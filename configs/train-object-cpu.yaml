@@ -5,7 +5,7 @@
 name: object
 base: object
 training:
-  learning_rate: 1.0e-4
+  learning_rate: 5.0e-4
   lr_decay: 0.95
   epochs: 100
   batch_size: 4
@@ -14,14 +14,15 @@ training:
   seed: 0
 data:
   kind: synthetic-object
-  train_pairs: 2000
+  train_pairs: 12000   # fresh pairs every step (the first recipe repeated 2000 pairs; its loss stalled after one epoch)
   val_pairs: 24
   seed: 0
   options: {}
 run:
+  cache_frames: false   # every pair is seen once: keeping prepared frames only fills memory (~5 MB per indoor pair)
   out_dir: runs/object-cpu
   checkpoint_every: 200
-  keep_checkpoints: 2
+  keep_checkpoints: 30
   val_every: 1
   num_workers: 1
   augment_rotation: true

@@ -107,6 +107,27 @@ def test_api_registers_moved_copy(pair_files):
     assert res.num_correspondences > 0
 
 
+def test_reestimate_applies_icp_like_register(pair_files):
+    from dataclasses import replace
+
+    src, _ = pair_files
+    cloud = load_cloud(src).select(slice(0, None, 2))
+    moved = cloud.transformed(MOTION)
+    reg = riga.Registrator("indoor", weights=None)
+    assert reg.config.estimator.icp  # the indoor preset refines with ICP
+    with_icp = reg.register(cloud, moved, target_sensor=MOTION[:3, 3])
+    plain = reg.register(cloud, moved, target_sensor=MOTION[:3, 3], icp=False)
+    assert with_icp.estimator == "ransac+icp" and plain.estimator == "ransac"
+    again = reg.reestimate(plain, "ransac", icp=True)
+    assert again.estimator == "ransac+icp"
+    assert np.allclose(again.transformation, with_icp.transformation, atol=1e-6)
+    rre, rte = _errors(again.transformation, MOTION)
+    assert rre < 0.5 and rte < 0.01
+    assert reg.reestimate(plain, "ransac", icp=False).estimator == "ransac"
+    with pytest.raises(riga.RigaError, match="ICP"):
+        reg.reestimate(replace(plain, prepared=None), "ransac", icp=True)
+
+
 # ---- bad input: exit code 2, one line, no traceback ------------------------------------
 
 def _run_main(argv, capsys):

@@ -40,7 +40,8 @@ def test_mean_pooling_sees_frequencies_that_max_cannot():
     for pool, differs in (("max", False), ("max+mean", True)):
         torch.manual_seed(2)
         net = PointNet(4, (16, 32), 8, "layer", pool=pool).double().eval()
-        gap = float((net(mostly_b) - net(mostly_a)).abs().max())
+        with torch.no_grad():
+            gap = float((net(mostly_b) - net(mostly_a)).abs().max())
         assert (gap > 1e-3) == differs, (pool, gap)
 
 

@@ -62,7 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common_model_args(r)
     r.add_argument("--estimator", choices=("ransac", "lgr", "svd"), default=None,
                    help="pose estimator (default: the preset's, ransac)")
-    r.add_argument("--icp", action="store_true", help="refine with point-to-plane ICP")
+    r.add_argument("--icp", action=argparse.BooleanOptionalAction, default=None,
+                   help="refine with point-to-plane ICP (default: the preset's; indoor and outdoor do)")
     r.add_argument("--source-sensor", nargs=3, type=float, metavar=("X", "Y", "Z"),
                    help="sensor position in the source's frame (default: its origin)")
     r.add_argument("--target-sensor", nargs=3, type=float, metavar=("X", "Y", "Z"))
@@ -123,7 +124,7 @@ def cmd_register(args) -> int:
     progress = (lambda msg: print(f"riga: {msg}", file=sys.stderr, flush=True)) if large and not args.quiet else None
     result = register(
         src, tgt, preset=args.preset, progress=progress, weights=_weights_arg(args.weights), estimator=args.estimator,
-        icp=args.icp or None, voxel_size=args.voxel_size, seed=args.seed,
+        icp=args.icp, voxel_size=args.voxel_size, seed=args.seed,
         source_sensor=args.source_sensor, target_sensor=args.target_sensor,
         use_file_normals=args.use_file_normals, keep_descriptors=bool(args.save_descriptors),
     )

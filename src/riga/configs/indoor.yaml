@@ -13,8 +13,14 @@ sampling:
 network:
   descriptor_dim: 128
   pointnet_widths: [32, 64, 128]
-  num_blocks: 4
+  num_blocks: 0          # see README 'CPU presets': attention blocks collapsed held-out matching at CPU budgets
+  pointnet_norm: layer
+  pointnet_pool: max+mean
   head_widths: [64, 32]
   local_distance_scale: 0.3
 matching:
-  num_node_pairs: 128
+  num_node_pairs: 256   # the paper's test-time value
+# RANSAC + point-to-plane ICP: on 16 held-out synthetic pairs RR 56 % -> 88 % with ICP
+# (scripts/estimator_sweep.py; chosen without touching real scans)
+estimator:
+  icp: true

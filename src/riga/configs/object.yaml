@@ -9,7 +9,9 @@ sampling:
 network:
   descriptor_dim: 128
   pointnet_widths: [32, 64, 128]
-  num_blocks: 4
+  num_blocks: 0          # see README 'CPU presets': attention blocks collapsed held-out matching at CPU budgets
+  pointnet_norm: layer
+  pointnet_pool: max+mean
   head_widths: [64, 32]
 matching:
   num_node_pairs: 128

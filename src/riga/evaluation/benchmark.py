@@ -136,6 +136,8 @@ class RigaMethod(Method):
         self.estimator = estimator
         self.name = name or f"riga-{estimator}"
         self.label = label or METHOD_LABELS.get(self.name, self.name)
+        if label is None and registrator.config.estimator.icp:
+            self.label += " + ICP"  # the preset refines every estimate with ICP
         self.cache = cache
 
     def run(self, pair: RegistrationPair) -> MethodOutput:

@@ -94,6 +94,8 @@ class RegistrationResult:
     target_descriptors: Descriptors | None = None
     info: dict = field(default_factory=dict)
     node_pair: np.ndarray | None = None  # (C,) index of the node pair each correspondence came from
+    # the downsampled clouds the estimate was made on (for re-estimation with ICP)
+    prepared: tuple | None = field(default=None, repr=False, compare=False)
 
     @property
     def num_correspondences(self) -> int:
@@ -291,23 +293,31 @@ class Registrator:
             info={"config": self.config.name, "num_source_points": len(sp.points),
                   "num_target_points": len(tp.points), "seed": self.seed},
             node_pair=groups,
+            prepared=(sp, tp),
         )
         if keep_descriptors:
             result.source_descriptors = _descriptors(sp, sf, ds)
             result.target_descriptors = _descriptors(tp, tf, dt)
         return result
 
-    def reestimate(self, result: RegistrationResult, estimator: str) -> RegistrationResult:
+    def reestimate(self, result: RegistrationResult, estimator: str, icp: bool | None = None) -> RegistrationResult:
         """The same correspondences, another pose estimator (no new description/matching).
 
-        Timings keep the description and matching of ``result`` and replace the estimation.
+        ``icp``: refine with ICP as :meth:`register` does (default from the config; needs a
+        result of :meth:`register`, which keeps its downsampled clouds). Timings keep the
+        description and matching of ``result`` and replace the estimation.
         """
         src_pts, tgt_pts = result.source_points, result.target_points
         groups = result.node_pair if result.node_pair is not None else np.zeros(len(src_pts), dtype=np.int64)
         t = time.perf_counter()
         pose = self.estimate(src_pts, tgt_pts, result.confidence, groups, estimator)
-        est_s = time.perf_counter() - t
         T = pose.transformation
+        use_icp = self.config.estimator.icp if icp is None else icp
+        if use_icp:
+            if result.prepared is None:
+                raise InputError("re-estimation with ICP needs a result of Registrator.register")
+            T = self._icp(*result.prepared, T)
+        est_s = time.perf_counter() - t
         thr = self.config.estimator.inlier_threshold
         inl = inliers_under(T, src_pts, tgt_pts, thr)
         stages = {k: v for k, v in result.timings.stages.items() if k not in ("estimation_s", "icp_s")}
@@ -316,7 +326,8 @@ class Registrator:
         from dataclasses import replace
 
         return replace(result, transformation=T, inliers=inl, num_inliers=int(inl.sum()),
-                       inlier_ratio=float(inl.mean()) if len(inl) else 0.0, timings=timings, estimator=estimator,
+                       inlier_ratio=float(inl.mean()) if len(inl) else 0.0, timings=timings,
+                       estimator=estimator + ("+icp" if use_icp else ""),
                        success=bool(inl.sum() >= self.config.estimator.min_inliers),
                        fitness=float("nan"))
 
