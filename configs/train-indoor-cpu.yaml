@@ -1,8 +1,10 @@
 # The configuration that trained the shipped weights/riga-indoor: the CPU "indoor" preset on
 # synthetic indoor fragments from riga's virtual scanner, sized to train on a 2-core CPU
-# in about an hour. lr 1e-4 as in the paper (measured: 5e-4 made node matching worse than
-# the random init within 200 steps; 1e-4 improved it steadily). Departures for the CPU:
-# 128 ground-truth node pairs per pair instead of 256, at most 12k points per fragment.
+# (the shipped checkpoint: step 2400, 1.5 h, 1 thread). lr 5e-4: with the preset's network
+# (no attention blocks) it raised held-out node matching faster than 1e-4; with K = 4
+# attention blocks 5e-4 drove it below the untrained model's (README, "CPU presets").
+# Departures for the CPU: 128 ground-truth node pairs per pair instead of 256, at most 12k
+# points per fragment, constant lr within the one (unfinished) epoch.
 # riga train --config configs/train-indoor-cpu.yaml
 name: indoor
 base: indoor

@@ -1,6 +1,7 @@
 # The configuration that trained the shipped weights/riga-object: the CPU "object" preset on
 # synthetic object pairs (procedural objects, ModelNet-style 768-of-1024 partial crops, noise
-# N(0, 0.01) clipped at 0.05, full rotations), sized to train on a 2-core CPU in about an hour.
+# N(0, 0.01) clipped at 0.05, full rotations), sized to train on a 2-core CPU (the shipped
+# checkpoint: step 2400 = 9600 fresh pairs, 65 min, 1 thread); lr 5e-4 as for indoor.
 # riga train --config configs/train-object-cpu.yaml
 name: object
 base: object
