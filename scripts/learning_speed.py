@@ -50,6 +50,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--train-pairs", type=int, default=160)
     ap.add_argument("--val-pairs", type=int, default=10)
     ap.add_argument("--data-seed", type=int, default=7)
+    ap.add_argument("--train-eval", type=int, default=0, metavar="N",
+                    help="also report the hit rate on the first N training pairs (seen ones)")
     ap.add_argument("--cache", type=Path, default=None, help="folder for the prepared frames (reused if present)")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
@@ -76,9 +78,15 @@ def main(argv: list[str] | None = None) -> int:
                         torch.save(prepared, f)
         print(f"{args.train_pairs} + {args.val_pairs} pairs ready in {time.time() - t0:.0f} s", flush=True)
         every = max(args.steps // 4, 1)
-        print("| step | hit | top-128 | coarse | fine |\n|---:|---:|---:|---:|---:|")
+        seen = min(args.train_eval, args.train_pairs)
+        extra = " | hit, seen pairs" if seen else ""
+
+        def seen_hit() -> str:
+            return f" | {hit_rates(t, seen, 'train')[0]:.3f}" if seen else ""
+
+        print(f"| step | hit | top-128 | coarse | fine{extra} |\n|---:|---:|---:|---:|---:|" + ("---:|" if seen else ""))
         hit, top = hit_rates(t, args.val_pairs)
-        print(f"| 0 | {hit:.3f} | {top:.3f} | | |", flush=True)
+        print(f"| 0 | {hit:.3f} | {top:.3f} | | {seen_hit()} |", flush=True)
         losses = []
         t0 = time.time()
         for s in range(1, args.steps + 1):
@@ -88,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
             if s % every == 0 or s == args.steps:
                 hit, top = hit_rates(t, args.val_pairs)
                 c, f = np.mean(losses[-every:], 0)
-                print(f"| {s} | {hit:.3f} | {top:.3f} | {c:.3f} | {f:.3f} |", flush=True)
+                print(f"| {s} | {hit:.3f} | {top:.3f} | {c:.3f} | {f:.3f}{seen_hit()} |", flush=True)
         print(f"{args.steps} steps in {time.time() - t0:.0f} s")
         t.close()
     return 0

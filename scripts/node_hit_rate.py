@@ -26,13 +26,13 @@ from riga.training.targets import node_overlap
 from riga.training.trainer import Trainer, build_datasets, load_train_config
 
 
-def hit_rates(trainer: Trainer, pairs: int) -> tuple[float, float]:
+def hit_rates(trainer: Trainer, pairs: int, split: str = "val") -> tuple[float, float]:
     trainer.model.eval()
     tau = trainer.config.training.overlap_threshold
     dummy = NodePairs(torch.zeros(1, dtype=torch.long), torch.zeros(1, dtype=torch.long), torch.zeros(1))
     res = []
     for i in range(pairs):
-        p = trainer._load("val", i, 0)
+        p = trainer._load(split, i, 0)
         r = node_overlap(p.src, p.tgt, p.T, tau).ratio
         with torch.no_grad():
             out = trainer.model(p.src, p.tgt, dummy)
