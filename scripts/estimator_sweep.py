@@ -47,11 +47,17 @@ def main(argv: list[str] | None = None) -> int:
     rows = {}
     for k in node_pairs:
         c = cfg.replace(matching={"num_node_pairs": k})
+        regs = {thr: Registrator(c.replace(estimator={"inlier_threshold": thr}), weights=args.weights)
+                for thr in thresholds}
         for i in range(args.pairs):
             pair = val[i]
+            described = None  # one description per pair; every setting re-estimates from it
             for thr, icp in itertools.product(thresholds, (False, True)):
-                reg = Registrator(c.replace(estimator={"inlier_threshold": thr}), weights=args.weights, seed=i)
-                res = reg.register(pair.source, pair.target, icp=icp)
+                reg = regs[thr]
+                reg.seed = i  # seeds FPS, support subsets and RANSAC per pair
+                if described is None:
+                    described = reg.register(pair.source, pair.target, icp=False)
+                res = reg.reestimate(described, "ransac", icp=icp)
                 err = rmse_rms(pair.source.points, pair.transform, res.transformation)
                 rows.setdefault((k, thr, icp), []).append(err)
             print(f"node pairs {k}: pair {i + 1}/{args.pairs} done", file=sys.stderr, flush=True)

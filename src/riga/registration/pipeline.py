@@ -264,15 +264,8 @@ class Registrator:
 
         method = estimator or self.config.estimator.method
         say(f"estimating the pose ({method}, {len(src_pts)} correspondences)")
-        t = time.perf_counter()
-        pose = self.estimate(src_pts, tgt_pts, conf, groups, method)
-        T = pose.transformation
-        timings.stages["estimation_s"] = time.perf_counter() - t
-        use_icp = self.config.estimator.icp if icp is None else icp
-        if use_icp:
-            t = time.perf_counter()
-            T = self._icp(sp, tp, T)
-            timings.stages["icp_s"] = time.perf_counter() - t
+        T, stages, use_icp = self._pose(src_pts, tgt_pts, conf, groups, method, icp, (sp, tp))
+        timings.stages.update(stages)
         timings.registration_s = time.perf_counter() - t1
 
         thr = self.config.estimator.inlier_threshold
@@ -309,20 +302,12 @@ class Registrator:
         """
         src_pts, tgt_pts = result.source_points, result.target_points
         groups = result.node_pair if result.node_pair is not None else np.zeros(len(src_pts), dtype=np.int64)
-        t = time.perf_counter()
-        pose = self.estimate(src_pts, tgt_pts, result.confidence, groups, estimator)
-        T = pose.transformation
-        use_icp = self.config.estimator.icp if icp is None else icp
-        if use_icp:
-            if result.prepared is None:
-                raise InputError("re-estimation with ICP needs a result of Registrator.register")
-            T = self._icp(*result.prepared, T)
-        est_s = time.perf_counter() - t
+        T, new, use_icp = self._pose(src_pts, tgt_pts, result.confidence, groups, estimator, icp, result.prepared)
         thr = self.config.estimator.inlier_threshold
         inl = inliers_under(T, src_pts, tgt_pts, thr)
         stages = {k: v for k, v in result.timings.stages.items() if k not in ("estimation_s", "icp_s")}
-        stages["estimation_s"] = est_s
-        timings = Timings(result.timings.description_s, stages.get("matching_s", 0.0) + est_s, stages)
+        stages.update(new)
+        timings = Timings(result.timings.description_s, stages.get("matching_s", 0.0) + sum(new.values()), stages)
         from dataclasses import replace
 
         return replace(result, transformation=T, inliers=inl, num_inliers=int(inl.sum()),
@@ -330,6 +315,21 @@ class Registrator:
                        estimator=estimator + ("+icp" if use_icp else ""),
                        success=bool(inl.sum() >= self.config.estimator.min_inliers),
                        fitness=float("nan"))
+
+    def _pose(self, src_pts: np.ndarray, tgt_pts: np.ndarray, confidence: np.ndarray, groups: np.ndarray,
+              method: str, icp: bool | None, prepared: tuple | None) -> tuple[np.ndarray, dict, bool]:
+        """Estimate, then ICP if asked (``icp`` None: the config's) -> (T, stage seconds, ICP used)."""
+        t = time.perf_counter()
+        T = self.estimate(src_pts, tgt_pts, confidence, groups, method).transformation
+        stages = {"estimation_s": time.perf_counter() - t}
+        use_icp = self.config.estimator.icp if icp is None else icp
+        if use_icp:
+            if prepared is None:
+                raise InputError("re-estimation with ICP needs a result of Registrator.register")
+            t = time.perf_counter()
+            T = self._icp(*prepared, T)
+            stages["icp_s"] = time.perf_counter() - t
+        return T, stages, use_icp
 
     def _match_described(self, sf, tf, ds, dt) -> RigaOutput:
         """Matching half of ``RIGA.forward`` on already computed descriptors."""
