@@ -5,8 +5,11 @@
 Validation pairs of the training config's ``data:`` section (never real evaluation data),
 each registered with the config's preset and the given weights; RR = RMSE over the source
 points < ``--rr`` (default: the config's ``run.rr_threshold``). The settings are the
-RANSAC inlier threshold, ICP after RANSAC, and the number of node pairs at test time. This
-is how the presets' estimator settings were chosen (README, "CPU presets").
+RANSAC inlier threshold, ICP after RANSAC (one schedule or several: ``--icp-scales 1 4,2,1``
+runs ICP at 1x the threshold, and coarse to fine at 4x, 2x, 1x), and the number of node pairs
+at test time. ``--val-overlap 0.1 0.3`` draws the validation pairs in that overlap range
+(3DLoMatch's) instead of the config's. This is how the presets' estimator settings were
+chosen (README, "CPU presets").
 """
 
 from __future__ import annotations
@@ -33,39 +36,54 @@ def main(argv: list[str] | None = None) -> int:
                     help="RANSAC inlier thresholds (default: 1x and 2x the preset's)")
     ap.add_argument("--node-pairs", type=int, nargs="+", default=None,
                     help="test-time node pairs (default: the preset's and twice that)")
+    ap.add_argument("--icp-scales", nargs="+", default=None, metavar="S[,S...]",
+                    help="ICP schedules to compare, each a comma list of threshold multipliers "
+                         "(default: the preset's)")
+    ap.add_argument("--val-overlap", type=float, nargs=2, default=None, metavar=("LO", "HI"))
     ap.add_argument("--rr", type=float, default=None)
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     torch.set_num_threads(1)
     setup = load_train_config(args.config)
     setup.data.val_pairs = max(int(setup.data.val_pairs or 0), args.pairs)
+    if args.val_overlap is not None:
+        vopts = dict(setup.data.val_options if setup.data.val_options is not None else setup.data.options or {})
+        vopts["overlap_range"] = list(args.val_overlap)
+        setup.data.val_options = vopts
     _, val = build_datasets(setup.data)
     cfg = setup.config
     thresholds = args.thresholds or [cfg.estimator.inlier_threshold, 2 * cfg.estimator.inlier_threshold]
     node_pairs = args.node_pairs or [cfg.matching.num_node_pairs, 2 * cfg.matching.num_node_pairs]
     rr_thr = args.rr if args.rr is not None else setup.run.rr_threshold
+    schedules = ([tuple(float(x) for x in a.split(",")) for a in args.icp_scales] if args.icp_scales
+                 else [tuple(cfg.estimator.icp_scales)])
+    icps = [None] + schedules  # None: no ICP
     rows = {}
     for k in node_pairs:
         c = cfg.replace(matching={"num_node_pairs": k})
-        regs = {thr: Registrator(c.replace(estimator={"inlier_threshold": thr}), weights=args.weights)
-                for thr in thresholds}
+        regs = {(thr, sc): Registrator(c.replace(estimator={"inlier_threshold": thr, "icp_scales": list(sc or (1.0,))}),
+                                       weights=args.weights)
+                for thr in thresholds for sc in icps}
         for i in range(args.pairs):
             pair = val[i]
             described = None  # one description per pair; every setting re-estimates from it
-            for thr, icp in itertools.product(thresholds, (False, True)):
-                reg = regs[thr]
+            for thr, sc in itertools.product(thresholds, icps):
+                reg = regs[(thr, sc)]
                 reg.seed = i  # seeds FPS, support subsets and RANSAC per pair
                 if described is None:
                     described = reg.register(pair.source, pair.target, icp=False)
-                res = reg.reestimate(described, "ransac", icp=icp)
+                res = reg.reestimate(described, "ransac", icp=sc is not None)
                 err = rmse_rms(pair.source.points, pair.transform, res.transformation)
-                rows.setdefault((k, thr, icp), []).append(err)
+                rows.setdefault((k, thr, sc), []).append(err)
             print(f"node pairs {k}: pair {i + 1}/{args.pairs} done", file=sys.stderr, flush=True)
-    print(f"| node pairs | RANSAC threshold | ICP | RR (%) | median RMSE |  ({args.pairs} pairs, RR: RMSE < {rr_thr})")
+    ov = f", overlap {args.val_overlap[0]:g}-{args.val_overlap[1]:g}" if args.val_overlap else ""
+    print(f"| node pairs | RANSAC threshold | ICP (threshold multipliers) | RR (%) | median RMSE |  "
+          f"({args.pairs} pairs{ov}, RR: RMSE < {rr_thr})")
     print("|---:|---:|---|---:|---:|")
-    for (k, thr, icp), errs in rows.items():
+    for (k, thr, sc), errs in rows.items():
         e = np.asarray(errs)
-        print(f"| {k} | {thr:g} | {'yes' if icp else 'no'} | {100 * np.mean(e < rr_thr):.1f} | {np.median(e):.3f} |")
+        name = "no" if sc is None else ", ".join(f"{x:g}" for x in sc)
+        print(f"| {k} | {thr:g} | {name} | {100 * np.mean(e < rr_thr):.1f} | {np.median(e):.3f} |")
     return 0
 
 

@@ -72,12 +72,12 @@ def real_scans(tmp_path_factory, data_root):
 def test_real_scans_outputs(real_scans):
     text = _check_markdown(real_scans / "real-scans.md")
     for word in ("3DMatch", "3DLoMatch", "original", "rotated", "RIGA + RANSAC", "RIGA + LGR", "RIGA + SVD",
-                 "FPFH + RANSAC", "ICP"):
+                 "FPFH + RANSAC", "FPFH + RANSAC + ICP", "ICP"):
         assert word in text, word
     assert "| 1000 | 100 |" in text  # the #samples table
     doc = _check_json(real_scans / "real-scans.json", "real-scans")
     assert doc["config_name"] == "indoor" and doc["weights"] is None
-    assert len(doc["pairs"]) == 2 * 2 * 5  # 2 gt pairs x (original, rotated) x 5 methods
+    assert len(doc["pairs"]) == 2 * 2 * 6  # 2 gt pairs x (original, rotated) x 6 methods
     riga = [p for p in doc["pairs"] if p["method"] == "riga-ransac"]
     assert all(set(p["samples"]) == {"1000", "100"} for p in riga)
     assert all(p["samples"]["100"]["n"] == min(100, p["num_correspondences"]) for p in riga)
@@ -85,6 +85,11 @@ def test_real_scans_outputs(real_scans):
             and p["variant"] == "original"]
     assert fpfh and fpfh[0]["success"] and fpfh[0]["success_info"]  # the baseline aligns the easy pair
     assert fpfh[0]["rre"] < 5 and fpfh[0]["residual_info"] < 0.04
+    # the same FPFH + RANSAC estimate, refined by the RIGA preset's coarse-to-fine ICP
+    fpfh_icp = [p for p in doc["pairs"] if p["method"] == "fpfh-ransac-icp" and p["pair"] == fpfh[0]["pair"]
+                and p["variant"] == "original"]
+    assert fpfh_icp and fpfh_icp[0]["num_correspondences"] == fpfh[0]["num_correspondences"]
+    assert fpfh_icp[0]["success"] and fpfh_icp[0]["rmse"] < 0.1 and fpfh_icp[0]["rre"] < 5
     assert set(doc["samples"]["summary"]) == {"3DMatch/original", "3DMatch/rotated", "3DLoMatch/original",
                                               "3DLoMatch/rotated"}
 

@@ -64,3 +64,47 @@ def test_estimators_refuse_bad_input():
         estimate_svd(np.zeros((2, 3)), np.zeros((2, 3)))
     with pytest.raises(InputError):
         estimate_ransac(np.zeros((5, 3)), np.zeros((4, 3)))
+
+
+def _wavy_room(seed=0):
+    """An egg-crate floor (structure at 0.5 m wavelength) and a wall, with normals."""
+    from riga.geometry.normals import estimate_normals
+
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(-1, 1, (6000, 2))
+    floor = np.c_[xy, 0.08 * np.sin(2 * np.pi * xy[:, 0] / 0.5) * np.cos(2 * np.pi * xy[:, 1] / 0.7)]
+    w = rng.uniform(-1, 1, (3000, 2))
+    pts = np.vstack([floor, np.c_[w[:, 0], np.ones(3000), 0.5 * w[:, 1] + 0.5]])
+    return pts, estimate_normals(pts, k=20, radius=0.1)
+
+
+def test_refine_icp_coarse_to_fine_widens_the_basin():
+    from scipy.spatial.transform import Rotation
+
+    from riga.registration.estimators import refine_icp
+
+    tgt, nrm = _wavy_room()
+    T = make_transform(Rotation.from_euler("z", 12, degrees=True).as_matrix(), np.array([0.25, -0.2, 0.06]))
+    src = (tgt - T[:3, 3]) @ T[:3, :3]  # T maps src onto tgt; start 0.33 m and 12 degrees off
+    narrow = refine_icp(src, tgt, nrm, np.eye(4), [0.05])
+    _, t_narrow = _errors(T, narrow)
+    assert t_narrow > 0.1  # one 5 cm pass stalls far from the answer
+    wide = refine_icp(src, tgt, nrm, np.eye(4), [0.2, 0.1, 0.05])
+    r, t = _errors(T, wide)
+    assert r < 1e-4 and t < 1e-4
+    with pytest.raises(InputError, match="positive"):
+        refine_icp(src, tgt, nrm, np.eye(4), [])
+    with pytest.raises(InputError, match="positive"):
+        refine_icp(src, tgt, nrm, np.eye(4), [0.1, -0.05])
+
+
+def test_icp_schedule_from_the_config():
+    from riga.model.config import RigaConfig
+    from riga.registration.pipeline import Registrator
+
+    cfg = RigaConfig.preset("indoor").replace(estimator={"icp_scales": [4, 2, 1]})
+    reg = Registrator(cfg, weights=None)
+    assert np.allclose(reg.icp_thresholds, [0.2, 0.1, 0.05])  # 2 x 2.5 cm voxel, coarse to fine
+    for bad in ([], [1, -2], "4,2,1"):
+        with pytest.raises(InputError, match="icp_scales"):
+            RigaConfig.preset("indoor").replace(estimator={"icp_scales": bad}).validate()

@@ -20,7 +20,10 @@ network:
   local_distance_scale: 0.3
 matching:
   num_node_pairs: 256   # the paper's test-time value
-# RANSAC + point-to-plane ICP: on 16 held-out synthetic pairs RR 56 % -> 88 % with ICP
-# (scripts/estimator_sweep.py; chosen without touching real scans)
+# RANSAC at 10 cm, then point-to-plane ICP coarse to fine (0.2, 0.1, 0.05 m): on 48 held-out
+# synthetic pairs (24 at 30-100 % overlap, 24 at 10-30 %) RR 27/48; 5 cm RANSAC alone 16/48,
+# with one 5 cm ICP pass 23/48 (scripts/estimator_sweep.py; chosen without touching real scans)
 estimator:
+  inlier_threshold: 0.1
   icp: true
+  icp_scales: [4, 2, 1]

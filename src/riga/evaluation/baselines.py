@@ -49,6 +49,12 @@ def _prepare(cloud: PointCloud, voxel: float, normal_radius: float):
     return pts, nrm
 
 
+def prepare_cloud(cloud: PointCloud, voxel_size: float = 0.025) -> tuple[np.ndarray, np.ndarray]:
+    """The baselines' input: voxel-downsampled points (N, 3) and oriented normals (N, 3),
+    normals from 30 neighbours within 2 x voxel."""
+    return _prepare(cloud, voxel_size, 2 * voxel_size)
+
+
 def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.025, seed: int = 0,
                 max_iterations: int = 100000, confidence: float = 0.999, mutual_filter: bool = True,
                 distance_factor: float = 1.5) -> BaselineResult:

@@ -74,12 +74,13 @@ __all__ = [
 ]
 
 SUITES = ("real-scans", "objects", "runtime", "ablations", "threedmatch", "kitti")
-METHODS = ("riga-ransac", "riga-lgr", "riga-svd", "fpfh-ransac", "icp")
+METHODS = ("riga-ransac", "riga-lgr", "riga-svd", "fpfh-ransac", "fpfh-ransac-icp", "icp")
 METHOD_LABELS = {
     "riga-ransac": "RIGA + RANSAC",
     "riga-lgr": "RIGA + LGR",
     "riga-svd": "RIGA + SVD",
     "fpfh-ransac": "FPFH + RANSAC",
+    "fpfh-ransac-icp": "FPFH + RANSAC + ICP",
     "icp": "ICP (point-to-plane, identity)",
 }
 DEFAULT_SAMPLES = (5000, 2500, 1000, 500, 250)
@@ -156,19 +157,42 @@ class RigaMethod(Method):
 
 
 class FpfhRansacMethod(Method):
-    name = "fpfh-ransac"
-    label = METHOD_LABELS["fpfh-ransac"]
+    """Open3D FPFH + RANSAC; with ``icp_thresholds`` refined by the same coarse-to-fine
+    point-to-plane ICP as a RIGA preset (so "+ ICP" rows compare like with like).
 
-    def __init__(self, voxel_size: float, seed: int = 0):
+    Methods sharing a ``cache`` (a dict) run FPFH + RANSAC once per pair.
+    """
+
+    def __init__(self, voxel_size: float, seed: int = 0, icp_thresholds=None, icp_iterations: int = 30,
+                 cache: dict | None = None):
         self.voxel_size = float(voxel_size)
         self.seed = int(seed)
+        self.icp_thresholds = None if icp_thresholds is None else [float(x) for x in icp_thresholds]
+        self.icp_iterations = int(icp_iterations)
+        self.cache = cache
+        self.name = "fpfh-ransac" if self.icp_thresholds is None else "fpfh-ransac-icp"
+        self.label = METHOD_LABELS[self.name]
 
     def run(self, pair: RegistrationPair) -> MethodOutput:
-        from riga.evaluation.baselines import fpfh_ransac
+        from riga.evaluation.baselines import fpfh_ransac, prepare_cloud
+        from riga.registration.estimators import refine_icp
 
-        b = fpfh_ransac(pair.source, pair.target, self.voxel_size, self.seed)
-        return MethodOutput(b.transformation, b.source_points, b.target_points, b.description_s,
-                            b.registration_s, None, dict(b.extra))
+        key = id(pair)
+        if self.cache is not None and self.cache.get("key") == key:
+            b = self.cache["result"]
+        else:
+            b = fpfh_ransac(pair.source, pair.target, self.voxel_size, self.seed)
+            if self.cache is not None:
+                self.cache.update(key=key, result=b)
+        T, reg_s, extra = b.transformation, b.registration_s, dict(b.extra)
+        if self.icp_thresholds is not None:
+            t = time.perf_counter()
+            sp, _ = prepare_cloud(pair.source, self.voxel_size)
+            tp, tn = prepare_cloud(pair.target, self.voxel_size)
+            T = refine_icp(sp, tp, tn, T, self.icp_thresholds, self.icp_iterations)
+            reg_s += time.perf_counter() - t
+            extra["icp_thresholds"] = self.icp_thresholds
+        return MethodOutput(T, b.source_points, b.target_points, b.description_s, reg_s, None, extra)
 
 
 class IcpMethod(Method):
@@ -614,17 +638,31 @@ def _make_registrator(preset: str, weights, seed: int):
 def _methods(names: Sequence[str], registrator, voxel: float, seed: int) -> list[Method]:
     out: list[Method] = []
     shared: dict = {}  # one description per pair for all RIGA estimators
+    fpfh: dict = {}  # one FPFH + RANSAC per pair, with and without ICP
     for n in names:
         if n.startswith("riga-"):
             if registrator is not None:
                 out.append(RigaMethod(registrator, n.split("-", 1)[1], cache=shared))
         elif n == "fpfh-ransac":
-            out.append(FpfhRansacMethod(voxel, seed))
+            out.append(FpfhRansacMethod(voxel, seed, cache=fpfh))
+        elif n == "fpfh-ransac-icp":
+            # the RIGA preset's ICP schedule, scaled to the baseline's voxel
+            icp = _icp_schedule(registrator, voxel)
+            out.append(FpfhRansacMethod(voxel, seed, icp_thresholds=icp[0], icp_iterations=icp[1], cache=fpfh))
         elif n == "icp":
             out.append(IcpMethod(voxel))
         else:
             raise InputError(f"unknown method {n!r}; choose from {', '.join(METHODS)}")
     return out
+
+
+def _icp_schedule(registrator, voxel: float) -> tuple[list[float], int]:
+    """(thresholds, iterations) of the registrator's ICP for a baseline at ``voxel``: the
+    preset's multipliers of 2 x voxel (indoor: 0.2, 0.1, 0.05 m at 2.5 cm)."""
+    from riga.model.config import EstimatorConfig
+
+    e = registrator.config.estimator if registrator is not None else EstimatorConfig()
+    return [2 * voxel * float(s) for s in e.icp_scales], int(e.icp_iterations)
 
 
 def _baseline_voxel(args, registrator, fallback: float) -> float:

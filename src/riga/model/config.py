@@ -93,7 +93,10 @@ class EstimatorConfig:
     lgr_inlier_threshold: float = 0.1
     icp: bool = False
     icp_threshold: float | None = None  # default: 2 x voxel size (or inlier threshold)
-    icp_iterations: int = 30
+    icp_iterations: int = 30  # per scale
+    # coarse to fine: ICP runs once per entry, at icp_threshold x entry, in order ([4, 2, 1]:
+    # 4x, then 2x, then 1x the threshold), which widens ICP's basin beyond one fixed radius
+    icp_scales: tuple[float, ...] = (1.0,)
     min_inliers: int = 20  # success indicator: at least this many inlier correspondences
 
 
@@ -176,6 +179,9 @@ class RigaConfig:
             (n.global_input in GLOBAL_INPUTS, f"network.global_input must be one of {GLOBAL_INPUTS}"),
             (e.method in ("ransac", "lgr", "svd"), "estimator.method: ransac|lgr|svd"),
             (m.num_node_pairs >= 1, "matching.num_node_pairs must be >= 1"),
+            (isinstance(e.icp_scales, (list, tuple)) and len(e.icp_scales) >= 1
+             and all(isinstance(x, (int, float)) and x > 0 for x in e.icp_scales),
+             "estimator.icp_scales must be a non-empty list of positive numbers"),
         ]
         for ok, msg in checks:
             if not ok:

@@ -1,4 +1,5 @@
-"""Pose from correspondences: RANSAC (Open3D), weighted SVD, local-to-global (RANSAC-free).
+"""Pose from correspondences: RANSAC (Open3D), weighted SVD, local-to-global (RANSAC-free);
+and refinement of a pose on the clouds themselves (point-to-plane ICP, coarse to fine).
 
 All estimators take source/target correspondence points (C, 3) and return a
 :class:`PoseEstimate` with ``x_target ≈ R @ x_source + t``.
@@ -145,3 +146,28 @@ def estimate_local_to_global(
         Rb, tb = weighted_procrustes(S[inl], Tt[inl], W[inl])
     T = make_transform(Rb.numpy(), tb.numpy())
     return PoseEstimate(T, inliers_under(T, src, tgt, inlier_threshold))
+
+
+def refine_icp(source: np.ndarray, target: np.ndarray, target_normals: np.ndarray, init: np.ndarray,
+               thresholds, max_iterations: int = 30) -> np.ndarray:
+    """Open3D point-to-plane ICP from ``init``, once per distance threshold, in the order given.
+
+    source: (N, 3); target, target_normals: (M, 3); init: (4, 4). Decreasing thresholds
+    (e.g. 0.2, 0.1, 0.05 m) run coarse to fine: the first, wide pass pulls in a rough
+    estimate that one narrow pass would leave where it is. Returns the (4, 4) float64 pose.
+    """
+    import open3d as o3d
+
+    thresholds = [float(x) for x in thresholds]
+    if not thresholds or min(thresholds) <= 0:
+        raise InputError(f"ICP thresholds must be positive, got {thresholds}")
+    reg = o3d.pipelines.registration
+    s = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(source, dtype=np.float64)))
+    t = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(target, dtype=np.float64)))
+    t.normals = o3d.utility.Vector3dVector(np.asarray(target_normals, dtype=np.float64))
+    T = np.asarray(init, dtype=np.float64)
+    for thr in thresholds:
+        res = reg.registration_icp(s, t, thr, T, reg.TransformationEstimationPointToPlane(),
+                                   reg.ICPConvergenceCriteria(max_iteration=int(max_iterations)))
+        T = np.asarray(res.transformation, dtype=np.float64).copy()
+    return T

@@ -25,6 +25,7 @@ from riga.registration.estimators import (
     estimate_ransac,
     estimate_svd,
     inliers_under,
+    refine_icp,
 )
 from riga.registration.preprocess import PreparedCloud, preprocess
 
@@ -344,18 +345,15 @@ class Registrator:
         return RigaOutput(ds, dt, pairs, log_z, mm, vx[mm.pair, mm.row], vy[mm.pair, mm.col], mm.confidence)
 
     def _icp(self, sp: PreparedCloud, tp: PreparedCloud, T: np.ndarray) -> np.ndarray:
-        import open3d as o3d
+        return refine_icp(sp.points, tp.points, tp.normals, T, self.icp_thresholds, self.config.estimator.icp_iterations)
 
+    @property
+    def icp_thresholds(self) -> list[float]:
+        """ICP distance thresholds in metres, coarse to fine (``icp_threshold`` × ``icp_scales``)."""
         e = self.config.estimator
         thr = e.icp_threshold or (2 * self.config.sampling.voxel_size if self.config.sampling.voxel_size > 0
                                   else e.inlier_threshold)
-        reg = o3d.pipelines.registration
-        s = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(sp.points))
-        t = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(tp.points))
-        t.normals = o3d.utility.Vector3dVector(tp.normals)
-        res = reg.registration_icp(s, t, float(thr), T, reg.TransformationEstimationPointToPlane(),
-                                   reg.ICPConvergenceCriteria(max_iteration=e.icp_iterations))
-        return np.asarray(res.transformation, dtype=np.float64).copy()
+        return [float(thr) * float(s) for s in e.icp_scales]
 
 
 def _fitness(src: np.ndarray, tgt: np.ndarray, T: np.ndarray, thr: float) -> float:
