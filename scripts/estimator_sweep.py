@@ -36,6 +36,10 @@ def main(argv: list[str] | None = None) -> int:
                     help="RANSAC inlier thresholds (default: 1x and 2x the preset's)")
     ap.add_argument("--node-pairs", type=int, nargs="+", default=None,
                     help="test-time node pairs (default: the preset's and twice that)")
+    ap.add_argument("--ransac-iterations", type=int, nargs="+", default=None,
+                    help="RANSAC iteration caps to compare (default: the preset's)")
+    ap.add_argument("--num-nodes", type=int, nargs="+", default=None,
+                    help="nodes per cloud at test time (default: the preset's)")
     ap.add_argument("--icp-scales", nargs="+", default=None, metavar="S[,S...]",
                     help="ICP schedules to compare, each a comma list of threshold multipliers "
                          "(default: the preset's)")
@@ -58,32 +62,35 @@ def main(argv: list[str] | None = None) -> int:
     schedules = ([tuple(float(x) for x in a.split(",")) for a in args.icp_scales] if args.icp_scales
                  else [tuple(cfg.estimator.icp_scales)])
     icps = [None] + schedules  # None: no ICP
+    iters = args.ransac_iterations or [cfg.estimator.ransac_iterations]
     rows = {}
-    for k in node_pairs:
-        c = cfg.replace(matching={"num_node_pairs": k})
-        regs = {(thr, sc): Registrator(c.replace(estimator={"inlier_threshold": thr, "icp_scales": list(sc or (1.0,))}),
-                                       weights=args.weights)
-                for thr in thresholds for sc in icps}
+    nodes = args.num_nodes or [cfg.sampling.num_nodes]
+    for nn, k in itertools.product(nodes, node_pairs):
+        c = cfg.replace(matching={"num_node_pairs": k}, sampling={"num_nodes": nn})
+        regs = {(thr, it, sc): Registrator(c.replace(estimator={"inlier_threshold": thr, "ransac_iterations": it,
+                                                                 "icp_scales": list(sc or (1.0,))}),
+                                           weights=args.weights)
+                for thr in thresholds for it in iters for sc in icps}
         for i in range(args.pairs):
             pair = val[i]
             described = None  # one description per pair; every setting re-estimates from it
-            for thr, sc in itertools.product(thresholds, icps):
-                reg = regs[(thr, sc)]
+            for thr, it, sc in itertools.product(thresholds, iters, icps):
+                reg = regs[(thr, it, sc)]
                 reg.seed = i  # seeds FPS, support subsets and RANSAC per pair
                 if described is None:
                     described = reg.register(pair.source, pair.target, icp=False)
                 res = reg.reestimate(described, "ransac", icp=sc is not None)
                 err = rmse_rms(pair.source.points, pair.transform, res.transformation)
-                rows.setdefault((k, thr, sc), []).append(err)
-            print(f"node pairs {k}: pair {i + 1}/{args.pairs} done", file=sys.stderr, flush=True)
+                rows.setdefault((nn, k, thr, it, sc), []).append(err)
+            print(f"nodes {nn}, node pairs {k}: pair {i + 1}/{args.pairs} done", file=sys.stderr, flush=True)
     ov = f", overlap {args.val_overlap[0]:g}-{args.val_overlap[1]:g}" if args.val_overlap else ""
-    print(f"| node pairs | RANSAC threshold | ICP (threshold multipliers) | RR (%) | median RMSE |  "
-          f"({args.pairs} pairs{ov}, RR: RMSE < {rr_thr})")
-    print("|---:|---:|---|---:|---:|")
-    for (k, thr, sc), errs in rows.items():
+    print(f"| nodes | node pairs | RANSAC threshold | RANSAC iterations | ICP (threshold multipliers) | RR (%) | "
+          f"median RMSE |  ({args.pairs} pairs{ov}, RR: RMSE < {rr_thr})")
+    print("|---:|---:|---:|---:|---|---:|---:|")
+    for (nn, k, thr, it, sc), errs in rows.items():
         e = np.asarray(errs)
         name = "no" if sc is None else ", ".join(f"{x:g}" for x in sc)
-        print(f"| {k} | {thr:g} | {name} | {100 * np.mean(e < rr_thr):.1f} | {np.median(e):.3f} |")
+        print(f"| {nn} | {k} | {thr:g} | {it} | {name} | {100 * np.mean(e < rr_thr):.1f} | {np.median(e):.3f} |")
     return 0
 
 

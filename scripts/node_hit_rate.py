@@ -1,6 +1,7 @@
 """Node-level matching quality of weights on the held-out *synthetic* pairs of a training config.
 
     .venv/bin/python scripts/node_hit_rate.py configs/train-indoor-cpu.yaml W.safetensors [W2 ...] [--pairs 6]
+        [--val-overlap 0.1 0.3]
     (a weights argument ``none`` measures the untrained, seeded model)
 
 For each validation pair of the config's ``data:`` section (never real evaluation data):
@@ -49,9 +50,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("config")
     ap.add_argument("weights", nargs="+")
     ap.add_argument("--pairs", type=int, default=6)
+    ap.add_argument("--val-overlap", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+                    help="draw the validation pairs in this overlap range (e.g. 0.1 0.3, 3DLoMatch's)")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     setup = load_train_config(args.config)
+    if args.val_overlap is not None:
+        vopts = dict(setup.data.val_options if setup.data.val_options is not None else setup.data.options or {})
+        vopts["overlap_range"] = list(args.val_overlap)
+        setup.data.val_options = vopts
+    setup.data.val_pairs = max(int(setup.data.val_pairs or 0), args.pairs)
     train_set, val_set = build_datasets(setup.data)
     if val_set is None or len(val_set) < args.pairs:
         raise SystemExit(f"the config has fewer than {args.pairs} validation pairs")
