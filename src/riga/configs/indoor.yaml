@@ -27,3 +27,6 @@ estimator:
   inlier_threshold: 0.1
   icp: true
   icp_scales: [4, 2, 1]
+  # success = at least 10 correspondences within 10 cm of the final pose: on the same 48
+  # synthetic pairs 25 of 27 right poses flagged, 1 of 21 wrong ones (at 20: 21 of 27, 1 of 21)
+  min_inliers: 10
