@@ -1,6 +1,7 @@
-# The configuration that trained the shipped weights/riga-indoor: the CPU "indoor" preset on
-# synthetic indoor fragments from riga's virtual scanner, sized to train on a 2-core CPU
-# (the shipped checkpoint: step 2400, 1.5 h, 1 thread). lr 5e-4: with the preset's network
+# Stage 1 of the shipped weights/riga-indoor (2652 steps, then configs/train-indoor-cpu-lo.yaml and
+# configs/train-indoor-cpu-lo-ft.yaml; src/riga/weights/riga-indoor.md): the CPU "indoor" preset on
+# synthetic indoor fragments from riga's virtual scanner (30-100 % overlap), sized to train on a
+# 2-core CPU, 1 thread. lr 5e-4: with the preset's network
 # (no attention blocks) it raised held-out node matching faster than 1e-4; with K = 4
 # attention blocks 5e-4 drove it below the untrained model's (README, "CPU presets").
 # Departures for the CPU: 128 ground-truth node pairs per pair instead of 256, at most 12k

@@ -27,6 +27,8 @@ estimator:
   inlier_threshold: 0.1
   icp: true
   icp_scales: [4, 2, 1]
-  # success = at least 10 correspondences within 10 cm of the final pose: on the same 48
-  # synthetic pairs 25 of 27 right poses flagged, 1 of 21 wrong ones (at 20: 21 of 27, 1 of 21)
+  # success = at least 10 correspondences within 10 cm of the final pose
+  # (scripts/success_indicator.py, 48 held-out synthetic pairs): shipped weights flag 31 of 32
+  # right poses and 5 of 16 wrong ones (at 20: 29 of 32, 4 of 16); the previous weights 25/27
+  # and 1/21 (at 20: 21/27, 1/21)
   min_inliers: 10

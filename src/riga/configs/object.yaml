@@ -14,4 +14,10 @@ network:
   pointnet_pool: max+mean
   head_widths: [64, 32]
 matching:
-  num_node_pairs: 128
+  num_node_pairs: 256   # the paper's test-time value
+# RANSAC (0.02), then point-to-plane ICP coarse to fine (0.08, 0.04, 0.02): on 48 held-out
+# synthetic object pairs RR (RMSE < 0.1) 22.9 % with RANSAC on 128 node pairs, 37.5 % on 256,
+# 64.6 % on 256 with this ICP (scripts/estimator_sweep.py; chosen without touching real meshes)
+estimator:
+  icp: true
+  icp_scales: [4, 2, 1]
