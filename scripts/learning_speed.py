@@ -53,6 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--train-eval", type=int, default=0, metavar="N",
                     help="also report the hit rate on the first N training pairs (seen ones)")
     ap.add_argument("--cache", type=Path, default=None, help="folder for the prepared frames (reused if present)")
+    ap.add_argument("--save", type=Path, default=None, help="write the trained model here (safetensors)")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     raw = yaml.safe_load(Path(args.config).read_text())
@@ -98,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
                 c, f = np.mean(losses[-every:], 0)
                 print(f"| {s} | {hit:.3f} | {top:.3f} | {c:.3f} | {f:.3f}{seen_hit()} |", flush=True)
         print(f"{args.steps} steps in {time.time() - t0:.0f} s")
+        if args.save is not None:
+            t.export_weights(args.save)
         t.close()
     return 0
 

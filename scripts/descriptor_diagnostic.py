@@ -1,0 +1,99 @@
+"""Why does a model match held-out nodes badly? Descriptor statistics on cached *synthetic* pairs.
+
+    .venv/bin/python scripts/learning_speed.py configs/train-indoor-cpu.yaml --set network.num_blocks=4 \
+        --steps 120 --cache runs/exp/cache --save k4.safetensors
+    .venv/bin/python scripts/descriptor_diagnostic.py configs/train-indoor-cpu.yaml k4.safetensors \
+        --set network.num_blocks=4 --cache runs/exp/cache
+
+For the validation pairs in ``--cache`` (written by ``learning_speed.py``), prints:
+the node hit rate; the hit rate when the nearest neighbour is searched among the target's
+overlapping nodes only, with its chance level (does the model find the overlap but not the
+partner?); the AUC with which the distance to the nearest target descriptor tells overlapping
+source nodes from the rest; the held-out coarse (circle) loss; and the mean descriptor
+distance of positive (r > 0.1) and negative (r = 0) node pairs. No real scan is involved.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from learning_speed import _set  # noqa: E402
+
+from riga.model.matching import NodePairs  # noqa: E402
+from riga.model.weights import load_weights  # noqa: E402
+from riga.training.losses import circle_loss  # noqa: E402
+from riga.training.targets import node_overlap  # noqa: E402
+from riga.training.trainer import Trainer, build_datasets, setup_from_dict  # noqa: E402
+
+
+def _auc(pos: np.ndarray, neg: np.ndarray) -> float:
+    if len(pos) == 0 or len(neg) == 0:
+        return float("nan")
+    return float(np.mean((pos[:, None] > neg[None]) + 0.5 * (pos[:, None] == neg[None])))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("config")
+    ap.add_argument("weights")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    ap.add_argument("--cache", type=Path, required=True, help="learning_speed.py's cache of prepared pairs")
+    ap.add_argument("--val-pairs", type=int, default=10)
+    args = ap.parse_args(argv)
+    warnings.simplefilter("ignore")
+    raw = yaml.safe_load(Path(args.config).read_text())
+    for item in args.set:
+        _set(raw, item)
+    setup = setup_from_dict(raw)
+    tc, run = setup.config.training, setup.run
+    train_set, val_set = build_datasets(setup.data)
+    rows, pos_d, neg_d = [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        t = Trainer(setup.config, train_set, val_set, out_dir=tmp, run=run)
+        load_weights(t.model, args.weights, setup.config)
+        t.model.eval()
+        dummy = NodePairs(torch.zeros(1, dtype=torch.long), torch.zeros(1, dtype=torch.long), torch.zeros(1))
+        for i in range(args.val_pairs):
+            f = args.cache / f"val_{i}.pt"
+            if not f.is_file():
+                raise SystemExit(f"{f} is missing: run learning_speed.py with --cache {args.cache} first")
+            p = torch.load(f, weights_only=False)  # our own cache of prepared pairs
+            r = node_overlap(p.src, p.tgt, p.T, tc.overlap_threshold).ratio
+            with torch.no_grad():
+                out = t.model(p.src, p.tgt, dummy)
+            x, y = out.src.node_proj, out.tgt.node_proj
+            D = torch.cdist(x, y).numpy()
+            loss = float(circle_loss(x, y, torch.as_tensor(r), tc.positive_overlap, tc.circle_margin_pos,
+                                     tc.circle_margin_neg, tc.circle_gamma, run.circle_overlap_weighting,
+                                     run.circle_normalize))
+            has = r.max(1) > tc.positive_overlap
+            ov_s, ov_t = r.max(1) > 0, r.max(0) > 0
+            hit = (r[np.arange(len(D)), D.argmin(1)] > 0)[has].mean()
+            rr = r[:, ov_t]
+            within = (rr[np.arange(len(D)), D[:, ov_t].argmin(1)] > 0)[has].mean()
+            chance = (rr[has] > 0).mean(1).mean()
+            dmin = D.min(1)
+            rows.append((hit, within, chance, _auc(-dmin[ov_s], -dmin[~ov_s]), loss))
+            pos_d.append(D[r > tc.positive_overlap])
+            neg_d.append(D[r == 0])
+        t.close()
+    m = np.nanmean(np.asarray(rows), 0)
+    pos, neg = np.concatenate(pos_d), np.concatenate(neg_d)
+    print("| hit | hit among target overlap nodes | chance there | overlap-vs-rest AUC | held-out coarse loss "
+          "| positive d | negative d |\n|---:|---:|---:|---:|---:|---:|---:|")
+    print(f"| {m[0]:.3f} | {m[1]:.3f} | {m[2]:.3f} | {m[3]:.3f} | {m[4]:.3f} | {pos.mean():.3f} ± {pos.std():.3f} "
+          f"| {neg.mean():.3f} ± {neg.std():.3f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
