@@ -27,18 +27,13 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from learning_speed import _set  # noqa: E402
+from success_indicator import _auc  # noqa: E402
 
 from riga.model.matching import NodePairs  # noqa: E402
 from riga.model.weights import load_weights  # noqa: E402
 from riga.training.losses import circle_loss  # noqa: E402
 from riga.training.targets import node_overlap  # noqa: E402
 from riga.training.trainer import Trainer, build_datasets, setup_from_dict  # noqa: E402
-
-
-def _auc(pos: np.ndarray, neg: np.ndarray) -> float:
-    if len(pos) == 0 or len(neg) == 0:
-        return float("nan")
-    return float(np.mean((pos[:, None] > neg[None]) + 0.5 * (pos[:, None] == neg[None])))
 
 
 def main(argv: list[str] | None = None) -> int:

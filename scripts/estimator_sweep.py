@@ -19,12 +19,17 @@ import itertools
 import sys
 import warnings
 
+from pathlib import Path
+
 import numpy as np
 import torch
 
-from riga.evaluation.metrics import rmse_rms
-from riga.registration.pipeline import Registrator
-from riga.training.trainer import build_datasets, load_train_config
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from node_hit_rate import with_val_overlap  # noqa: E402
+
+from riga.evaluation.metrics import rmse_rms  # noqa: E402
+from riga.registration.pipeline import Registrator  # noqa: E402
+from riga.training.trainer import build_datasets, load_train_config  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -51,9 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     setup = load_train_config(args.config)
     setup.data.val_pairs = max(int(setup.data.val_pairs or 0), args.pairs)
     if args.val_overlap is not None:
-        vopts = dict(setup.data.val_options if setup.data.val_options is not None else setup.data.options or {})
-        vopts["overlap_range"] = list(args.val_overlap)
-        setup.data.val_options = vopts
+        with_val_overlap(setup.data, args.val_overlap)
     _, val = build_datasets(setup.data)
     cfg = setup.config
     thresholds = args.thresholds or [cfg.estimator.inlier_threshold, 2 * cfg.estimator.inlier_threshold]

@@ -27,6 +27,13 @@ from riga.training.targets import node_overlap
 from riga.training.trainer import Trainer, build_datasets, load_train_config
 
 
+def with_val_overlap(data, overlap) -> None:
+    """Draw a config's validation pairs in the overlap range ``overlap`` = (lo, hi) instead."""
+    vopts = dict(data.val_options if data.val_options is not None else data.options or {})
+    vopts["overlap_range"] = list(overlap)
+    data.val_options = vopts
+
+
 def hit_rates(trainer: Trainer, pairs: int, split: str = "val") -> tuple[float, float]:
     trainer.model.eval()
     tau = trainer.config.training.overlap_threshold
@@ -56,9 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     warnings.simplefilter("ignore")
     setup = load_train_config(args.config)
     if args.val_overlap is not None:
-        vopts = dict(setup.data.val_options if setup.data.val_options is not None else setup.data.options or {})
-        vopts["overlap_range"] = list(args.val_overlap)
-        setup.data.val_options = vopts
+        with_val_overlap(setup.data, args.val_overlap)
     setup.data.val_pairs = max(int(setup.data.val_pairs or 0), args.pairs)
     train_set, val_set = build_datasets(setup.data)
     if val_set is None or len(val_set) < args.pairs:

@@ -17,17 +17,22 @@ import argparse
 import sys
 import warnings
 
+from pathlib import Path
+
 import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
-from riga.evaluation.metrics import rmse_rms
-from riga.registration.pipeline import Registrator
-from riga.training.trainer import build_datasets, load_train_config
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from node_hit_rate import with_val_overlap  # noqa: E402
+
+from riga.evaluation.metrics import rmse_rms  # noqa: E402
+from riga.registration.pipeline import Registrator  # noqa: E402
+from riga.training.trainer import build_datasets, load_train_config  # noqa: E402
 
 
-def _auc(score: np.ndarray, right: np.ndarray) -> float:
-    pos, neg = score[right], score[~right]
+def _auc(pos: np.ndarray, neg: np.ndarray) -> float:
+    """P(a score of ``pos`` > one of ``neg``), ties counting half; NaN if either is empty."""
     if len(pos) == 0 or len(neg) == 0:
         return float("nan")
     return float(np.mean((pos[:, None] > neg[None]) + 0.5 * (pos[:, None] == neg[None])))
@@ -47,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
         setup = load_train_config(args.config)
         setup.data.val_pairs = args.pairs
         if overlap is not None:
-            setup.data.val_options = {**(setup.data.val_options or setup.data.options or {}), "overlap_range": overlap}
+            with_val_overlap(setup.data, overlap)
         _, val = build_datasets(setup.data)
         reg = Registrator(setup.config, weights=args.weights)
         for i in range(args.pairs):
@@ -69,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
         s = a[:, j]
         r = f"{s[right].min():.3g} / {np.median(s[right]):.3g}" if right.any() else "–"
         w = f"{np.median(s[~right]):.3g} / {s[~right].max():.3g}" if (~right).any() else "–"
-        print(f"| {name} | {_auc(s, right):.3f} | {r} | {w} |")
+        print(f"| {name} | {_auc(s[right], s[~right]):.3f} | {r} | {w} |")
     print("\n| success = num_inliers >= | right flagged | wrong flagged |\n|---:|---:|---:|")
     for k in args.min_inliers:
         f = a[:, 1] >= k

@@ -27,6 +27,8 @@ class BaselineResult:
     description_s: float
     registration_s: float
     extra: dict = field(default_factory=dict)
+    # the downsampled clouds it worked on: ((N, 3) points, (N, 3) normals) per side
+    prepared: tuple | None = field(default=None, repr=False, compare=False)
 
     @property
     def num_correspondences(self) -> int:
@@ -49,12 +51,6 @@ def _prepare(cloud: PointCloud, voxel: float, normal_radius: float):
     return pts, nrm
 
 
-def prepare_cloud(cloud: PointCloud, voxel_size: float = 0.025) -> tuple[np.ndarray, np.ndarray]:
-    """The baselines' input: voxel-downsampled points (N, 3) and oriented normals (N, 3),
-    normals from 30 neighbours within 2 x voxel."""
-    return _prepare(cloud, voxel_size, 2 * voxel_size)
-
-
 def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.025, seed: int = 0,
                 max_iterations: int = 100000, confidence: float = 0.999, mutual_filter: bool = True,
                 distance_factor: float = 1.5) -> BaselineResult:
@@ -68,9 +64,10 @@ def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.02
 
     reg = o3d.pipelines.registration
     t0 = time.perf_counter()
-    feats = []
+    feats, prepared = [], []
     for cloud in (source, target):
         pts, nrm = _prepare(cloud, voxel_size, 2 * voxel_size)
+        prepared.append((pts, nrm))
         pc = _o3d_cloud(pts, nrm)
         f = reg.compute_fpfh_feature(pc, o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_size, max_nn=100))
         feats.append((pc, f))
@@ -87,7 +84,7 @@ def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.02
     corr = np.asarray(res.correspondence_set, dtype=np.int64).reshape(-1, 2)
     sp, tp = np.asarray(feats[0][0].points), np.asarray(feats[1][0].points)
     return BaselineResult(np.asarray(res.transformation).copy(), sp[corr[:, 0]], tp[corr[:, 1]],
-                          t1 - t0, t2 - t1, {"fitness": res.fitness})
+                          t1 - t0, t2 - t1, {"fitness": res.fitness}, prepared=tuple(prepared))
 
 
 def fpfh_correspondences(source: PointCloud, target: PointCloud, voxel_size: float = 0.025):

@@ -174,7 +174,7 @@ class FpfhRansacMethod(Method):
         self.label = METHOD_LABELS[self.name]
 
     def run(self, pair: RegistrationPair) -> MethodOutput:
-        from riga.evaluation.baselines import fpfh_ransac, prepare_cloud
+        from riga.evaluation.baselines import fpfh_ransac
         from riga.registration.estimators import refine_icp
 
         key = id(pair)
@@ -187,8 +187,7 @@ class FpfhRansacMethod(Method):
         T, reg_s, extra = b.transformation, b.registration_s, dict(b.extra)
         if self.icp_thresholds is not None:
             t = time.perf_counter()
-            sp, _ = prepare_cloud(pair.source, self.voxel_size)
-            tp, tn = prepare_cloud(pair.target, self.voxel_size)
+            (sp, _), (tp, tn) = b.prepared  # the clouds FPFH + RANSAC ran on
             T = refine_icp(sp, tp, tn, T, self.icp_thresholds, self.icp_iterations)
             reg_s += time.perf_counter() - t
             extra["icp_thresholds"] = self.icp_thresholds
@@ -657,12 +656,12 @@ def _methods(names: Sequence[str], registrator, voxel: float, seed: int) -> list
 
 
 def _icp_schedule(registrator, voxel: float) -> tuple[list[float], int]:
-    """(thresholds, iterations) of the registrator's ICP for a baseline at ``voxel``: the
-    preset's multipliers of 2 x voxel (indoor: 0.2, 0.1, 0.05 m at 2.5 cm)."""
+    """(thresholds, iterations) of the registrator's ICP for a baseline at ``voxel``
+    (indoor: 0.2, 0.1, 0.05 m at 2.5 cm)."""
     from riga.model.config import EstimatorConfig
 
     e = registrator.config.estimator if registrator is not None else EstimatorConfig()
-    return [2 * voxel * float(s) for s in e.icp_scales], int(e.icp_iterations)
+    return e.icp_thresholds(voxel), int(e.icp_iterations)
 
 
 def _baseline_voxel(args, registrator, fallback: float) -> float:

@@ -99,6 +99,12 @@ class EstimatorConfig:
     icp_scales: tuple[float, ...] = (1.0,)
     min_inliers: int = 20  # success indicator: at least this many inlier correspondences
 
+    def icp_thresholds(self, voxel_size: float) -> list[float]:
+        """ICP distance thresholds, coarse to fine: ``icp_threshold`` (default 2 x ``voxel_size``,
+        or the inlier threshold without voxels) times each of ``icp_scales``."""
+        base = self.icp_threshold or (2 * voxel_size if voxel_size > 0 else self.inlier_threshold)
+        return [float(base) * float(s) for s in self.icp_scales]
+
 
 @dataclass
 class TrainingConfig:

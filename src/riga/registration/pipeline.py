@@ -350,10 +350,7 @@ class Registrator:
     @property
     def icp_thresholds(self) -> list[float]:
         """ICP distance thresholds in metres, coarse to fine (``icp_threshold`` × ``icp_scales``)."""
-        e = self.config.estimator
-        thr = e.icp_threshold or (2 * self.config.sampling.voxel_size if self.config.sampling.voxel_size > 0
-                                  else e.inlier_threshold)
-        return [float(thr) * float(s) for s in e.icp_scales]
+        return self.config.estimator.icp_thresholds(self.config.sampling.voxel_size)
 
 
 def _fitness(src: np.ndarray, tgt: np.ndarray, T: np.ndarray, thr: float) -> float:
