@@ -108,3 +108,56 @@ def test_icp_schedule_from_the_config():
     for bad in ([], [1, -2], "4,2,1"):
         with pytest.raises(InputError, match="icp_scales"):
             RigaConfig.preset("indoor").replace(estimator={"icp_scales": bad}).validate()
+
+
+def test_local_hypotheses_ranked_by_inliers():
+    from riga.registration.estimators import local_hypotheses
+
+    T, si, ti, so, to, rng = _problem(3)
+    # 10 correct node pairs of 20 matches each, 40 wrong ones: the best poses are the correct ones
+    src, tgt = np.vstack([si, so]), np.vstack([ti, to])
+    groups = np.repeat(np.arange(50), 20)
+    hyps = local_hypotheses(src, tgt, groups, inlier_threshold=0.1, top=3)
+    assert len(hyps) == 3
+    for H in hyps:
+        r, t = _errors(T, H)
+        assert r < 1e-6 and t < 1e-6
+    assert local_hypotheses(src, tgt, groups, top=100).__len__() == 50
+    assert local_hypotheses(src, tgt, np.arange(len(src)), top=5) == []  # one match per node pair
+    with pytest.raises(InputError, match="groups"):
+        local_hypotheses(src, tgt, groups[:-1])
+
+
+def test_select_refined_keeps_the_candidate_that_refines_best():
+    from scipy.spatial.transform import Rotation
+
+    from riga.registration.estimators import inliers_under, refine_icp, select_refined
+
+    tgt, nrm = _wavy_room(1)
+    T = make_transform(Rotation.from_euler("z", 12, degrees=True).as_matrix(), np.array([0.25, -0.2, 0.06]))
+    src = (tgt - T[:3, 3]) @ T[:3, :3]
+    # correspondences: 40 right ones, and 15 wrong ones that agree with a wrong pose W
+    rng = np.random.default_rng(0)
+    W = make_transform(Rotation.from_euler("x", 90, degrees=True).as_matrix(), np.array([1.0, 0.0, 0.0]))
+    i, j = rng.choice(len(src), 40, replace=False), rng.choice(len(src), 15, replace=False)
+    cs = np.vstack([src[i], src[j]])
+    ct = np.vstack([tgt[i], src[j] @ W[:3, :3].T + W[:3, 3]])
+    rough = np.eye(4)  # 12 degrees and 0.33 m from T: no correspondence within 10 cm
+    assert inliers_under(W, cs, ct, 0.1).sum() == 15 > inliers_under(rough, cs, ct, 0.1).sum()
+    refine = lambda P: refine_icp(src, tgt, nrm, P, [0.2, 0.1, 0.05])  # noqa: E731
+    best, k = select_refined([W, rough], refine, cs, ct, 0.1)
+    assert k == 1  # ICP pulls the rough pose onto T, where it has all 40 right matches
+    r, t = _errors(T, best)
+    assert r < 1e-4 and t < 1e-4
+    assert inliers_under(best, cs, ct, 0.1).sum() == 40
+    with pytest.raises(InputError, match="candidate"):
+        select_refined([], refine, cs, ct, 0.1)
+
+
+def test_icp_hypotheses_config():
+    from riga.model.config import RigaConfig
+
+    assert RigaConfig.preset("indoor").estimator.icp_hypotheses == 5
+    for bad in (-1, 2.5):
+        with pytest.raises(InputError, match="icp_hypotheses"):
+            RigaConfig.preset("indoor").replace(estimator={"icp_hypotheses": bad}).validate()

@@ -27,6 +27,10 @@ estimator:
   inlier_threshold: 0.1
   icp: true
   icp_scales: [4, 2, 1]
+  # ICP also refines the 5 best node-pair poses; the refined pose with most inliers wins.
+  # Held-out synthetic pairs 24-71 (not used before), RANSAC + ICP -> with the 5 hypotheses:
+  # 10-30 % overlap 7/24 -> 9/24 and 4/24 -> 7/24, 30-100 % 19/24 -> 20/24 (10 hypotheses: no better)
+  icp_hypotheses: 5
   # success = at least 10 correspondences within 10 cm of the final pose
   # (scripts/success_indicator.py, 48 held-out synthetic pairs): shipped weights flag 31 of 32
   # right poses and 5 of 16 wrong ones (at 20: 29 of 32, 4 of 16); the previous weights 25/27

@@ -81,16 +81,29 @@ def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.02
         reg.RANSACConvergenceCriteria(int(max_iterations), float(confidence)),
     )
     t2 = time.perf_counter()
-    corr = np.asarray(res.correspondence_set, dtype=np.int64).reshape(-1, 2)
+    # IR/FMR are measured on the feature matches RANSAC starts from (mutual nearest neighbours
+    # in FPFH space, what ``mutual_filter`` keeps), not on ``res.correspondence_set``: that is
+    # the source points with a target point within the threshold under RANSAC's own pose
+    # (spatial neighbours, not feature matches), whose "inlier ratio" is ~1 whenever it succeeds
     sp, tp = np.asarray(feats[0][0].points), np.asarray(feats[1][0].points)
-    return BaselineResult(np.asarray(res.transformation).copy(), sp[corr[:, 0]], tp[corr[:, 1]],
-                          t1 - t0, t2 - t1, {"fitness": res.fitness}, prepared=tuple(prepared))
+    si, ti = _mutual_matches(np.asarray(feats[0][1].data).T, np.asarray(feats[1][1].data).T)
+    return BaselineResult(np.asarray(res.transformation).copy(), sp[si], tp[ti], t1 - t0, t2 - t1,
+                          {"fitness": res.fitness}, prepared=tuple(prepared))
+
+
+def _mutual_matches(fs: np.ndarray, ft: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """fs: (N, c), ft: (M, c) features -> rows (K,), (K,) of mutual nearest neighbours."""
+    from scipy.spatial import cKDTree
+
+    _, st = cKDTree(ft).query(fs, k=1, workers=-1)
+    _, ts = cKDTree(fs).query(ft, k=1, workers=-1)
+    rows = np.flatnonzero(ts[st] == np.arange(len(fs)))
+    return rows, st[rows]
 
 
 def fpfh_correspondences(source: PointCloud, target: PointCloud, voxel_size: float = 0.025):
     """Mutual nearest neighbours in FPFH space: (src_points, tgt_points) (C, 3) each, for IR/FMR."""
     import open3d as o3d
-    from scipy.spatial import cKDTree
 
     reg = o3d.pipelines.registration
     out = []
@@ -100,10 +113,8 @@ def fpfh_correspondences(source: PointCloud, target: PointCloud, voxel_size: flo
                                      o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_size, max_nn=100))
         out.append((pts, np.asarray(f.data).T))
     (sp, sf), (tp, tf) = out
-    _, st = cKDTree(tf).query(sf, k=1, workers=-1)
-    _, ts = cKDTree(sf).query(tf, k=1, workers=-1)
-    mutual = ts[st] == np.arange(len(sf))
-    return sp[mutual], tp[st[mutual]]
+    si, ti = _mutual_matches(sf, tf)
+    return sp[si], tp[ti]
 
 
 def icp_point_to_plane(source: PointCloud, target: PointCloud, voxel_size: float = 0.025,

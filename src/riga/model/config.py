@@ -97,6 +97,9 @@ class EstimatorConfig:
     # coarse to fine: ICP runs once per entry, at icp_threshold x entry, in order ([4, 2, 1]:
     # 4x, then 2x, then 1x the threshold), which widens ICP's basin beyond one fixed radius
     icp_scales: tuple[float, ...] = (1.0,)
+    # with ICP: also refine the best this many node-pair poses (local hypotheses, as LGR makes
+    # them) and keep whichever refined pose, RANSAC's or one of these, has most inliers
+    icp_hypotheses: int = 0
     min_inliers: int = 20  # success indicator: at least this many inlier correspondences
 
     def icp_thresholds(self, voxel_size: float) -> list[float]:
@@ -188,6 +191,8 @@ class RigaConfig:
             (isinstance(e.icp_scales, (list, tuple)) and len(e.icp_scales) >= 1
              and all(isinstance(x, (int, float)) and x > 0 for x in e.icp_scales),
              "estimator.icp_scales must be a non-empty list of positive numbers"),
+            (isinstance(e.icp_hypotheses, int) and e.icp_hypotheses >= 0,
+             "estimator.icp_hypotheses must be an integer >= 0"),
         ]
         for ok, msg in checks:
             if not ok:

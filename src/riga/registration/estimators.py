@@ -1,5 +1,6 @@
 """Pose from correspondences: RANSAC (Open3D), weighted SVD, local-to-global (RANSAC-free);
-and refinement of a pose on the clouds themselves (point-to-plane ICP, coarse to fine).
+refinement of a pose on the clouds themselves (point-to-plane ICP, coarse to fine); and the
+choice among several refined candidates (RANSAC's pose and the best node-pair poses).
 
 All estimators take source/target correspondence points (C, 3) and return a
 :class:`PoseEstimate` with ``x_target ≈ R @ x_source + t``.
@@ -89,6 +90,62 @@ def estimate_ransac(
     return PoseEstimate(T, inliers_under(T, src, tgt, distance_threshold))
 
 
+def _local_hypotheses(src: np.ndarray, tgt: np.ndarray, groups: np.ndarray, w: np.ndarray,
+                      inlier_threshold: float, min_correspondences: int):
+    """One weighted Procrustes per node pair -> R (G, 3, 3), t (G, 3), score (G,) (inliers over
+    all correspondences, ties broken by confidence), or None when no group is large enough."""
+    C = len(src)
+    ids, inverse, counts = np.unique(groups, return_inverse=True, return_counts=True)
+    usable = counts >= min_correspondences
+    if not usable.any():
+        return None
+    S, Tt, W = torch.as_tensor(src), torch.as_tensor(tgt), torch.as_tensor(w)
+    G, L = int(usable.sum()), int(counts[usable].max())
+    slot = np.full(len(ids), -1)
+    slot[usable] = np.arange(G)
+    order = np.argsort(inverse, kind="stable")
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    pos = np.empty(C, dtype=np.int64)
+    pos[order] = np.arange(C) - np.repeat(start, counts)
+    keep = slot[inverse] >= 0
+    bs = torch.zeros(G, L, 3, dtype=torch.float64)
+    bt = torch.zeros(G, L, 3, dtype=torch.float64)
+    bw = torch.zeros(G, L, dtype=torch.float64)
+    gi, pi = torch.as_tensor(slot[inverse][keep]), torch.as_tensor(pos[keep])
+    bs[gi, pi], bt[gi, pi], bw[gi, pi] = S[keep], Tt[keep], W[keep]
+    R, t = weighted_procrustes(bs, bt, bw)  # (G, 3, 3), (G, 3)
+    moved = torch.einsum("gij,cj->gci", R, S) + t.unsqueeze(1)
+    inl = (moved - Tt.unsqueeze(0)).norm(dim=-1) < inlier_threshold  # (G, C)
+    score = inl.sum(1).double() + 1e-6 * (inl.double() * W).sum(1)
+    return R, t, score
+
+
+def _groups_and_weights(C: int, groups, weights) -> tuple[np.ndarray, np.ndarray]:
+    w = np.ones(C) if weights is None else np.asarray(weights, dtype=np.float64)
+    groups = np.asarray(groups)
+    if groups.shape != (C,):
+        raise InputError(f"groups must have shape ({C},), got {groups.shape}")
+    return groups, w
+
+
+def local_hypotheses(src: np.ndarray, tgt: np.ndarray, groups: np.ndarray, weights: np.ndarray | None = None,
+                     inlier_threshold: float = 0.1, top: int = 5, min_correspondences: int = 3) -> list[np.ndarray]:
+    """The ``top`` node-pair poses (GeoTransformer's local hypotheses) with most inliers.
+
+    src, tgt: (C, 3) correspondences; groups: (C,) node-pair id of each; weights: (C,).
+    Returns up to ``top`` (4, 4) poses, best first (fewer when fewer node pairs have
+    ``min_correspondences``).
+    """
+    src, tgt = _check(src, tgt, 3)
+    groups, w = _groups_and_weights(len(src), groups, weights)
+    hyp = _local_hypotheses(src, tgt, groups, w, inlier_threshold, min_correspondences)
+    if hyp is None:
+        return []
+    R, t, score = hyp
+    best = torch.argsort(score, descending=True)[: int(top)]
+    return [make_transform(R[i].numpy(), t[i].numpy()) for i in best.tolist()]
+
+
 def estimate_local_to_global(
     src: np.ndarray,
     tgt: np.ndarray,
@@ -109,32 +166,11 @@ def estimate_local_to_global(
         weights: (C,) confidences (uniform if None).
     """
     src, tgt = _check(src, tgt, 3)
-    C = len(src)
-    w = np.ones(C) if weights is None else np.asarray(weights, dtype=np.float64)
-    groups = np.asarray(groups)
-    if groups.shape != (C,):
-        raise InputError(f"groups must have shape ({C},), got {groups.shape}")
-    ids, inverse, counts = np.unique(groups, return_inverse=True, return_counts=True)
-    usable = counts >= min_correspondences
+    groups, w = _groups_and_weights(len(src), groups, weights)
     S, Tt, W = torch.as_tensor(src), torch.as_tensor(tgt), torch.as_tensor(w)
-    if usable.any():
-        G, L = int(usable.sum()), int(counts[usable].max())
-        slot = np.full(len(ids), -1)
-        slot[usable] = np.arange(G)
-        order = np.argsort(inverse, kind="stable")
-        start = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        pos = np.empty(C, dtype=np.int64)
-        pos[order] = np.arange(C) - np.repeat(start, counts)
-        keep = slot[inverse] >= 0
-        bs = torch.zeros(G, L, 3, dtype=torch.float64)
-        bt = torch.zeros(G, L, 3, dtype=torch.float64)
-        bw = torch.zeros(G, L, dtype=torch.float64)
-        gi, pi = torch.as_tensor(slot[inverse][keep]), torch.as_tensor(pos[keep])
-        bs[gi, pi], bt[gi, pi], bw[gi, pi] = S[keep], Tt[keep], W[keep]
-        R, t = weighted_procrustes(bs, bt, bw)  # (G, 3, 3), (G, 3)
-        moved = torch.einsum("gij,cj->gci", R, S) + t.unsqueeze(1)
-        inl = (moved - Tt.unsqueeze(0)).norm(dim=-1) < inlier_threshold  # (G, C)
-        score = inl.sum(1).double() + 1e-6 * (inl.double() * W).sum(1)
+    hyp = _local_hypotheses(src, tgt, groups, w, inlier_threshold, min_correspondences)
+    if hyp is not None:
+        R, t, score = hyp
         best = int(score.argmax())
         Rb, tb = R[best], t[best]
     else:
@@ -171,3 +207,22 @@ def refine_icp(source: np.ndarray, target: np.ndarray, target_normals: np.ndarra
                                    reg.ICPConvergenceCriteria(max_iteration=int(max_iterations)))
         T = np.asarray(res.transformation, dtype=np.float64).copy()
     return T
+
+
+def select_refined(candidates, refine, src: np.ndarray, tgt: np.ndarray, inlier_threshold: float):
+    """Refine every candidate pose and keep the one with most correspondence inliers.
+
+    candidates: (4, 4) poses, preferred first (ties keep the earlier); refine: pose -> pose
+    (e.g. coarse-to-fine ICP); src, tgt: (C, 3) correspondences. Counting inliers *after*
+    refinement lets a local hypothesis that ICP pulls into the right basin beat a RANSAC pose
+    with a few more, but spurious, inliers. Returns (pose, index of the winning candidate).
+    """
+    best, best_n, best_i = None, -1, -1
+    for i, T in enumerate(candidates):
+        Ti = refine(T)
+        n = int(inliers_under(Ti, src, tgt, inlier_threshold).sum())
+        if n > best_n:
+            best, best_n, best_i = Ti, n, i
+    if best is None:
+        raise InputError("select_refined needs at least one candidate pose")
+    return best, best_i

@@ -25,7 +25,9 @@ from riga.registration.estimators import (
     estimate_ransac,
     estimate_svd,
     inliers_under,
+    local_hypotheses,
     refine_icp,
+    select_refined,
 )
 from riga.registration.preprocess import PreparedCloud, preprocess
 
@@ -328,7 +330,12 @@ class Registrator:
             if prepared is None:
                 raise InputError("re-estimation with ICP needs a result of Registrator.register")
             t = time.perf_counter()
-            T = self._icp(*prepared, T)
+            e = self.config.estimator
+            cands = [T]
+            if e.icp_hypotheses > 0 and len(src_pts) >= 3:
+                cands += local_hypotheses(src_pts, tgt_pts, groups, confidence, e.inlier_threshold,
+                                          e.icp_hypotheses, e.lgr_min_correspondences)
+            T, _ = select_refined(cands, lambda P: self._icp(*prepared, P), src_pts, tgt_pts, e.inlier_threshold)
             stages["icp_s"] = time.perf_counter() - t
         return T, stages, use_icp
 

@@ -1,0 +1,20 @@
+"""The FPFH + RANSAC baseline reports IR/FMR on its feature matches, not on RANSAC's inliers."""
+
+import numpy as np
+
+from riga.data import synthetic as S
+from riga.evaluation.baselines import fpfh_correspondences, fpfh_ransac
+
+
+def test_fpfh_ransac_correspondences_are_the_feature_matches():
+    pair = S.make_indoor_pair(11, overlap_range=(0.3, 1.0), n_views=4, resolution_scale=0.5)
+    b = fpfh_ransac(pair.source, pair.target, 0.025, seed=0)
+    src, tgt = fpfh_correspondences(pair.source, pair.target, 0.025)
+    # the same mutual nearest neighbours in FPFH space that fpfh_correspondences finds
+    assert b.num_correspondences == len(src) > 100
+    np.testing.assert_allclose(np.sort(b.source_points, axis=0), np.sort(src, axis=0))
+    # only a part of them are right under the ground truth (Open3D's correspondence_set,
+    # spatial neighbours under RANSAC's pose, would give ~1 here)
+    moved = b.source_points @ pair.transform[:3, :3].T + pair.transform[:3, 3]
+    ir = float(np.mean(np.linalg.norm(moved - b.target_points, axis=1) < 0.1))
+    assert 0.0 < ir < 0.9
