@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The measurements behind the README's result tables and the weight cards, on the real data
-# in $RIGA_DATA (default ../shared/data). About 6 minutes on a 2-core CPU.
+# in $RIGA_DATA (default ../shared/data). About 10 minutes on a 2-core CPU.
 #   bash benchmarks/acceptance.sh [OUT_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -1,5 +1,5 @@
 # CPU preset for indoor scans at 3DMatch scale (2.5 cm voxels, metres).
-# Same method as paper-3dmatch, sized for about a second per pair on a 2-core CPU:
+# Same method as paper-3dmatch, sized for about 1.3 s per pair on a 2-core CPU:
 # fewer nodes and support points, narrower network, and a global signature over the
 # first 128 farthest-point nodes instead of all of them (still rotation invariant).
 name: indoor
@@ -27,12 +27,13 @@ estimator:
   inlier_threshold: 0.1
   icp: true
   icp_scales: [4, 2, 1]
-  # ICP also refines the 5 best node-pair poses; the refined pose with most inliers wins.
-  # Held-out synthetic pairs 24-71 (not used before), RANSAC + ICP -> with the 5 hypotheses:
-  # 10-30 % overlap 7/24 -> 9/24 and 4/24 -> 7/24, 30-100 % 19/24 -> 20/24 (10 hypotheses: no better)
+  # ICP also refines the 5 best node-pair poses (on 2000 source points; the winner then on all)
+  # and keeps the refined pose with most inliers. Held-out synthetic pairs 24-71 (not used
+  # before), RANSAC + ICP -> with the 5 hypotheses: 10-30 % overlap 7/24 -> 9/24 and
+  # 4/24 -> 6/24, 30-100 % 19/24 -> 19/24 (README, 'CPU presets')
   icp_hypotheses: 5
-  # success = at least 10 correspondences within 10 cm of the final pose
-  # (scripts/success_indicator.py, 48 held-out synthetic pairs): shipped weights flag 31 of 32
-  # right poses and 5 of 16 wrong ones (at 20: 29 of 32, 4 of 16); the previous weights 25/27
-  # and 1/21 (at 20: 21/27, 1/21)
-  min_inliers: 10
+  # success = at least 20 correspondences within 10 cm of the final pose
+  # (scripts/success_indicator.py, 48 held-out synthetic pairs, this estimator): flags 30 of 32
+  # right poses and 4 of 16 wrong ones (at 10: 31 of 32 and 7 of 16, since the node-pair
+  # hypotheses let wrong poses gather more inliers; before them 10 flagged 31/32 and 5/16)
+  min_inliers: 20

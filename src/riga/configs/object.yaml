@@ -21,3 +21,6 @@ matching:
 estimator:
   icp: true
   icp_scales: [4, 2, 1]
+  # no node-pair hypotheses for ICP (icp_hypotheses 5 gave 26/48 against 27/48 without, on held-out
+  # synthetic pairs 48-95)
+  icp_hypotheses: 0

@@ -100,6 +100,7 @@ class EstimatorConfig:
     # with ICP: also refine the best this many node-pair poses (local hypotheses, as LGR makes
     # them) and keep whichever refined pose, RANSAC's or one of these, has most inliers
     icp_hypotheses: int = 0
+    icp_hypothesis_points: int = 2000  # source points the candidates are refined on, before the winner gets all
     min_inliers: int = 20  # success indicator: at least this many inlier correspondences
 
     def icp_thresholds(self, voxel_size: float) -> list[float]:
@@ -193,6 +194,8 @@ class RigaConfig:
              "estimator.icp_scales must be a non-empty list of positive numbers"),
             (isinstance(e.icp_hypotheses, int) and e.icp_hypotheses >= 0,
              "estimator.icp_hypotheses must be an integer >= 0"),
+            (isinstance(e.icp_hypothesis_points, int) and e.icp_hypothesis_points >= 3,
+             "estimator.icp_hypothesis_points must be an integer >= 3"),
         ]
         for ok, msg in checks:
             if not ok:

@@ -335,7 +335,17 @@ class Registrator:
             if e.icp_hypotheses > 0 and len(src_pts) >= 3:
                 cands += local_hypotheses(src_pts, tgt_pts, groups, confidence, e.inlier_threshold,
                                           e.icp_hypotheses, e.lgr_min_correspondences)
-            T, _ = select_refined(cands, lambda P: self._icp(*prepared, P), src_pts, tgt_pts, e.inlier_threshold)
+            if len(cands) > 1:
+                # choose on a random subset of the source (ICP's cost is per source point),
+                # then refine the winner on the whole cloud
+                sp, tp = prepared
+                n = len(sp.points)
+                sub = np.random.default_rng(self.seed).choice(n, min(n, e.icp_hypothesis_points), replace=False)
+                T, _ = select_refined(
+                    cands, lambda P: refine_icp(sp.points[sub], tp.points, tp.normals, P, self.icp_thresholds,
+                                                e.icp_iterations),
+                    src_pts, tgt_pts, e.inlier_threshold)
+            T = self._icp(*prepared, T)
             stages["icp_s"] = time.perf_counter() - t
         return T, stages, use_icp
 
