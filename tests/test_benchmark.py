@@ -171,10 +171,12 @@ def tiny_3dmatch(tmp_path_factory):
 def test_threedmatch_suite_tiny_layout(tiny_3dmatch, tmp_path, capsys, rotated):
     args = ["--suite", "threedmatch", "--root", str(tiny_3dmatch), "--benchmark", "3DMatch", "--out",
             str(tmp_path), "--methods", "riga-svd", "icp", "--samples"]
-    _run(args + (["--rotated"] if rotated else []), capsys)
+    # no #samples sweep: '--samples' alone, or '--samples none'
+    _run(args + (["none", "--rotated"] if rotated else []), capsys)
     _check_markdown(tmp_path / "threedmatch.md")
     doc = _check_json(tmp_path / "threedmatch.json", "threedmatch")
     assert doc["gt_dir"] and len(doc["pairs"]) == 2
+    assert all(not p.get("samples") for p in doc["pairs"])
     icp = next(p for p in doc["pairs"] if p["method"] == "icp")
     assert icp["variant"] == ("rotated" if rotated else "original")
     assert icp["residual_info"] is not None  # the pair was found in gt.log

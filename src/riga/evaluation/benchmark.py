@@ -1044,6 +1044,16 @@ _SUITES = {"real-scans": suite_real_scans, "objects": suite_objects, "runtime": 
 # --------------------------------------------------------------------------- CLI glue
 
 
+def _samples_arg(text: str) -> int | None:
+    """One ``--samples`` value: a positive count, or ``none`` (no sweep)."""
+    if text.strip().lower() == "none":
+        return None
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of samples or 'none', got {text!r}") from None
+
+
 def add_benchmark_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The ``riga benchmark`` options."""
     p = parser
@@ -1065,8 +1075,9 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> argparse.Argumen
                    help="real-data folder (default $RIGA_DATA or ../shared/data)")
     p.add_argument("--motions", type=int, default=1, metavar="K", help="random motions per real pair (default 1)")
     p.add_argument("--include-raw", action="store_true", help="also the raw-dense pairs of pairs.json")
-    p.add_argument("--samples", nargs="*", type=int, default=list(DEFAULT_SAMPLES), metavar="N",
-                   help="#samples sweep for RIGA (default 5000 2500 1000 500 250; none to skip)")
+    p.add_argument("--samples", nargs="*", type=_samples_arg, default=list(DEFAULT_SAMPLES), metavar="N",
+                   help="#samples sweep for RIGA (default 5000 2500 1000 500 250; '--samples none' or "
+                        "'--samples' alone skips it)")
     p.add_argument("--ir-threshold", type=float, default=0.1, metavar="M", help="IR threshold, metres (0.1)")
     p.add_argument("--fmr-threshold", type=float, default=0.05, help="FMR inlier-ratio threshold (0.05)")
     p.add_argument("--baseline-voxel", type=float, default=None, metavar="M",
@@ -1098,6 +1109,7 @@ def run_benchmark(args: argparse.Namespace) -> int:
         raise InputError(f"--motions must be >= 0, got {args.motions}")
     if args.pairs_per_mesh < 1:
         raise InputError(f"--pairs-per-mesh must be >= 1, got {args.pairs_per_mesh}")
+    args.samples = [n for n in args.samples if n is not None]  # '--samples none': no sweep
     if any(n <= 0 for n in args.samples):
         raise InputError("--samples must be positive numbers")
     out = Path(args.out)
