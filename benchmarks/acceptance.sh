@@ -11,6 +11,14 @@ RIGA=.venv/bin/riga
 # Indoor: every voxelized pair of pairs.json, original + 3 independent random motions per pair,
 # RIGA (3 estimators) vs Open3D FPFH + RANSAC and ICP, with the #samples sweep.
 $RIGA benchmark --suite real-scans --motions 3 --out "$OUT/real-scans" --quiet
+# The same with two more motion seeds (seed also drives FPS and RANSAC), RIGA + RANSAC + ICP
+# against FPFH + RANSAC only: 15 rotated pairs move RR by 6.7 points each, so pool 45.
+for s in 1 2; do
+  $RIGA benchmark --suite real-scans --motions 3 --seed $s --methods riga-ransac fpfh-ransac --samples none \
+    --out "$OUT/real-scans-seed$s" --quiet
+done
+.venv/bin/python benchmarks/pooled_rr.py "$OUT"/real-scans "$OUT"/real-scans-seed1 "$OUT"/real-scans-seed2 \
+  | tee "$OUT/pooled-rr.md"
 # Objects: real meshes, ModelNet protocol (unseen/noise x 45/180 deg), 3 pairs per mesh.
 $RIGA benchmark --suite objects --pairs-per-mesh 3 --out "$OUT/objects" --quiet
 # Outdoor: the Velodyne pair with the outdoor preset (indoor model at 12x resolution), with and without ICP.

@@ -331,3 +331,28 @@ def test_ablations_suite(tmp_path, data_root, capsys):
     assert [c["config"]["network"]["num_blocks"] for c in doc["checkpoints"]] == [4, 2]
     assert {p["checkpoint"] for p in doc["pairs"]} == set(paths) and len(doc["pairs"]) == 2
     assert all(len(c["sha256"]) == 64 for c in doc["checkpoints"])
+
+
+def test_pooled_rr_over_runs(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    from riga.errors import InputError
+
+    spec = importlib.util.spec_from_file_location(
+        "pooled_rr", Path(__file__).resolve().parents[1] / "benchmarks" / "pooled_rr.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    for seed, ok in ((0, [True, False, False]), (1, [True, True, False])):
+        pairs = [{"benchmark": "3DMatch", "variant": "rotated", "method": "riga-ransac", "success": s} for s in ok]
+        pairs += [{"benchmark": "3DMatch", "variant": "rotated", "method": "fpfh-ransac", "success": True}]
+        if seed == 0:  # a method missing from one run is left out
+            pairs += [{"benchmark": "3DMatch", "variant": "rotated", "method": "icp", "success": True}]
+        (tmp_path / f"r{seed}").mkdir()
+        (tmp_path / f"r{seed}" / "real-scans.json").write_text(json.dumps({"seed": seed, "pairs": pairs}))
+    text = mod.pooled([tmp_path / "r0", tmp_path / "r1"])
+    assert "| 3DMatch | rotated | RIGA + RANSAC + ICP | 1/3 | 2/3 | 50.0 (3/6) |" in text
+    assert "| 3DMatch | rotated | FPFH + RANSAC | 1/1 | 1/1 | 100.0 (2/2) |" in text
+    assert "icp" not in text
+    with pytest.raises(InputError, match="not found"):
+        mod.pooled([tmp_path / "missing"])
