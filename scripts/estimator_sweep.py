@@ -51,6 +51,8 @@ def main(argv: list[str] | None = None) -> int:
                          "(default: the preset's)")
     ap.add_argument("--icp-hypotheses", type=int, nargs="+", default=None,
                     help="node-pair poses also refined by ICP, best kept (default: the preset's)")
+    ap.add_argument("--estimators", nargs="+", default=["ransac"], choices=["ransac", "lgr", "svd"],
+                    help="pose estimators before ICP (default: ransac)")
     ap.add_argument("--first", type=int, default=0,
                     help="index of the first validation pair (pairs --first .. --first+--pairs-1)")
     ap.add_argument("--val-overlap", type=float, nargs=2, default=None, metavar=("LO", "HI"))
@@ -83,26 +85,26 @@ def main(argv: list[str] | None = None) -> int:
         for i in range(args.first, args.first + args.pairs):
             pair = val[i]
             described = None  # one description per pair; every setting re-estimates from it
-            for thr, it, sc in itertools.product(thresholds, iters, icps):
+            for est, thr, it, sc in itertools.product(args.estimators, thresholds, iters, icps):
                 reg = regs[(thr, it, sc)]
                 reg.seed = i  # seeds FPS, support subsets and RANSAC per pair
                 if described is None:
                     described = reg.register(pair.source, pair.target, icp=False)
-                res = reg.reestimate(described, "ransac", icp=sc is not None)
+                res = reg.reestimate(described, est, icp=sc is not None)
                 err = rmse_rms(pair.source.points, pair.transform, res.transformation)
-                rows.setdefault((nn, k, thr, it, sc), []).append(err)
+                rows.setdefault((est, nn, k, thr, it, sc), []).append(err)
             print(f"nodes {nn}, node pairs {k}: pair {i + 1 - args.first}/{args.pairs} done", file=sys.stderr,
                   flush=True)
     ov = f", overlap {args.val_overlap[0]:g}-{args.val_overlap[1]:g}" if args.val_overlap else ""
     ov += f", from pair {args.first}" if args.first else ""
-    print(f"| nodes | node pairs | RANSAC threshold | RANSAC iterations | ICP (threshold multipliers) | "
+    print(f"| estimator | nodes | node pairs | RANSAC threshold | RANSAC iterations | ICP (threshold multipliers) | "
           f"ICP hypotheses | RR (%) | median RMSE |  ({args.pairs} pairs{ov}, RR: RMSE < {rr_thr})")
-    print("|---:|---:|---:|---:|---|---:|---:|---:|")
-    for (nn, k, thr, it, sc), errs in rows.items():
+    print("|---|---:|---:|---:|---:|---|---:|---:|---:|")
+    for (est, nn, k, thr, it, sc), errs in rows.items():
         e = np.asarray(errs)
         name = "no" if sc is None else ", ".join(f"{x:g}" for x in sc[0])
         h = "–" if sc is None else str(sc[1])
-        print(f"| {nn} | {k} | {thr:g} | {it} | {name} | {h} | {100 * np.mean(e < rr_thr):.1f} | "
+        print(f"| {est} | {nn} | {k} | {thr:g} | {it} | {name} | {h} | {100 * np.mean(e < rr_thr):.1f} | "
               f"{np.median(e):.3f} |")
     return 0
 
