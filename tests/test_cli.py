@@ -121,6 +121,7 @@ def test_reestimate_applies_icp_like_register(pair_files):
     again = reg.reestimate(plain, "ransac", icp=True)
     assert again.estimator == "ransac+icp"
     assert np.allclose(again.transformation, with_icp.transformation, atol=1e-6)
+    assert again.fitness == pytest.approx(with_icp.fitness, abs=1e-6) and again.fitness > 0.5
     rre, rte = _errors(again.transformation, MOTION)
     assert rre < 0.5 and rte < 0.01
     assert reg.reestimate(plain, "ransac", icp=False).estimator == "ransac"

@@ -317,7 +317,8 @@ class Registrator:
                        inlier_ratio=float(inl.mean()) if len(inl) else 0.0, timings=timings,
                        estimator=estimator + ("+icp" if use_icp else ""),
                        success=bool(inl.sum() >= self.config.estimator.min_inliers),
-                       fitness=float("nan"))
+                       fitness=(_fitness(result.prepared[0].points, result.prepared[1].points, T, thr)
+                                if result.prepared is not None else float("nan")))
 
     def _pose(self, src_pts: np.ndarray, tgt_pts: np.ndarray, confidence: np.ndarray, groups: np.ndarray,
               method: str, icp: bool | None, prepared: tuple | None) -> tuple[np.ndarray, dict, bool]:
