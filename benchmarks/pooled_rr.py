@@ -16,8 +16,6 @@ from pathlib import Path
 
 from riga.errors import InputError
 
-LABELS = {"riga-ransac": "RIGA + RANSAC + ICP", "fpfh-ransac": "FPFH + RANSAC"}
-
 
 def pooled(folders: list[Path]) -> str:
     runs = []
@@ -34,6 +32,7 @@ def pooled(folders: list[Path]) -> str:
                 c = counts[(p["benchmark"], p["variant"], p["method"])][k]
                 c[0] += bool(p["success"])
                 c[1] += 1
+    labels = {k: v for r in runs for k, v in r.get("method_labels", {}).items()}  # as the runs' tables
     seeds = [str(r.get("seed")) for r in runs]
     head = "| Benchmark | Variant | Method | " + " | ".join(f"seed {s}" for s in seeds) + " | pooled RR (%) |"
     lines = [f"Machine: {runs[0].get('machine_line', '?')}", "", head,
@@ -41,7 +40,7 @@ def pooled(folders: list[Path]) -> str:
     for (bench, variant, method), per in sorted(counts.items()):
         ok, n = sum(c[0] for c in per), sum(c[1] for c in per)
         cells = " | ".join(f"{c[0]}/{c[1]}" for c in per)
-        lines.append(f"| {bench} | {variant} | {LABELS.get(method, method)} | {cells} | "
+        lines.append(f"| {bench} | {variant} | {labels.get(method, method)} | {cells} | "
                      f"{100 * ok / n:.1f} ({ok}/{n}) |")
     return "\n".join(lines)
 

@@ -78,6 +78,8 @@ def test_real_scans_outputs(real_scans):
     doc = _check_json(real_scans / "real-scans.json", "real-scans")
     assert doc["config_name"] == "indoor" and doc["weights"] is None
     assert len(doc["pairs"]) == 2 * 2 * 6  # 2 gt pairs x (original, rotated) x 6 methods
+    assert doc["method_labels"]["riga-ransac"] == "RIGA + RANSAC + ICP"  # the tables' labels, for pooled_rr
+    assert doc["method_labels"]["fpfh-ransac-icp"] == "FPFH + RANSAC + ICP"
     riga = [p for p in doc["pairs"] if p["method"] == "riga-ransac"]
     assert all(set(p["samples"]) == {"1000", "100"} for p in riga)
     assert all(p["samples"]["100"]["n"] == min(100, p["num_correspondences"]) for p in riga)
@@ -349,7 +351,9 @@ def test_pooled_rr_over_runs(tmp_path):
         if seed == 0:  # a method missing from one run is left out
             pairs += [{"benchmark": "3DMatch", "variant": "rotated", "method": "icp", "success": True}]
         (tmp_path / f"r{seed}").mkdir()
-        (tmp_path / f"r{seed}" / "real-scans.json").write_text(json.dumps({"seed": seed, "pairs": pairs}))
+        labels = {"riga-ransac": "RIGA + RANSAC + ICP", "fpfh-ransac": "FPFH + RANSAC"}  # as the suite writes
+        (tmp_path / f"r{seed}" / "real-scans.json").write_text(
+            json.dumps({"seed": seed, "pairs": pairs, "method_labels": labels}))
     text = mod.pooled([tmp_path / "r0", tmp_path / "r1"])
     assert "| 3DMatch | rotated | RIGA + RANSAC + ICP | 1/3 | 2/3 | 50.0 (3/6) |" in text
     assert "| 3DMatch | rotated | FPFH + RANSAC | 1/1 | 1/1 | 100.0 (2/2) |" in text

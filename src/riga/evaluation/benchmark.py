@@ -123,6 +123,20 @@ class Method:
         raise NotImplementedError
 
 
+def _once_per_pair(cache: dict | None, pair: RegistrationPair, compute):
+    """``compute()`` once per pair for the methods sharing ``cache`` -> (result, from the cache?).
+
+    The cache keeps the pair itself (compared with ``is``), so a later pair cannot be mistaken
+    for a freed one whose id it reuses.
+    """
+    if cache is not None and cache.get("pair") is pair:
+        return cache["result"], True
+    result = compute()
+    if cache is not None:
+        cache.update(pair=pair, result=result)
+    return result, False
+
+
 class RigaMethod(Method):
     """RIGA through :meth:`Registrator.register` with one estimator.
 
@@ -142,13 +156,10 @@ class RigaMethod(Method):
         self.cache = cache
 
     def run(self, pair: RegistrationPair) -> MethodOutput:
-        key = id(pair)
-        if self.cache is not None and self.cache.get("key") == key:
-            res = self.registrator.reestimate(self.cache["result"], self.estimator)
-        else:
-            res = self.registrator.register(pair.source, pair.target, estimator=self.estimator)
-            if self.cache is not None:
-                self.cache.update(key=key, result=res)
+        res, cached = _once_per_pair(self.cache, pair, lambda: self.registrator.register(
+            pair.source, pair.target, estimator=self.estimator))
+        if cached:
+            res = self.registrator.reestimate(res, self.estimator)
         return MethodOutput(
             np.asarray(res.transformation, dtype=np.float64), res.source_points, res.target_points,
             res.timings.description_s, res.timings.registration_s, np.asarray(res.confidence, dtype=np.float64),
@@ -177,13 +188,8 @@ class FpfhRansacMethod(Method):
         from riga.evaluation.baselines import fpfh_ransac
         from riga.registration.estimators import refine_icp
 
-        key = id(pair)
-        if self.cache is not None and self.cache.get("key") == key:
-            b = self.cache["result"]
-        else:
-            b = fpfh_ransac(pair.source, pair.target, self.voxel_size, self.seed)
-            if self.cache is not None:
-                self.cache.update(key=key, result=b)
+        b, _ = _once_per_pair(self.cache, pair,
+                              lambda: fpfh_ransac(pair.source, pair.target, self.voxel_size, self.seed))
         T, reg_s, extra = b.transformation, b.registration_s, dict(b.extra)
         if self.icp_thresholds is not None:
             t = time.perf_counter()
@@ -494,6 +500,11 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence], align: Seque
     return "\n".join(lines) + "\n"
 
 
+def _methods_block(methods: Sequence[Method]) -> dict:
+    """The JSON entries naming the methods of a run: ids, and the labels its tables use."""
+    return {"methods": [m.name for m in methods], "method_labels": {m.name: m.label for m in methods}}
+
+
 def _label(methods: Sequence[Method], name: str) -> str:
     for m in methods:
         if m.name == name:
@@ -782,7 +793,7 @@ def suite_real_scans(args, machine: str) -> SuiteOutput:
                      "over successful (RR) pairs per scene, mean over scenes; per-scene means, then mean over "
                      "scenes; s/pair: description + registration seconds.",
                  ]) + table
-    payload = {"methods": [m.name for m in methods], "baseline_voxel": voxel, "summary": raw}
+    payload = {**_methods_block(methods), "baseline_voxel": voxel, "summary": raw}
     if samples and any(r.samples for r in results):
         st, sraw = samples_table(results, samples, "riga-ransac", args.fmr_threshold)
         png = plot_ir_vs_samples(sraw, samples, Path(args.out) / "ir_vs_samples.png", reg.config.name)
@@ -867,7 +878,7 @@ def suite_objects(args, machine: str) -> SuiteOutput:
         f"source points (RMSE₁, `rmse_rms`); RR: RMSE < {args.rmse_threshold_objects:g}; baselines at voxel "
         f"{voxel:g}.",
     ]) + table
-    payload = {**_model_block(reg), "methods": [m.name for m in methods], "baseline_voxel": voxel,
+    payload = {**_model_block(reg), **_methods_block(methods), "baseline_voxel": voxel,
                "data": source, "settings": [list(s) for s in OBJECT_SETTINGS], "summary": raw,
                "rmse_kind": "rms", "pairs": [r.to_dict() for r in results]}
     return SuiteOutput(md, payload)
@@ -916,7 +927,7 @@ def suite_runtime(args, machine: str) -> SuiteOutput:
         "Desc: loading checks, downsampling, normals and descriptors (FPFH features for the baseline, "
         "downsampling + normals for ICP); Reg: matching and pose estimation (RANSAC / LGR / SVD / ICP).",
     ]) + table
-    payload = {**_model_block(reg), "methods": [m.name for m in methods], "baseline_voxel": voxel,
+    payload = {**_model_block(reg), **_methods_block(methods), "baseline_voxel": voxel,
                "device": "cpu", "torch_threads": torch.get_num_threads(), "summary": raw,
                "pairs": [r.to_dict() for r in results]}
     return SuiteOutput(md, payload)
@@ -997,7 +1008,7 @@ def suite_threedmatch(args, machine: str) -> SuiteOutput:
                      "metrics as in the real-scans suite; rotated = the RIGA-lineage rotated benchmark "
                      "(one cloud of each pair rotated, seeded by the pair index)."]) + t
     payload = {**_model_block(reg), "root": str(root), "benchmark": args.benchmark, "rotated": args.rotated,
-               "gt_dir": None if not table else str(gt_dir), "methods": [m.name for m in methods],
+               "gt_dir": None if not table else str(gt_dir), **_methods_block(methods),
                "baseline_voxel": voxel, "summary": raw}
     files = []
     if samples and any(r.samples for r in results):
@@ -1032,7 +1043,7 @@ def suite_kitti(args, machine: str) -> SuiteOutput:
     md = _header(f"KITTI odometry (test sequences): {n} pairs from {args.root}", _common_lines(args, reg, machine) + [
         "RR: RRE < 5° and RTE < 2 m; RRE/RTE: median over successful pairs per sequence, mean over sequences; "
         f"IR threshold {ir_thr:g} m; baselines at voxel {voxel:g} m."]) + t
-    payload = {**_model_block(reg), "root": str(args.root), "methods": [m.name for m in methods],
+    payload = {**_model_block(reg), "root": str(args.root), **_methods_block(methods),
                "baseline_voxel": voxel, "summary": raw, "pairs": [r.to_dict() for r in results]}
     return SuiteOutput(md, payload)
 

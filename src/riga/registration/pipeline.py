@@ -339,13 +339,10 @@ class Registrator:
             if len(cands) > 1:
                 # choose on a random subset of the source (ICP's cost is per source point),
                 # then refine the winner on the whole cloud
-                sp, tp = prepared
-                n = len(sp.points)
+                n = len(prepared[0].points)
                 sub = np.random.default_rng(self.seed).choice(n, min(n, e.icp_hypothesis_points), replace=False)
-                T, _ = select_refined(
-                    cands, lambda P: refine_icp(sp.points[sub], tp.points, tp.normals, P, self.icp_thresholds,
-                                                e.icp_iterations),
-                    src_pts, tgt_pts, e.inlier_threshold)
+                T, _ = select_refined(cands, lambda P: self._icp(*prepared, P, sub), src_pts, tgt_pts,
+                                      e.inlier_threshold)
             T = self._icp(*prepared, T)
             stages["icp_s"] = time.perf_counter() - t
         return T, stages, use_icp
@@ -362,8 +359,10 @@ class Registrator:
         mm = mutual_max_matches(log_z, mx, my, m.matching_cfg.min_confidence, m.matching_cfg.slack_rejects)
         return RigaOutput(ds, dt, pairs, log_z, mm, vx[mm.pair, mm.row], vy[mm.pair, mm.col], mm.confidence)
 
-    def _icp(self, sp: PreparedCloud, tp: PreparedCloud, T: np.ndarray) -> np.ndarray:
-        return refine_icp(sp.points, tp.points, tp.normals, T, self.icp_thresholds, self.config.estimator.icp_iterations)
+    def _icp(self, sp: PreparedCloud, tp: PreparedCloud, T: np.ndarray, source_rows=None) -> np.ndarray:
+        """The config's ICP schedule from ``T``; ``source_rows``: only these source points."""
+        src = sp.points if source_rows is None else sp.points[source_rows]
+        return refine_icp(src, tp.points, tp.normals, T, self.icp_thresholds, self.config.estimator.icp_iterations)
 
     @property
     def icp_thresholds(self) -> list[float]:
