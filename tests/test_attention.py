@@ -31,3 +31,36 @@ def test_random_init_residual_changes_descriptors_and_mixes_frames():
     assert float((ox - dx).abs().max()) > 1e-2
     # inter-frame attention: changing Y changes X's output
     assert float((ox2 - ox).abs().max()) > 1e-3
+
+
+def test_centering_removes_frame_wide_offset_of_the_update():
+    """With centering, d' - d has zero mean over each frame's nodes, so no block can shift a
+    whole frame; without it the cross update moves the frame mean (the collapse's lever)."""
+    torch.manual_seed(0)
+    dx, dy = _inputs()
+    for centering, expect_zero in ((True, True), (False, False)):
+        torch.manual_seed(1)
+        ctx = GlobalContext(32, blocks=2, heads=4, zero_init=False, centering=centering).double()
+        with torch.no_grad():
+            ox, oy = ctx(dx, dy)
+        shift_x = float((ox - dx).mean(0).abs().max())
+        shift_y = float((oy - dy).mean(0).abs().max())
+        if expect_zero:
+            assert shift_x < 1e-12 and shift_y < 1e-12
+            # per-node updates are still there: the blocks are not the identity
+            assert float((ox - dx).abs().max()) > 1e-2
+        else:
+            assert shift_x > 1e-3 and shift_y > 1e-3
+
+
+def test_centering_is_permutation_equivariant_and_frames_still_mix():
+    torch.manual_seed(2)
+    ctx = GlobalContext(32, blocks=2, heads=4, zero_init=False, centering=True).double()
+    dx, dy = _inputs(3)
+    perm = torch.randperm(dx.shape[0])
+    with torch.no_grad():
+        ox, oy = ctx(dx, dy)
+        px, py = ctx(dx[perm], dy)
+        ox2, _ = ctx(dx, dy * 2.0)
+    assert torch.allclose(px, ox[perm], atol=1e-12) and torch.allclose(py, oy, atol=1e-12)
+    assert float((ox2 - ox).abs().max()) > 1e-3

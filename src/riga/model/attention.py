@@ -14,11 +14,14 @@ class AttentionModule(nn.Module):
 
     q, k, v: linear d -> d, split into ``heads``; softmax(q·k / sqrt(d/heads)); merged
     and projected to the message m; d' = d + MLP([d, m]) with MLP 2d -> 2d -> d.
+    With ``centering``, d' = d + u - mean(u) for u = MLP([d, m]), the mean over the frame's
+    nodes (NetworkConfig.attention_centering).
     """
 
-    def __init__(self, dim: int, heads: int = 4, zero_init: bool = False):
+    def __init__(self, dim: int, heads: int = 4, zero_init: bool = False, centering: bool = False):
         super().__init__()
         self.heads = heads
+        self.centering = centering
         self.q = nn.Linear(dim, dim)
         self.k = nn.Linear(dim, dim)
         self.v = nn.Linear(dim, dim)
@@ -38,16 +41,23 @@ class AttentionModule(nn.Module):
         v = self.v(source).view(-1, h, d // h).transpose(0, 1)
         attn = torch.softmax(q @ k.transpose(1, 2) / (d // h) ** 0.5, dim=-1)  # (h, N, M)
         m = self.merge((attn @ v).transpose(0, 1).reshape(n, d))
-        return x + self.mlp(torch.cat([x, m], dim=-1))
+        u = self.mlp(torch.cat([x, m], dim=-1))
+        if self.centering:
+            # remove the update's frame-wide mean: a message can then tell a node about its
+            # context but cannot shift a whole frame away from the other one (that shift lowers
+            # the circle loss's hardest-negative terms without matching anything)
+            u = u - u.mean(dim=0, keepdim=True)
+        return x + u
 
 
 class AttentionBlock(nn.Module):
     """One intra-frame module followed by one inter-frame module."""
 
-    def __init__(self, dim: int, heads: int = 4, sequential_cross: bool = False, zero_init: bool = False):
+    def __init__(self, dim: int, heads: int = 4, sequential_cross: bool = False, zero_init: bool = False,
+                 centering: bool = False):
         super().__init__()
-        self.intra = AttentionModule(dim, heads, zero_init)
-        self.inter = AttentionModule(dim, heads, zero_init)
+        self.intra = AttentionModule(dim, heads, zero_init, centering)
+        self.inter = AttentionModule(dim, heads, zero_init, centering)
         self.sequential_cross = sequential_cross
 
     def forward(self, dx: torch.Tensor, dy: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -61,9 +71,10 @@ class GlobalContext(nn.Module):
     """K attention blocks: d0 -> d~ (globally-aware node descriptors)."""
 
     def __init__(self, dim: int, blocks: int, heads: int = 4, sequential_cross: bool = False,
-                 zero_init: bool = False):
+                 zero_init: bool = False, centering: bool = False):
         super().__init__()
-        self.blocks = nn.ModuleList(AttentionBlock(dim, heads, sequential_cross, zero_init) for _ in range(blocks))
+        self.blocks = nn.ModuleList(AttentionBlock(dim, heads, sequential_cross, zero_init, centering)
+                                    for _ in range(blocks))
 
     def forward(self, dx: torch.Tensor, dy: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         for block in self.blocks:

@@ -63,6 +63,12 @@ class NetworkConfig:
     # overfitting one synthetic pair, K=4 reaches a 90 % node hit rate in 45 steps with it,
     # 63 % after 80 steps without (the random residuals first wash out d0's structure).
     zero_init_residual: bool = True
+    # Each attention update u = MLP([d, m]) loses its mean over the frame's nodes: d' = d + u -
+    # mean(u). Without it the cross-attention learns a frame-wide offset (a message says which
+    # frame a node is in), which evens out all cross-frame distances and lowers the circle loss
+    # without matching (held-out node hit rate falls below the untrained model's). Not in the
+    # paper; off reproduces Eq. 10-11 exactly.
+    attention_centering: bool = False
 
 
 @dataclass

@@ -89,7 +89,7 @@ class RIGA(nn.Module):
             if gdim else None
         )  # Ψs
         self.context = GlobalContext(c, network.num_blocks, network.num_heads, network.sequential_cross,
-                                     network.zero_init_residual)
+                                     network.zero_init_residual, network.attention_centering)
         self.node_head = ProjectionHead(c, network.head_widths)  # MLP_c
         self.point_head = ProjectionHead(c, network.head_widths)  # MLP_f
         self.matcher = SlackMatcher(matching.slack_init, matching.sinkhorn_iterations, matching.sinkhorn_mode)
