@@ -64,3 +64,34 @@ def test_centering_is_permutation_equivariant_and_frames_still_mix():
         ox2, _ = ctx(dx, dy * 2.0)
     assert torch.allclose(px, ox[perm], atol=1e-12) and torch.allclose(py, oy, atol=1e-12)
     assert float((ox2 - ox).abs().max()) > 1e-3
+
+
+def test_k0_weights_grow_into_identity_attention_blocks(tmp_path):
+    """A K = 0 checkpoint loads into a K = 2 model with zero-initialised blocks (training
+    only), and the grown model gives the same descriptors; other mismatches stay refused."""
+    import pytest
+
+    from riga.errors import WeightsError
+    from riga.model.config import RigaConfig
+    from riga.model.riga import RIGA
+    from riga.model.weights import load_weights, save_weights
+
+    base = RigaConfig.preset("indoor")
+    torch.manual_seed(0)
+    small = RIGA.from_config(base)
+    path = save_weights(small, tmp_path / "k0.safetensors", base)
+    grown_cfg = base.replace(network={"num_blocks": 2, "attention_centering": True})
+    grown = RIGA.from_config(grown_cfg)
+    with pytest.raises(WeightsError):
+        load_weights(grown, path, grown_cfg)  # not without asking
+    load_weights(grown, path, grown_cfg, allow_new_blocks=True)
+    dx, dy = _inputs()
+    dx, dy = dx.float()[:, :1].repeat(1, 128), dy.float()[:, :1].repeat(1, 128)
+    with torch.no_grad():
+        ox, oy = grown.context(dx, dy)
+    assert torch.equal(ox, dx) and torch.equal(oy, dy)
+    sd_small, sd_grown = small.state_dict(), grown.state_dict()
+    assert all(torch.equal(sd_small[k], sd_grown[k]) for k in sd_small)
+    wider = base.replace(network={"num_blocks": 2, "descriptor_dim": 64, "pointnet_widths": [16, 32, 64]})
+    with pytest.raises(WeightsError):
+        load_weights(RIGA.from_config(wider), path, wider, allow_new_blocks=True)

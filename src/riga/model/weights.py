@@ -25,7 +25,7 @@ SHIPPED_WEIGHTS = {"indoor": "riga-indoor", "outdoor": "riga-indoor", "object": 
 # Network fields that define tensor shapes or what the tensors mean. The distance scales
 # are input units, not architecture: a model may be run at a rescaled resolution.
 ARCHITECTURE_KEYS = ("descriptor_dim", "pointnet_widths", "pointnet_norm", "pointnet_pool", "num_blocks", "num_heads",
-                     "head_widths", "local_input", "global_input", "sequential_cross")
+                     "head_widths", "local_input", "global_input", "sequential_cross", "attention_centering")
 
 
 def shipped_weights(preset: str | None) -> Path | None:
@@ -81,21 +81,35 @@ def weights_config(path: str | Path) -> RigaConfig | None:
     return RigaConfig.from_dict(json.loads(meta["riga_config"]))
 
 
-def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | None = None) -> dict[str, str]:
+def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | None = None,
+                 allow_new_blocks: bool = False) -> dict[str, str]:
     """Load ``path`` into ``model``; WeightsError when it does not fit.
+
+    ``allow_new_blocks``: the model may have more attention blocks than the file (training
+    only: a K = 0 checkpoint grown to K >= 1). Only tensors of the extra blocks
+    (``context.blocks.<i>.``, i >= the file's K) may be missing; they keep their
+    initialisation, which with ``zero_init_residual`` makes the grown model compute
+    exactly what the file's model did.
 
     Returns the file's metadata.
     """
     state, meta = read_weights(path)
+    grown: list[str] = []
+    if allow_new_blocks:
+        stored_blocks = {int(k.split(".")[2]) for k in state if k.startswith("context.blocks.")}
+        first_new = max(stored_blocks) + 1 if stored_blocks else 0
+        grown = [k for k in model.state_dict() if k.startswith("context.blocks.") and k not in state
+                 and int(k.split(".")[2]) >= first_new]
     if config is not None and "riga_config" in meta:
         stored = json.loads(meta["riga_config"]).get("network", {})
         mine = config.to_dict()["network"]
-        diff = [k for k in ARCHITECTURE_KEYS if k in stored and k in mine and _norm(stored[k]) != _norm(mine[k])]
+        keys = [k for k in ARCHITECTURE_KEYS if not (grown and k in ("num_blocks", "attention_centering"))]
+        diff = [k for k in keys if k in stored and k in mine and _norm(stored[k]) != _norm(mine[k])]
         if diff:
             details = ", ".join(f"{k}: file {stored[k]!r} vs config {mine[k]!r}" for k in diff[:4])
             raise WeightsError(f"weights {path} were trained with another network configuration ({details})")
     own = model.state_dict()
-    missing = sorted(set(own) - set(state))
+    missing = sorted(set(own) - set(state) - set(grown))
     unexpected = sorted(set(state) - set(own))
     shape = [k for k in own if k in state and tuple(own[k].shape) != tuple(state[k].shape)]
     if missing or unexpected or shape:
@@ -111,7 +125,7 @@ def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | 
     bad = [k for k, v in state.items() if v.is_floating_point() and not torch.isfinite(v).all()]
     if bad:
         raise WeightsError(f"weights {path} contain non-finite values (e.g. in {bad[0]})")
-    model.load_state_dict({k: v.to(own[k].dtype) for k, v in state.items()})
+    model.load_state_dict({k: v.to(own[k].dtype) for k, v in state.items()}, strict=not grown)
     return meta
 
 

@@ -422,7 +422,10 @@ class Trainer:
         random.seed(self.seed)
         self.model = model if model is not None else RIGA.from_config(self.config)
         if init_weights is not None:
-            load_weights(self.model, init_weights, self.config)
+            # a K = 0 checkpoint may start a model with attention blocks when these begin as
+            # the identity (zero-initialised residuals): the grown model is the loaded one at step 0
+            load_weights(self.model, init_weights, self.config,
+                         allow_new_blocks=self.config.network.zero_init_residual)
         self.model.to(device=self.device, dtype=self.dtype)
         self.net = self.model
         if self.dist.enabled:
