@@ -136,6 +136,9 @@ class TrainRunConfig:
     dtype: str = "float32"
     use_file_normals: bool = False
     quiet: bool = False
+    # persistent on-disk pool of prepared pairs (riga.training.pool), shared by runs on the
+    # same data and filled ahead by `python -m riga.training.pool`; None: no pool
+    pool_dir: str | None = None
 
 
 @dataclass
@@ -371,6 +374,17 @@ class _Prepared:
     index: int
 
 
+def prepare_training_pair(pair, index: int, config: RigaConfig, run: TrainRunConfig) -> tuple[Frame, Frame, np.ndarray]:
+    """(source frame, target frame, T) of one data-set pair, float64 (what the pool stores)."""
+    s = config.sampling
+    seed = int(config.training.seed)
+    out = []
+    for cloud, name in ((pair.source, "source"), (pair.target, "target")):
+        prep = preprocess(cloud, s, f"{pair.name or index} {name}", run.use_file_normals, seed)
+        out.append(prepare_frame(prep.points, prep.normals, s, config.matching, seed, torch.float64, name))
+    return out[0], out[1], np.asarray(pair.transform, dtype=np.float64)
+
+
 class Trainer:
     """Trains RIGA on any indexable data set of :class:`~riga.data.pair.RegistrationPair`.
 
@@ -447,6 +461,13 @@ class Trainer:
         self._futures: dict[tuple[str, int, int], Future] = {}
         self._pool = ThreadPoolExecutor(self.run.num_workers) if self.run.num_workers > 0 else None
         self._bad: set[int] = set()
+        self.pool = None
+        if self.run.pool_dir:
+            if data is None:
+                raise InputError("run.pool_dir needs the data config (Trainer(..., data=...)) to key the pool")
+            from riga.training.pool import open_pool
+
+            self.pool = open_pool(TrainSetup(self.config, data, self.run))
 
         self.step = 0  # optimizer steps done
         self.epoch = 0  # current epoch
@@ -457,13 +478,21 @@ class Trainer:
 
     # ------------------------------------------------------------------ preparation
     def _prepare_pair(self, pair, index: int) -> _Prepared:
-        s = self.config.sampling
-        out = []
-        for cloud, name in ((pair.source, "source"), (pair.target, "target")):
-            prep = preprocess(cloud, s, f"{pair.name or index} {name}", self.run.use_file_normals, self.seed)
-            f = prepare_frame(prep.points, prep.normals, s, self.config.matching, self.seed, torch.float64, name)
-            out.append(f.to(dtype=self.dtype))
-        return _Prepared(out[0], out[1], np.asarray(pair.transform, dtype=np.float64), index)
+        src, tgt, T = prepare_training_pair(pair, index, self.config, self.run)
+        return _Prepared(src.to(dtype=self.dtype), tgt.to(dtype=self.dtype), T, index)
+
+    def _pooled_or_prepared(self, split: str, index: int) -> _Prepared:
+        """Pair ``index`` from the on-disk pool when it holds it, else prepared (and stored)."""
+        if self.pool is not None:
+            hit = self.pool.get(split, index)
+            if hit is not None:
+                return _Prepared(hit.src.to(dtype=self.dtype), hit.tgt.to(dtype=self.dtype), hit.T, index)
+        ds = self.train_set if split == "train" else self.val_set
+        pair = ds[index]
+        src, tgt, T = prepare_training_pair(pair, index, self.config, self.run)
+        if self.pool is not None:
+            self.pool.put(split, index, src, tgt, T)
+        return _Prepared(src.to(dtype=self.dtype), tgt.to(dtype=self.dtype), T, index)
 
     def _load(self, split: str, index: int, epoch: int) -> _Prepared:
         """Prepared (unaugmented) frames of pair ``index``; unusable pairs are replaced by
@@ -477,7 +506,7 @@ class Trainer:
                 return self._cache[(split, i)]
             fut = self._futures.pop((split, i, epoch), None)
             try:
-                prepared = fut.result() if fut is not None else self._prepare_pair(ds[i], i)
+                prepared = fut.result() if fut is not None else self._pooled_or_prepared(split, i)
                 if cacheable:
                     self._cache[(split, i)] = prepared
                 return prepared
@@ -502,7 +531,7 @@ class Trainer:
     def _prepare_index(self, index: int) -> _Prepared:
         """Worker-thread job: read pair ``index`` and prepare its frames (the data set's
         ``__getitem__`` must tolerate being called from a second thread)."""
-        return self._prepare_pair(self.train_set[index], index)
+        return self._pooled_or_prepared("train", index)
 
     def _pair_rng(self, epoch: int, index: int) -> np.random.Generator:
         return np.random.default_rng([self.seed, epoch, index, 0x5151])
