@@ -140,8 +140,8 @@ def main(argv: list[str] | None = None) -> int:
         description="Fill a training config's pair pool (run.pool_dir) with worker processes, ahead of training.")
     ap.add_argument("--config", required=True, help="training YAML with run.pool_dir set")
     ap.add_argument("--workers", type=int, default=1)
-    ap.add_argument("--first", type=int, default=0, help="first pair index")
-    ap.add_argument("--count", type=int, default=None, help="pairs to fill (default: all train pairs)")
+    ap.add_argument("--first", type=int, default=0, help="skip this many pairs of the training order")
+    ap.add_argument("--count", type=int, default=None, help="pairs to fill (default: all)")
     ap.add_argument("--split", choices=("train", "val"), default="train")
     args = ap.parse_args(argv)
     try:
@@ -156,7 +156,11 @@ def main(argv: list[str] | None = None) -> int:
     except RigaError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    indices = list(range(args.first, last))
+    # in the order the trainer reads them (epoch 0), so the pool fills where training is
+    from riga.training.trainer import training_order
+
+    order = training_order(setup.config.training.seed, total, 0) if args.split == "train" else np.arange(total)
+    indices = [int(i) for i in order[args.first:last]]
     # interleaved shares: every worker moves along the training order, so the pool fills
     # from the front, where training reads first
     shares = [indices[r::args.workers] for r in range(args.workers)]

@@ -374,6 +374,11 @@ class _Prepared:
     index: int
 
 
+def training_order(seed: int, n: int, epoch: int) -> np.ndarray:
+    """(n,) the order in which the trainer visits the pairs in ``epoch`` (before sharding)."""
+    return np.random.default_rng([int(seed), int(epoch), 0xE90C]).permutation(n)
+
+
 def prepare_training_pair(pair, index: int, config: RigaConfig, run: TrainRunConfig) -> tuple[Frame, Frame, np.ndarray]:
     """(source frame, target frame, T) of one data-set pair, float64 (what the pool stores)."""
     s = config.sampling
@@ -600,8 +605,7 @@ class Trainer:
     # ------------------------------------------------------------------ epochs
     def epoch_order(self, epoch: int) -> list[int]:
         """This rank's pair indices for ``epoch`` (same permutation on all ranks, sharded)."""
-        n = len(self.train_set)
-        perm = np.random.default_rng([self.seed, epoch, 0xE90C]).permutation(n)
+        perm = training_order(self.seed, len(self.train_set), epoch)
         w = self.dist.world
         perm = perm[: (n // w) * w]
         return [int(i) for i in perm[self.dist.rank::w]]
