@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     setup.run.num_workers = 0
     train_set, val_set = build_datasets(setup.data)
     with tempfile.TemporaryDirectory() as tmp:
-        t = Trainer(setup.config, train_set, val_set, out_dir=tmp, run=setup.run)
+        t = Trainer(setup.config, train_set, val_set, out_dir=tmp, run=setup.run, data=setup.data)
         t0 = time.time()
         for split, n in (("train", args.train_pairs), ("val", args.val_pairs)):
             for i in range(n):

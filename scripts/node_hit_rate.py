@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     if val_set is None or len(val_set) < args.pairs:
         raise SystemExit(f"the config has fewer than {args.pairs} validation pairs")
     with tempfile.TemporaryDirectory() as tmp:
-        trainer = Trainer(setup.config, train_set, val_set, out_dir=tmp, run=setup.run)
+        trainer = Trainer(setup.config, train_set, val_set, out_dir=tmp, run=setup.run, data=setup.data)
         initial = {k: v.clone() for k, v in trainer.model.state_dict().items()}
         print("| weights | hit | top-128 |\n|---|---:|---:|")
         for w in args.weights:
