@@ -605,7 +605,8 @@ class Trainer:
     # ------------------------------------------------------------------ epochs
     def epoch_order(self, epoch: int) -> list[int]:
         """This rank's pair indices for ``epoch`` (same permutation on all ranks, sharded)."""
-        perm = training_order(self.seed, len(self.train_set), epoch)
+        n = len(self.train_set)
+        perm = training_order(self.seed, n, epoch)
         w = self.dist.world
         perm = perm[: (n // w) * w]
         return [int(i) for i in perm[self.dist.rank::w]]
