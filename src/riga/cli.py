@@ -30,7 +30,8 @@ _PLUGINS = {
     "train": ("riga.training.trainer", "add_train_arguments", "run_train",
               "train RIGA (checkpoints, --resume, torchrun for several processes)"),
     "visualize": ("riga.viz.report", "add_visualize_arguments", "run_visualize",
-                  "PNG pictures of a pair before/after alignment, correspondences, t-SNE"),
+                  "PNG pictures (--out) or a 3-D HTML page (--html) of a pair: before/after, "
+                  "correspondences, t-SNE"),
 }
 
 

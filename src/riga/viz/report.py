@@ -124,7 +124,7 @@ def _fig_path(out_dir, prefix: str, name: str) -> Path:
 
 def save_registration_figures(result, out_dir, prefix: str = "", gt_transform=None, dpi: int = DEFAULT_DPI,
                               size=DEFAULT_SIZE, threshold: float | None = None, seed: int = 0,
-                              tsne_points: int = TSNE_POINTS) -> dict[str, Path]:
+                              tsne_points: int = TSNE_POINTS, tsne_colors=None) -> dict[str, Path]:
     """Write ``before_after.png``, ``correspondences.png`` and (with descriptors) ``tsne.png``.
 
     Args:
@@ -135,6 +135,7 @@ def save_registration_figures(result, out_dir, prefix: str = "", gt_transform=No
             source in the correspondence and t-SNE pictures.
         size: (width, height) pixels or ``"WxH"``; dpi scales text and markers.
         tsne_points: size of the embedded t-SNE subset (t-SNE dominates the run time).
+        tsne_colors: precomputed ``(rgb_src, rgb_tgt)`` (skips the t-SNE).
     Returns:
         {"before_after": path, "correspondences": path[, "tsne": path]}.
     """
@@ -143,7 +144,8 @@ def save_registration_figures(result, out_dir, prefix: str = "", gt_transform=No
     figs = [("before_after", lambda: show_before_after(result, gt_transform, size, dpi, seed=seed)),
             ("correspondences", lambda: show_correspondences(result, gt_transform, threshold, size, dpi, seed=seed))]
     if result.source_descriptors is not None and result.target_descriptors is not None:
-        figs.append(("tsne", lambda: show_tsne(result, gt_transform, size, dpi, seed=seed, tsne_points=tsne_points)))
+        figs.append(("tsne", lambda: show_tsne(result, gt_transform, size, dpi, seed=seed, tsne_points=tsne_points,
+                                                    colors=tsne_colors)))
     for name, make in figs:
         out[name] = save_figure(make(), _fig_path(out_dir, prefix, name))
     return out
@@ -214,27 +216,47 @@ def add_visualize_arguments(parser: argparse.ArgumentParser) -> argparse.Argumen
     parser.add_argument("--source-sensor", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None)
     parser.add_argument("--target-sensor", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None)
     parser.add_argument("--gt", metavar="FILE", default=None,
-                        help="ground-truth transform (as --transform) to judge correspondences (--register)")
+                        help="ground-truth transform (as --transform): judges the correspondences (--register) "
+                             "and adds RRE/RTE to the titles")
     parser.add_argument("--tsne-points", type=int, default=TSNE_POINTS,
                         help=f"descriptors embedded by t-SNE, the rest coloured by nearest neighbour "
                              f"(default {TSNE_POINTS}; t-SNE dominates the run time)")
-    parser.add_argument("--out", required=True, metavar="DIR", help="output folder for the PNGs")
+    parser.add_argument("--out", metavar="DIR", help="output folder for the PNGs")
+    parser.add_argument("--html", metavar="FILE.html",
+                        help="write one self-contained, offline HTML page to turn the pair around in 3-D "
+                             "(before/after/t-SNE, correspondences); --out and/or --html is required")
+    parser.add_argument("--view-points", type=int, default=None, metavar="N",
+                        help="HTML view: voxel-subsample each cloud to at most N points (default 30000)")
     parser.add_argument("--size", type=_size_arg, default=DEFAULT_SIZE, metavar="WxH",
                         help=f"image size in pixels (default {DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]})")
     return parser
 
 
 def run_visualize(args: argparse.Namespace) -> int:
-    """``riga visualize``: write the PNGs and print their paths, one per line."""
+    """``riga visualize``: write the PNGs and/or the HTML page and print their paths, one per line."""
     from riga.geometry.io import load_cloud
 
-    out_dir = Path(args.out)
+    html_out = getattr(args, "html", None)
+    if args.out is None and html_out is None:
+        raise InputError("give --out DIR (PNGs) and/or --html FILE.html")
+    if html_out is not None:
+        from riga.viz.html import VIEW_POINTS, _check_html_path
+
+        _check_html_path(html_out)  # before the (slow) registration
+        view_points = VIEW_POINTS if args.view_points is None else args.view_points
     size = parse_size(args.size)
+    paths: dict[str, Path] = {}
     if args.transform is not None:
         T = load_transform(args.transform)
         src = load_cloud(args.source, name="source")
         tgt = load_cloud(args.target, name="target")
-        paths = save_pair_figures(src, tgt, T, out_dir, size=size, seed=args.seed)
+        if args.out is not None:
+            paths = save_pair_figures(src, tgt, T, Path(args.out), size=size, seed=args.seed)
+        if html_out is not None:
+            from riga.viz.html import save_pair_html
+
+            gt = None if args.gt is None else load_transform(args.gt)
+            paths["html"] = save_pair_html(src, tgt, T, html_out, gt_transform=gt, max_points=view_points)
     else:
         from riga.registration.pipeline import register
 
@@ -243,8 +265,17 @@ def run_visualize(args: argparse.Namespace) -> int:
         result = register(args.source, args.target, preset=args.preset, weights=weights, voxel_size=args.voxel_size,
                           seed=args.seed, source_sensor=args.source_sensor, target_sensor=args.target_sensor,
                           keep_descriptors=True)
-        paths = save_registration_figures(result, out_dir, gt_transform=gt, size=size, seed=args.seed,
-                                          tsne_points=args.tsne_points)
+        colors = None
+        if html_out is not None:
+            from riga.viz.html import save_html
+
+            colors = result_tsne_colors(result, args.seed, args.tsne_points)[2:]  # one t-SNE for PNG and HTML
+            save_html(result, html_out, gt_transform=gt, max_points=view_points, colors=colors, seed=args.seed)
+        if args.out is not None:
+            paths = save_registration_figures(result, Path(args.out), gt_transform=gt, size=size, seed=args.seed,
+                                              tsne_points=args.tsne_points, tsne_colors=colors)
+        if html_out is not None:
+            paths["html"] = Path(html_out)
     for p in paths.values():
         print(p, file=sys.stdout)
     return 0
