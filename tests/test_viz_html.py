@@ -87,7 +87,9 @@ def test_page_is_self_contained_and_small(demo_page):
 def test_header_modes_and_subsampling(demo, demo_page):
     pair, r = demo
     fig, _ = demo_page
-    head = fig.layout.title.text
+    from riga.viz.html import header_text
+
+    head = header_text(fig)
     for word in (r.estimator, f"{r.num_inliers}/{r.num_correspondences} inliers", f"fitness {r.fitness:.2f}",
                  "success" if r.success else "NOT successful", "RRE", "RTE", "voxel-subsampled"):
         assert word in head, (word, head)
@@ -216,6 +218,7 @@ def _map_inputs():
 
 
 def test_map_html(tmp_path):
+    from riga.viz.html import header_text
     from riga.viz.map_html import EDGE_COLORS, map_figure, save_map_html
 
     clouds, poses, edges = _map_inputs()
@@ -235,7 +238,7 @@ def test_map_html(tmp_path):
     seg = _segments(loop)
     want = {tuple(np.round(np.r_[poses[i][:3, 3], poses[j][:3, 3]], 4)) for i, j in ((4, 0), (0, 2))}
     assert {tuple(np.round(s.reshape(-1), 4)) for s in seg} == want
-    assert "5 scans, 7 pose-graph edges (4 odometry, 2 loop closures, 1 pruned)" in fig.layout.title.text
+    assert "5 scans, 7 pose-graph edges (4 odometry, 2 loop closures, 1 pruned)" in header_text(fig)
     path = save_map_html(clouds, poses, edges, tmp_path / "map.html")
     assert 4e6 < path.stat().st_size < 10e6
     for bad in (dict(poses=poses[:4]), dict(edges=[(0, 5)]), dict(edges=[(0, 1, "wrong")]), dict(edges=[(1, 1)])):
@@ -252,7 +255,7 @@ def chromium():
 
     exe = find_chromium()
     if exe is None:
-        if os.environ.get("CI"):
+        if os.environ.get("CI", "") not in ("", "false", "0"):
             pytest.fail("CI must run the browser test: scripts/setup.sh installs Debian's chromium when CI is set")
         pytest.skip("headless Chromium not found: `apt-get install chromium` (or RIGA_CHROMIUM=1 bash "
                     "scripts/setup.sh, or set RIGA_CHROMIUM_BIN) to run the browser test")

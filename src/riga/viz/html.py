@@ -140,15 +140,19 @@ def _camera(points: np.ndarray, azimuth: float = -125.0, elevation: float = ELEV
 
 
 def _layout(title_lines: Sequence[str], camera: dict, menus: list) -> dict:
-    head = "<b>" + _html.escape(title_lines[0]) + "</b>"
-    rest = "<br>".join(f"<span style='font-size:12px'>{_html.escape(t)}</span>" for t in title_lines[1:])
+    """Header: the first line as the title, the others as one left-aligned annotation below
+    it (Plotly places multi-line titles badly)."""
+    rest = "<br>".join(_html.escape(t) for t in title_lines[1:])
     axis = {"showbackground": False, "gridcolor": "#dddddd", "zerolinecolor": "#bbbbbb", "title": {"text": ""}}
+    notes = [{"text": rest, "x": 0.0, "y": 1.0, "xref": "paper", "yref": "paper", "xanchor": "left",
+              "yanchor": "bottom", "align": "left", "showarrow": False, "font": {"size": 12, "color": "#333333"}}]
     return {
-        "title": {"text": head + ("<br>" + rest if rest else ""), "x": 0.01, "xanchor": "left", "y": 1.0,
-                  "yref": "container", "yanchor": "top", "pad": {"t": 10}, "font": {"size": 15}},
+        "title": {"text": "<b>" + _html.escape(title_lines[0]) + "</b>", "x": 0.005, "xanchor": "left", "y": 1.0,
+                  "yref": "container", "yanchor": "top", "pad": {"t": 8}, "font": {"size": 15}},
+        "annotations": notes if rest else [],
         "scene": {"aspectmode": "data", "dragmode": "orbit", "camera": camera,
                   "xaxis": dict(axis), "yaxis": dict(axis), "zaxis": dict(axis)},
-        "margin": {"l": 0, "r": 0, "b": 0, "t": 40 + 18 * len(title_lines)},
+        "margin": {"l": 8, "r": 8, "b": 0, "t": 34 + 17 * (len(title_lines) - 1)},
         "legend": {"x": 0.99, "xanchor": "right", "y": 0.02, "yanchor": "bottom", "itemsizing": "constant",
                    "bgcolor": "rgba(255,255,255,0.7)"},
         "updatemenus": menus,
@@ -156,6 +160,14 @@ def _layout(title_lines: Sequence[str], camera: dict, menus: list) -> dict:
         "template": "none",
         "uirevision": "keep",  # keep the camera when the buttons restyle the data
     }
+
+
+def header_text(fig) -> str:
+    """The header of a figure made here, as plain lines (title, then the notes)."""
+    import re
+
+    parts = [fig.layout.title.text or ""] + [a.text or "" for a in fig.layout.annotations]
+    return _html.unescape(re.sub(r"<br>", "\n", re.sub(r"</?b>", "", "<br>".join(parts))))
 
 
 def _menu(buttons: list, active: int = 0) -> dict:
@@ -173,7 +185,7 @@ def _scatter(points: np.ndarray, color, name: str, size: float = POINT_SIZE, **k
                         marker={"size": size, "color": color, "line": {"width": 0}}, hoverinfo="name", **kw)
 
 
-def _lines(segments: np.ndarray, color, name: str, width: float = 3.0, **kw):
+def _lines(segments: np.ndarray, color, name: str, width: float = 2.0, **kw):
     import plotly.graph_objects as go
 
     s = np.asarray(segments, dtype=np.float32).reshape(-1, 3)
@@ -216,7 +228,7 @@ def pair_figure(src_points, tgt_points, transform=None, *, title: str | None = N
     s1 = transform_points(T, s0)
     note = _view_note(voxel, [("source", len(src), len(si)), ("target", len(tgt), len(ti))])
 
-    # modes: name -> (source xyz, target xyz, source colour, target colour, source offset)
+    # modes: (name, source xyz, target xyz, source colour, target colour, how the source is placed)
     sc, tc = _hex(SOURCE_COLOR), _hex(TARGET_COLOR)
     modes = [("before", s0, t0, sc, tc, None)]
     if T is not None:
