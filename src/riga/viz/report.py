@@ -244,6 +244,8 @@ def run_visualize(args: argparse.Namespace) -> int:
 
         _check_html_path(html_out)  # before the (slow) registration
         view_points = VIEW_POINTS if args.view_points is None else args.view_points
+        if view_points < 1:
+            raise InputError(f"--view-points must be at least 1, got {view_points}")
     size = parse_size(args.size)
     paths: dict[str, Path] = {}
     if args.transform is not None:
