@@ -8,13 +8,14 @@ one-line message that names the file (or ``name``) and the problem.
 Formats read (extension, case-insensitive):
 
 =========================  ===================================================
-``.ply``, ``.pcd``          Open3D reader (PCD ascii, binary, binary_compressed;
-                            PLY ascii / binary). Colours carried, normals read
-                            when present, intensity kept in ``extra`` when the
-                            file has an intensity field. A PLY mesh gives its
-                            vertices as points. The header is checked against
-                            the file size, because Open3D silently returns
-                            garbage for truncated PLY / ascii PCD files.
+``.ply``, ``.pcd``          riga's validating readers (:mod:`riga.geometry.ply`
+                            on ``plyfile``, :mod:`riga.geometry.pcd`: ascii,
+                            binary, binary_compressed). The header must account
+                            for exactly the data: a truncated, padded or
+                            malformed file is refused, never zero-filled.
+                            Colours carried, normals read when present,
+                            intensity kept in ``extra`` when the file has an
+                            intensity field. A PLY mesh gives its vertices.
 ``.xyz``                    text, ``x y z`` per line, further columns ignored.
 ``.xyzn``                   text, ``x y z nx ny nz`` per line.
 ``.pts``                    text columns ``x y z ...``; an optional first line
@@ -248,7 +249,7 @@ def _load_path(path: Path, use_file_normals: bool, mesh_samples: int, seed: int,
     extra: dict = {"name": label}
     try:
         if ext in (".ply", ".pcd"):
-            return _load_open3d_file(path, ext, label, use_file_normals, extra)
+            return _load_ply_pcd(path, ext, label, use_file_normals, extra)
         if ext in (".xyz", ".xyzn", ".pts"):
             table = _read_text_table(path, label, skip_count_header=(ext == ".pts"))
             need = 6 if ext == ".xyzn" else 3
@@ -430,195 +431,53 @@ def _from_open3d(pc, label: str, use_file_normals: bool, extra: dict) -> PointCl
     return _finish(label, xyz, normals=normals, colors=colors, extra=extra)
 
 
-def _load_open3d_file(path: Path, ext: str, label: str, use_file_normals: bool, extra: dict) -> PointCloud:
-    if ext == ".ply" and not _read_head(path, 4).startswith(b"ply"):
-        raise InputError(f"could not read {label}: not a PLY file (it does not start with 'ply')")
-    header = _ply_header(path) if ext == ".ply" else _pcd_header(path)
-    if header is not None:
-        _check_declared_size(path, ext, label, header)
-        if header["points"] == 0:
-            raise InputError(f"{label} contains no points (its header declares 0)")
-    o3d = _open3d()
-    with _quiet(o3d):
-        pc = o3d.io.read_point_cloud(str(path), remove_nan_points=False, remove_infinite_points=False)
-    if len(pc.points) == 0:
-        raise InputError(f"could not read {label}: not a valid {ext[1:].upper()} point cloud (or a corrupt one)")
-    if header is not None and header["points"] != len(pc.points):
-        raise InputError(
-            f"could not read {label}: header declares {header['points']} points but {len(pc.points)} were read"
-        )
-    if header is not None:
-        intensity_field = next((f for f in header["fields"] if f.lower() in _INTENSITY_NAMES), None)
-        if intensity_field is not None:
-            intensity = _read_intensity(path, intensity_field, len(pc.points))
-            if intensity is not None:
-                extra["intensity"] = intensity
-    return _from_open3d(pc, label, use_file_normals, extra)
-
-
-def _read_intensity(path: Path, field: str, n: int) -> np.ndarray | None:
-    """An intensity field through Open3D's tensor reader (the legacy one drops it)."""
-    o3d = _open3d()
-    try:
-        with _quiet(o3d):
-            tpc = o3d.t.io.read_point_cloud(str(path))
-        for key in (field, "intensity", "scalar_intensity", "reflectance"):
-            if key in tpc.point:
-                values = tpc.point[key].numpy().astype(np.float64).reshape(-1)
-                return values if values.shape[0] == n else None
-    except Exception:  # intensity is a nicety; never fail a load for it
-        return None
-    return None
-
-
-_PLY_SIZES = {
-    "char": 1, "int8": 1, "uchar": 1, "uint8": 1,
-    "short": 2, "int16": 2, "ushort": 2, "uint16": 2,
-    "int": 4, "int32": 4, "uint": 4, "uint32": 4, "float": 4, "float32": 4,
-    "double": 8, "float64": 8,
-}  # fmt: skip
-
-
-def _read_head(path: Path, limit: int = 1 << 16) -> bytes:
-    with open(path, "rb") as fh:
-        return fh.read(limit)
-
-
-def _ply_header(path: Path) -> dict | None:
-    """Parse a PLY header: format, elements (name, count, fixed bytes, list count bytes).
-
-    Returns None when the header cannot be parsed (Open3D then gets to decide).
-    """
-    head = _read_head(path)
-    m = re.search(rb"end_header[ \t]*\r?\n", head)
-    if not head.startswith(b"ply") or m is None:
-        return None
-    try:
-        lines = head[: m.start()].decode("ascii", "replace").splitlines()
-        fmt = None
-        elements: list[dict] = []
-        for line in lines[1:]:
-            tok = line.split()
-            if not tok:
-                continue
-            if tok[0] == "format":
-                fmt = tok[1]
-            elif tok[0] == "element":
-                elements.append({"name": tok[1], "count": int(tok[2]), "fixed": 0, "lists": 0, "fields": []})
-            elif tok[0] == "property" and elements:
-                el = elements[-1]
-                if tok[1] == "list":
-                    el["lists"] += _PLY_SIZES[tok[2]]
-                    el["fields"].append(tok[4])
-                else:
-                    el["fixed"] += _PLY_SIZES[tok[1]]
-                    el["fields"].append(tok[2])
-    except (KeyError, IndexError, ValueError):
-        return None
-    vertex = next((e for e in elements if e["name"] == "vertex"), None)
-    if fmt is None or vertex is None:
-        return None
-    return {
-        "format": fmt,
-        "data_offset": m.end(),
-        "elements": elements,
-        "points": vertex["count"],
-        "fields": vertex["fields"],
-    }
-
-
-def _pcd_header(path: Path) -> dict | None:
-    """Parse a PCD header (fields, sizes, counts, points, data kind); None if unparsable."""
-    head = _read_head(path)
-    info: dict = {"fields": [], "size": [], "count": None, "points": None, "width": None, "height": 1}
-    pos = 0
-    try:
-        while pos < len(head):
-            end = head.find(b"\n", pos)
-            if end < 0:
-                return None
-            line = head[pos:end].decode("ascii", "replace").strip()
-            pos = end + 1
-            if not line or line.startswith("#"):
-                continue
-            tok = line.split()
-            key = tok[0].upper()
-            if key == "FIELDS":
-                info["fields"] = tok[1:]
-            elif key == "SIZE":
-                info["size"] = [int(t) for t in tok[1:]]
-            elif key == "COUNT":
-                info["count"] = [int(t) for t in tok[1:]]
-            elif key == "WIDTH":
-                info["width"] = int(tok[1])
-            elif key == "HEIGHT":
-                info["height"] = int(tok[1])
-            elif key == "POINTS":
-                info["points"] = int(tok[1])
-            elif key == "DATA":
-                info["format"] = tok[1].lower()
-                info["data_offset"] = pos
-                break
-        else:
-            return None
-    except (ValueError, IndexError):
-        return None
-    if "format" not in info:
-        return None
-    if info["points"] is None:
-        if info["width"] is None:
-            return None
-        info["points"] = info["width"] * info["height"]
-    if info["count"] is None:
-        info["count"] = [1] * len(info["size"])
-    return info
-
-
-def _check_declared_size(path: Path, ext: str, label: str, header: dict) -> None:
-    """Raise if the file is shorter than its header says (Open3D would return garbage)."""
-    size = path.stat().st_size
-    data_bytes = size - header["data_offset"]
+def _load_ply_pcd(path: Path, ext: str, label: str, use_file_normals: bool, extra: dict) -> PointCloud:
+    """PLY through :mod:`riga.geometry.ply`, PCD through :mod:`riga.geometry.pcd`: both validate
+    the header against the payload, so Open3D's unchecked readers never see a hostile file."""
+    raw = path.read_bytes()
     if ext == ".ply":
-        fmt = header["format"]
-        if fmt.startswith("binary"):
-            need = sum(e["count"] * (e["fixed"] + e["lists"]) for e in header["elements"])
-            if data_bytes < need:
-                raise InputError(
-                    f"could not read {label}: the file is truncated (its header needs at least "
-                    f"{need} bytes of data, it has {data_bytes})"
-                )
-        elif fmt == "ascii":
-            need = sum(e["count"] for e in header["elements"])
-            rows = _count_data_lines(path, header["data_offset"])
-            if rows < need:
-                raise InputError(
-                    f"could not read {label}: the file is truncated (its header declares {need} rows, "
-                    f"it has {rows})"
-                )
-        return
-    # PCD
-    kind = header["format"]
-    if kind == "ascii":
-        rows = _count_data_lines(path, header["data_offset"])
-        if rows < header["points"]:
-            raise InputError(
-                f"could not read {label}: the file is truncated (its header declares {header['points']} "
-                f"points, it has {rows} rows)"
-            )
-    elif kind == "binary" and len(header["size"]) == len(header["count"]):
-        need = header["points"] * sum(s * c for s, c in zip(header["size"], header["count"]))
-        if data_bytes < need:
-            raise InputError(
-                f"could not read {label}: the file is truncated (its header needs {need} bytes of "
-                f"data, it has {data_bytes})"
-            )
+        from riga.geometry.ply import read_ply
+
+        v = read_ply(raw, label)
+        xyz, normals, colors, fields = v.points, v.normals, v.colors, v.fields
+    else:
+        from riga.geometry.pcd import read_pcd
+
+        header, rec = read_pcd(raw, label)
+        xyz, normals, colors, fields = _pcd_columns(header, rec, label)
+    if len(xyz) == 0:
+        raise InputError(f"{label} contains no points (its header declares 0)")
+    intensity = next((fields[k] for k in _INTENSITY_NAMES if k in fields), None)
+    if intensity is not None:
+        extra["intensity"] = intensity
+    if normals is not None and not use_file_normals:
+        normals = None
+    return _finish(label, xyz, normals=normals, colors=colors, extra=extra)
 
 
-def _count_data_lines(path: Path, offset: int) -> int:
-    with open(path, "rb") as fh:
-        fh.seek(offset)
-        data = fh.read()
-    return sum(1 for line in data.splitlines() if line.strip())
+def _pcd_columns(header, rec: np.ndarray, label: str):
+    """(xyz, normals, colors, scalar fields) of PCD records."""
+    names = {n.lower(): n for n in rec.dtype.names}
+    if not all(k in names for k in "xyz"):
+        raise InputError(f"could not read {label}: PCD fields need x, y, z (have {', '.join(header.fields)[:60]})")
+
+    def col(k):
+        return np.asarray(rec[names[k]], dtype=np.float64).reshape(len(rec), -1)[:, 0]
+
+    xyz = np.stack([col(k) for k in "xyz"], axis=1)
+    normals = None
+    for keys in (("normal_x", "normal_y", "normal_z"), ("nx", "ny", "nz")):
+        if all(k in names for k in keys):
+            normals = np.stack([col(k) for k in keys], axis=1)
+            break
+    colors = None
+    for key in ("rgb", "rgba"):
+        if key in names and rec[names[key]].dtype.itemsize == 4 and rec[names[key]].ndim == 1:
+            packed = np.ascontiguousarray(rec[names[key]]).view("<u4")
+            colors = np.stack([(packed >> s) & 255 for s in (16, 8, 0)], axis=1).astype(np.float64) / 255.0
+            break
+    fields = {k: col(k) for k in names if rec[names[k]].dtype.kind in "iuf" and rec[names[k]].ndim == 1}
+    return xyz, normals, colors, fields
 
 
 # --------------------------------------------------------------------------------------
@@ -649,6 +508,11 @@ def _read_text_table(path: Path, label: str, *, skip_count_header: bool) -> np.n
     except ValueError as exc:
         raise InputError(f"could not read {label}: not numeric columns ({_first_line(exc)})") from exc
     return table
+
+
+def _read_head(path: Path, limit: int = 1 << 16) -> bytes:
+    with open(path, "rb") as fh:
+        return fh.read(limit)
 
 
 def _read_npy(path: Path, label: str) -> np.ndarray:
@@ -780,6 +644,13 @@ def _read_mesh(path: Path, ext: str, label: str) -> tuple[np.ndarray, np.ndarray
     if ext == ".off":
         v, f = _read_off(path, label)
         return v, f, None
+    if ext == ".ply":
+        from riga.geometry.ply import read_ply
+
+        ply = read_ply(path.read_bytes(), label, faces=True)
+        if len(ply.points) == 0:
+            raise InputError(f"could not read {label}: the PLY mesh has no vertices")
+        return ply.points, ply.faces, ply.normals
     o3d = _open3d()
     with _quiet(o3d):
         mesh = o3d.io.read_triangle_mesh(str(path))
