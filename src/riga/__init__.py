@@ -8,13 +8,36 @@
 __version__ = "0.1.0"
 
 from riga.errors import DegenerateGeometryError, InputError, RigaError, WeightsError
-from riga.geometry.cloud import PointCloud
-from riga.geometry.io import load_cloud, save_cloud
-from riga.model.config import RigaConfig
-from riga.model.riga import RIGA
-from riga.registration.pipeline import RegistrationResult, Registrator, register
+
+# The rest loads on first use (PEP 562): `riga --help` and a Ctrl-C in the first second
+# then never wait on (or interrupt) the torch / Open3D imports outside the CLI's handler.
+_LAZY = {
+    "PointCloud": "riga.geometry.cloud",
+    "load_cloud": "riga.geometry.io",
+    "save_cloud": "riga.geometry.io",
+    "RigaConfig": "riga.model.config",
+    "RIGA": "riga.model.riga",
+    "RegistrationResult": "riga.registration.pipeline",
+    "Registrator": "riga.registration.pipeline",
+    "register": "riga.registration.pipeline",
+}
 
 __all__ = [
     "register", "Registrator", "RegistrationResult", "RIGA", "RigaConfig", "PointCloud",
     "load_cloud", "save_cloud", "RigaError", "InputError", "DegenerateGeometryError", "WeightsError",
 ]
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'riga' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

@@ -14,8 +14,6 @@ import sys
 import warnings
 from pathlib import Path
 
-import numpy as np
-
 from riga.errors import RigaError
 
 LARGE_CLOUD = 100_000  # points; above this `riga register` reports its stages as it goes
@@ -33,12 +31,6 @@ _PLUGINS = {
                   "PNG pictures (--out) or a 3-D HTML page (--html) of a pair: before/after, "
                   "correspondences, t-SNE"),
 }
-
-
-def _floats3(parser_name: str):
-    def parse(values):
-        return np.asarray(values, dtype=np.float64)
-    return parse
 
 
 def _add_common_model_args(p: argparse.ArgumentParser) -> None:
@@ -106,15 +98,20 @@ def _weights_arg(value: str | None):
 
 
 def cmd_register(args) -> int:
+    import numpy as np
+
+    from riga import validate
+    from riga.atomic import atomic_path
     from riga.geometry.io import load_cloud, save_cloud
     from riga.registration.pipeline import register
 
-    src = load_cloud(args.source, use_file_normals=args.use_file_normals, name="source")
-    tgt = load_cloud(args.target, use_file_normals=args.use_file_normals, name="target")
+    validate.stdout("the transform")
+    validate.seed(args.seed, "--seed")
     for name, path in (("--out-transform", args.out_transform), ("--out-aligned", args.out_aligned),
                        ("--save-descriptors", args.save_descriptors)):
-        if path and not Path(path).resolve().parent.is_dir():
-            raise RigaError(f"{name}: folder does not exist: {Path(path).parent}")
+        validate.output_file(path, name)
+    src = load_cloud(args.source, use_file_normals=args.use_file_normals, name="source")
+    tgt = load_cloud(args.target, use_file_normals=args.use_file_normals, name="target")
     if args.out_aligned:
         from riga.geometry.io import SAVE_EXTENSIONS
 
@@ -131,7 +128,8 @@ def cmd_register(args) -> int:
     )
     T = result.transformation
     if args.out_transform:
-        np.savetxt(args.out_transform, T, fmt="%.10f")
+        with atomic_path(args.out_transform) as tmp:
+            np.savetxt(tmp, T, fmt="%.10f")
     if args.out_aligned:
         save_cloud(args.out_aligned, src.transformed(T))
     if args.save_descriptors:
@@ -150,6 +148,8 @@ def cmd_register(args) -> int:
 
 
 def _save_descriptors(path: str, result) -> None:
+    import numpy as np
+
     out = {}
     for prefix, d in (("src", result.source_descriptors), ("tgt", result.target_descriptors)):
         out[f"{prefix}_node_indices"] = d.node_rows
@@ -162,7 +162,10 @@ def _save_descriptors(path: str, result) -> None:
         out[f"{prefix}_point_desc_proj"] = d.point_desc_proj.astype(np.float32)
     out["transformation"] = result.transformation
     out["correspondences"] = result.correspondences
-    np.savez(path, **out)
+    from riga.atomic import atomic_open
+
+    with atomic_open(path, "wb") as fh:  # a handle: np.savez would append .npz to other names
+        np.savez(fh, **out)
 
 
 def cmd_demo(args) -> int:
@@ -189,6 +192,14 @@ def _configure_warnings(quiet: bool) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # also while the imports still run
+        print("riga: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     _configure_warnings(getattr(args, "quiet", False))
@@ -202,14 +213,38 @@ def main(argv: list[str] | None = None) -> int:
                 runner = getattr(importlib.import_module(module), run)
             except ImportError as e:
                 raise RigaError(f"'riga {args._plugin}' is not available in this build ({e})") from e
-            return int(runner(args) or 0)
-        return {"register": cmd_register, "demo": cmd_demo}[args.command](args)
+            code = int(runner(args) or 0)
+        else:
+            code = {"register": cmd_register, "demo": cmd_demo}[args.command](args)
+        if sys.stdout is not None:
+            sys.stdout.flush()  # a full device or closed pipe fails here, not silently at exit
+        return code
     except RigaError as e:
-        print(f"riga: error: {e}", file=sys.stderr)
+        print(f"riga: error: {_one_line(e)}", file=sys.stderr)
         return 2
+    except OSError as e:
+        if getattr(e, "filename", None) is None and e.errno is not None:  # stdout / stderr themselves
+            _quiet_stdout()
+            print(f"riga: error: could not write the output: {e.strerror or e}", file=sys.stderr)
+            return 2
+        raise
     except KeyboardInterrupt:
         print("riga: interrupted", file=sys.stderr)
         return 130
+
+
+def _one_line(e: BaseException) -> str:
+    text = " ".join(str(e).split())
+    return text or type(e).__name__
+
+
+def _quiet_stdout() -> None:
+    """After a failed write to stdout, point it at /dev/null so the exit flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass
 
 
 if __name__ == "__main__":

@@ -195,29 +195,36 @@ def save_cloud(path: str | os.PathLike, cloud: PointCloud) -> Path:
         raise InputError(f"cannot save {p}: folder {p.parent} does not exist")
     if p.is_dir():
         raise InputError(f"cannot save {p}: it is a directory")
+    from riga.atomic import atomic_path
+
     try:
-        if ext in (".ply", ".pcd"):
-            o3d = _open3d()
-            pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud.points))
-            if cloud.normals is not None:
-                pc.normals = o3d.utility.Vector3dVector(cloud.normals)
-            if cloud.colors is not None:
-                pc.colors = o3d.utility.Vector3dVector(np.clip(cloud.colors, 0.0, 1.0))
-            with _quiet(o3d):
-                ok = o3d.io.write_point_cloud(str(p), pc, write_ascii=False, compressed=False)
-            if not ok:
-                raise InputError(f"cannot save {p}: Open3D could not write the file")
-        elif ext == ".xyz":
-            np.savetxt(p, cloud.points, fmt="%.17g")
-        else:  # .npy
-            data = cloud.points if cloud.normals is None else np.hstack([cloud.points, cloud.normals])
-            with open(p, "wb") as fh:  # a plain handle: np.save would append .npy to odd names
-                np.save(fh, np.ascontiguousarray(data, dtype=np.float64), allow_pickle=False)
+        with atomic_path(p) as tmp:  # a crash never leaves half a cloud under p
+            _write_cloud(tmp, ext, cloud, p)
     except InputError:
         raise
     except OSError as exc:
         raise InputError(f"cannot save {p}: {exc.strerror or exc}") from exc
     return p
+
+
+def _write_cloud(p: Path, ext: str, cloud: PointCloud, target: Path) -> None:
+    if ext in (".ply", ".pcd"):
+        o3d = _open3d()
+        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud.points))
+        if cloud.normals is not None:
+            pc.normals = o3d.utility.Vector3dVector(cloud.normals)
+        if cloud.colors is not None:
+            pc.colors = o3d.utility.Vector3dVector(np.clip(cloud.colors, 0.0, 1.0))
+        with _quiet(o3d):
+            ok = o3d.io.write_point_cloud(str(p), pc, write_ascii=False, compressed=False)
+        if not ok:
+            raise InputError(f"cannot save {target}: Open3D could not write the file")
+    elif ext == ".xyz":
+        np.savetxt(p, cloud.points, fmt="%.17g")
+    else:  # .npy
+        data = cloud.points if cloud.normals is None else np.hstack([cloud.points, cloud.normals])
+        with open(p, "wb") as fh:  # a plain handle: np.save would append .npy to odd names
+            np.save(fh, np.ascontiguousarray(data, dtype=np.float64), allow_pickle=False)
 
 
 # --------------------------------------------------------------------------------------
@@ -228,6 +235,15 @@ def save_cloud(path: str | os.PathLike, cloud: PointCloud) -> Path:
 def _load_path(path: Path, use_file_normals: bool, mesh_samples: int, seed: int, name: str | None) -> PointCloud:
     label = f"{name} ({path})" if name else str(path)
     if not path.exists():
+        if path.is_symlink():
+            try:
+                path.resolve(strict=True)
+            except RuntimeError:
+                raise InputError(f"{label}: symbolic link loop (the link points back to itself)") from None
+            except OSError:
+                raise InputError(f"{label}: broken symbolic link (its target {os.readlink(path)!r} does not exist)") from None
+            except Exception:
+                pass
         raise InputError(f"file not found: {path}")
     if path.is_dir():
         raise InputError(f"{label} is a directory, not a point cloud file")
@@ -585,10 +601,17 @@ def _read_pth(path: Path, label: str) -> np.ndarray:
                 f"could not read {label}: it refers to {m.group(1)}, which riga does not load "
                 "(a .pth point file may hold only a NumPy array or a torch tensor)"
             ) from exc
-        raise InputError(
-            f"could not read {label}: not a valid torch-saved file ({type(exc).__name__}: {_first_line(exc)})"
-        ) from exc
+        detail = _first_line(exc)
+        if "weights_only" in msg or "Weights only load failed" in msg:  # torch's advice to unpickle: never give it
+            raise InputError(
+                f"could not read {label}: it holds Python objects other than a NumPy array or tensor, "
+                "which riga does not load"
+            ) from None
+        raise InputError(f"could not read {label}: not a valid torch-saved file ({type(exc).__name__}: {detail})") from None
     if isinstance(payload, torch.Tensor):
+        if payload.layout != torch.strided:
+            raise InputError(f"could not read {label}: it holds a sparse tensor ({payload.layout}); "
+                             "expected a dense (N, 3) array or tensor")
         tensor = payload.detach().cpu()
         if tensor.is_floating_point() and tensor.dtype not in (torch.float16, torch.float32, torch.float64):
             tensor = tensor.to(torch.float64)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from pathlib import Path
 
 import torch
@@ -26,6 +27,35 @@ SHIPPED_WEIGHTS = {"indoor": "riga-indoor", "outdoor": "riga-indoor", "object": 
 # are input units, not architecture: a model may be run at a rescaled resolution.
 ARCHITECTURE_KEYS = ("descriptor_dim", "pointnet_widths", "pointnet_norm", "pointnet_pool", "num_blocks", "num_heads",
                      "head_widths", "local_input", "global_input", "sequential_cross", "attention_centering")
+
+
+# Settings a model's tensors were trained to read, beside the architecture: how normals are
+# oriented, how many points a vicinity holds, and the ratio of the two PPF distance scales (a
+# uniform rescale, as outdoor = 12 x indoor, keeps it). Weights trained under other values load
+# (the shapes fit) but describe nonsense, so they are refused.
+MEANING_KEYS = (("sampling", "normal_orientation"), ("sampling", "vicinity_points"))
+
+_CARD_SHA = re.compile(r"sha256 `([0-9a-f]{64})`")
+
+
+def shipped_sha256(path: str | Path) -> str | None:
+    """The sha256 on the card beside a shipped weights file, or None if ``path`` is not shipped."""
+    p = Path(path).resolve()
+    card = p.with_suffix(".md")
+    if p.parent != WEIGHTS_DIR or not card.is_file():
+        return None
+    m = _CARD_SHA.search(card.read_text(encoding="utf-8"))
+    return m.group(1) if m else None
+
+
+def tensors_sha256(state: dict[str, torch.Tensor]) -> str:
+    """sha256 over the tensors' names, dtypes, shapes and bytes, in name order."""
+    h = hashlib.sha256()
+    for k in sorted(state):
+        t = state[k].detach().to("cpu").contiguous()
+        h.update(f"{k}|{t.dtype}|{tuple(t.shape)}|".encode())
+        h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes() if t.numel() else b"")
+    return h.hexdigest()
 
 
 def shipped_weights(preset: str | None) -> Path | None:
@@ -48,11 +78,15 @@ def save_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig, e
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    meta = {"riga_config": json.dumps(config.to_dict())}
+    meta = {"riga_config": json.dumps(config.to_dict()), "riga_preset": config.name}
     for k, v in (extra or {}).items():
         meta[k] = v if isinstance(v, str) else json.dumps(v)
     state = {k: v.detach().to("cpu").contiguous() for k, v in model.state_dict().items()}
-    save_file(state, str(path), metadata=meta)
+    meta["riga_tensors_sha256"] = tensors_sha256(state)
+    from riga.atomic import atomic_path
+
+    with atomic_path(path) as tmp:
+        save_file(state, str(tmp), metadata=meta)
     return path
 
 
@@ -65,12 +99,19 @@ def read_weights(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, s
         raise WeightsError(f"weights file not found: {p}")
     if p.suffix not in (".safetensors", ".st"):
         raise WeightsError(f"weights must be a .safetensors file (pickled checkpoints are refused): {p}")
+    expected = shipped_sha256(p)
+    if expected is not None and file_sha256(p) != expected:
+        raise WeightsError(f"shipped weights {p} are corrupt: their sha256 differs from the card's {expected[:12]}...; "
+                           "reinstall riga")
     try:
         with safe_open(str(p), framework="pt") as f:
             meta = f.metadata() or {}
             state = {k: f.get_tensor(k) for k in f.keys()}
     except Exception as e:  # safetensors raises several types for corrupt files
-        raise WeightsError(f"weights file {p} is corrupt or not safetensors: {e}") from e
+        raise WeightsError(f"weights file {p} is corrupt or not safetensors: {str(e).splitlines()[0][:120] if str(e) else type(e).__name__}") from None
+    stored = meta.get("riga_tensors_sha256")
+    if stored is not None and tensors_sha256(state) != stored:
+        raise WeightsError(f"weights file {p} is corrupt: its tensors differ from the checksum saved with them")
     return state, meta
 
 
@@ -108,6 +149,7 @@ def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | 
         if diff:
             details = ", ".join(f"{k}: file {stored[k]!r} vs config {mine[k]!r}" for k in diff[:4])
             raise WeightsError(f"weights {path} were trained with another network configuration ({details})")
+        _check_meaning(json.loads(meta["riga_config"]), config.to_dict(), meta.get("riga_preset"), path)
     own = model.state_dict()
     missing = sorted(set(own) - set(state) - set(grown))
     unexpected = sorted(set(state) - set(own))
@@ -131,3 +173,24 @@ def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | 
 
 def _norm(v):
     return list(v) if isinstance(v, (list, tuple)) else v
+
+
+def _check_meaning(stored: dict, mine: dict, preset: str | None, path) -> None:
+    """WeightsError when the file was trained to read other inputs than ``mine`` gives it."""
+    diff = []
+    for sec, key in MEANING_KEYS:
+        a, b = stored.get(sec, {}).get(key), mine.get(sec, {}).get(key)
+        if a is not None and b is not None and a != b:
+            diff.append(f"{key}: file {a!r} vs config {b!r}")
+    sn, mn = stored.get("network", {}), mine.get("network", {})
+    try:
+        ra = sn["global_distance_scale"] / sn["local_distance_scale"]
+        rb = mn["global_distance_scale"] / mn["local_distance_scale"]
+        if abs(ra - rb) > 1e-6 * max(abs(ra), abs(rb)):
+            diff.append(f"global/local distance scale: file {ra:g} vs config {rb:g}")
+    except (KeyError, TypeError, ZeroDivisionError):
+        pass
+    if diff:
+        who = f" (preset {preset or stored.get('name')!r})" if (preset or stored.get("name")) else ""
+        raise WeightsError(f"weights {path}{who} do not fit configuration {mine.get('name')!r}: "
+                           + "; ".join(diff[:3]) + ": pass the preset they were trained for")

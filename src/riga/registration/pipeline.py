@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from riga import validate
 from riga.errors import InputError
 from riga.geometry.cloud import PointCloud
 from riga.model.config import RigaConfig
@@ -150,6 +151,13 @@ class Registrator:
 
     def __init__(self, config: str | Path | RigaConfig = "indoor", weights: str | Path | None = "default",
                  device: str | torch.device = "cpu", dtype: torch.dtype = torch.float32, seed: int = 0):
+        self.seed = validate.seed(seed)
+        weights = _weights_value(weights)
+        if not isinstance(config, (RigaConfig, str, Path)):
+            raise InputError(f"config must be a preset name, a YAML path or a RigaConfig, got {config!r}")
+        if dtype not in (torch.float32, torch.float64):
+            raise InputError(f"dtype must be torch.float32 or torch.float64, got {dtype!r}")
+        device = validate.torch_device(device)
         self.preset = None
         if isinstance(config, RigaConfig):
             cfg = config
@@ -161,7 +169,6 @@ class Registrator:
         self.config = cfg.validate()
         self.device = torch.device(device)
         self.dtype = dtype
-        self.seed = int(seed)
         torch.manual_seed(self.seed)
         self.model = RIGA.from_config(self.config)
         self.weights_path: Path | None = None
@@ -229,11 +236,21 @@ class Registrator:
             keep_descriptors: attach :class:`Descriptors` of both clouds to the result.
             progress: optional callable receiving a short message as each stage starts.
         """
+        source_sensor = validate.vector3(source_sensor, "source_sensor")
+        target_sensor = validate.vector3(target_sensor, "target_sensor")
+        estimator = _estimator_value(estimator)
+        icp = validate.flag(icp, "icp")
+        use_file_normals = validate.flag(use_file_normals, "use_file_normals", allow_none=False)
+        keep_descriptors = validate.flag(keep_descriptors, "keep_descriptors", allow_none=False)
+        if progress is not None and not callable(progress):
+            raise InputError(f"progress must be a callable or None, got {progress!r}")
         say = progress or (lambda msg: None)
         timings = Timings()
         t0 = time.perf_counter()
         src_cloud = _as_cloud(source, "source")
         tgt_cloud = _as_cloud(target, "target")
+        validate.coordinates(src_cloud.points, "source")
+        validate.coordinates(tgt_cloud.points, "target")
         if source_sensor is not None:
             src_cloud = src_cloud.with_sensor(source_sensor)
         if target_sensor is not None:
@@ -370,6 +387,21 @@ class Registrator:
         return self.config.estimator.icp_thresholds(self.config.sampling.voxel_size)
 
 
+def _weights_value(weights):
+    """'default', None or a path; anything else is refused at the door."""
+    if weights is None or weights == "default":
+        return weights
+    if isinstance(weights, (str, Path)):
+        return weights
+    raise InputError(f"weights must be 'default', None or a .safetensors path, got {weights!r}")
+
+
+def _estimator_value(estimator):
+    if estimator is None or estimator in ("ransac", "lgr", "svd"):
+        return estimator
+    raise InputError(f"unknown estimator {estimator!r}; choose ransac, lgr or svd")
+
+
 def _fitness(src: np.ndarray, tgt: np.ndarray, T: np.ndarray, thr: float) -> float:
     from scipy.spatial import cKDTree
 
@@ -408,6 +440,12 @@ def register(source, target, *, preset: str = "indoor", weights: str | Path | No
     Returns:
         RegistrationResult; ``result.transformation`` maps source into target.
     """
+    seed = validate.seed(seed)
+    weights = _weights_value(weights)
+    voxel_size = validate.real(voxel_size, "voxel_size", minimum=0.0, allow_none=True)
+    validate.torch_device(device)
+    if not isinstance(preset, (str, Path)):
+        raise InputError(f"preset must be a preset name or a YAML path, got {preset!r}")
     cfg = RigaConfig.from_yaml(preset) if str(preset).endswith((".yaml", ".yml")) else RigaConfig.preset(preset)
     if voxel_size is not None:
         cfg = cfg.replace(sampling={"voxel_size": float(voxel_size)})

@@ -39,6 +39,12 @@ def check_units(points: np.ndarray, cfg: SamplingConfig, name: str) -> None:
     spacing = float(np.median(d[:, 1]))
     if spacing > 0.5 * cfg.support_radius:
         extent = float(np.ptp(points, axis=0).max())
+        if 1.0 <= extent / cfg.support_radius <= 300.0:  # the size fits the preset's units: too few points
+            raise InputError(
+                f"{name}: too sparse for this preset: {len(points)} points over an extent of {extent:.4g} "
+                f"have a median spacing of {spacing:.4g}, more than half the support radius "
+                f"{cfg.support_radius:g}; give a denser cloud"
+            )
         raise InputError(
             f"{name}: median point spacing {spacing:.4g} is larger than half the support radius "
             f"{cfg.support_radius:g} (cloud extent {extent:.4g}); the cloud is in other units than the "
@@ -57,6 +63,8 @@ def preprocess(cloud: PointCloud, cfg: SamplingConfig, name: str = "cloud", use_
         raise InputError(f"{name} contains no points")
     if not np.all(np.isfinite(cloud.points)):
         raise InputError(f"{name} has non-finite coordinates")
+    if len(cloud) < cfg.min_points:
+        raise InputError(f"{name} has only {len(cloud)} points; at least {cfg.min_points} are needed")
     check_not_degenerate(cloud.points, name)
     rows = voxel_downsample(cloud.points, cfg.voxel_size)
     if cfg.max_points is not None and len(rows) > cfg.max_points:
