@@ -101,12 +101,15 @@ def test_pair_counts_and_index0_quirk(threedmatch):
 def test_json_and_markdown(threedmatch):
     res = threedmatch["3DMatch"]["predator"]
     d = json.loads(res.to_json())
-    assert set(d) == {"scenes", "mean_recall", "mean_rre", "mean_rte"}
+    assert set(d) == {"scenes", "mean_recall", "mean_rre", "mean_rte", "mean_rre_floor"}
     assert set(d["scenes"]["7-scenes-redkitchen"]) == {"recall", "rre", "rte", "n"}
     assert d["scenes"]["7-scenes-redkitchen"]["n"] == 449
     md = res.to_markdown()
     assert "| 7-scenes-redkitchen | 0.964 | 1.986 | 0.049 | 449 |" in md
     assert "| **Mean** | 0.894 | 2.002 | 0.064 | 1279 |" in md
+    # the published gt rotations are orthonormal to ~1e-4: est = gt scores a few tenths of a degree
+    assert 0.05 < d["mean_rre_floor"] < 2.0
+    assert f"RRE floor: {d['mean_rre_floor']:.3f}°" in md
 
 
 # ------------------------------------------------------------------ synthetic benchmark

@@ -116,6 +116,9 @@ class SceneResult:
     n_success: int = 0
     n_estimated: int = 0
     flags: list[int] = field(default_factory=list, repr=False)
+    # median RRE (degrees) a perfect estimate (est = gt) gets over the counted pairs: the
+    # published gt rotations are orthonormal only to ~1e-4, so RRE cannot go below this
+    rre_floor: float = float("nan")
 
     @property
     def precision(self) -> float:
@@ -150,6 +153,7 @@ class BenchmarkResult:
             "mean_recall": _num(self.mean_recall),
             "mean_rre": _num(self.mean_rre),
             "mean_rte": _num(self.mean_rte),
+            "mean_rre_floor": _num(self.mean_rre_floor),
         }
 
     def to_json(self, **kw) -> str:
@@ -173,7 +177,14 @@ class BenchmarkResult:
                         f"{_fmt(s.rte, digits)} | {s.n} |")
         rows.append(f"| **Mean** | {_fmt(self.mean_recall, digits)} | {_fmt(self.mean_rre, digits)} | "
                     f"{_fmt(self.mean_rte, digits)} | {self.n_pairs} |")
+        rows += ["", f"RRE floor: {_fmt(self.mean_rre_floor, digits)}° (mean over scenes of the median RRE of "
+                 "est = gt): the ground-truth rotations are not exactly orthonormal and are used as "
+                 "published, so no estimate scores below it."]
         return "\n".join(rows) + "\n"
+
+    @property
+    def mean_rre_floor(self) -> float:
+        return _nanmean([s.rre_floor for s in self.scenes.values()])
 
 
 def _resolve(protocol: str | RecallProtocol, **overrides) -> RecallProtocol:
@@ -251,6 +262,8 @@ def evaluate_scene(
         n_success=good,
         n_estimated=n_est,
         flags=flags,
+        rre_floor=float(np.median([relative_rotation_error(gt[i].matrix[:3, :3], gt[i].matrix[:3, :3])
+                                   for i in counted.values()])) if counted else float("nan"),
     )
 
 
@@ -283,6 +296,9 @@ def evaluate_registration_recall(
     Raises:
         InputError: missing folders/files, malformed records, a scene missing in est_dir.
     """
+    from riga import validate
+
+    rmse_threshold = validate.real(rmse_threshold, "rmse threshold", minimum=0.0, strict=True, allow_none=True)
     proto = _resolve(protocol, inclusive=inclusive, drop_first=drop_first, rmse_threshold=rmse_threshold)
     gt_dir, est_dir = Path(gt_dir), Path(est_dir)
     if not gt_dir.is_dir():

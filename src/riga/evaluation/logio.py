@@ -125,7 +125,10 @@ def _read_blocks(path: str | os.PathLike, dim: int) -> list[tuple[int, int, int,
                 raise InputError(
                     f"{path}, line {r + k + 1}: expected {dim} numbers, got {lines[r + k]!r}"
                 ) from None
-        out.append((i, j, n, np.array(rows, dtype=np.float64)))
+        M = np.array(rows, dtype=np.float64)
+        if not np.isfinite(M).all():
+            raise InputError(f"{path}, record at line {r + 1} (pair {i} {j}): the matrix holds NaN or inf")
+        out.append((i, j, n, M))
     return out
 
 
