@@ -96,11 +96,23 @@ def output_file(path: Any, name: str) -> Path | None:
     folder = p.parent if str(p.parent) else Path(".")
     if not folder.is_dir():
         raise InputError(f"{name}: folder does not exist: {folder}")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise InputError(f"{name}: cannot write into {folder} (permission denied)")
+    _probe(folder, name)
     if p.exists() and not os.access(p, os.W_OK):
         raise InputError(f"{name}: {p} exists and is not writable")
     return p
+
+
+def _probe(folder: Path, name: str) -> None:
+    """Create and remove a file in ``folder``: the only test that also holds for root, read-only
+    mounts and pseudo file systems (os.access says yes to root everywhere)."""
+    import tempfile
+
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".riga-probe-", dir=folder)
+    except OSError as exc:
+        raise InputError(f"{name}: cannot write into {folder} ({exc.strerror or exc})") from None
+    os.close(fd)
+    os.unlink(tmp)
 
 
 def output_dir(path: Any, name: str) -> Path:
@@ -113,8 +125,7 @@ def output_dir(path: Any, name: str) -> Path:
         probe = probe.parent
     if not probe.is_dir():
         raise InputError(f"{name}: {probe} is not a folder")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise InputError(f"{name}: cannot write into {probe} (permission denied)")
+    _probe(probe, name)
     return p
 
 

@@ -193,7 +193,9 @@ def _write(path, blocks: Iterable[tuple[int, int, int, np.ndarray]], dim: int, f
         if M.shape != (dim, dim):
             raise InputError(f"record ({i}, {j}): expected a ({dim}, {dim}) matrix, got {M.shape}")
         parts.append(_format_block(int(i), int(j), int(n), M, fmt))
-    Path(path).write_text("".join(parts))
+    from riga.atomic import atomic_write_text
+
+    atomic_write_text(path, "".join(parts))
 
 
 def write_log(path: str | os.PathLike, records: Sequence[LogRecord], fmt: str = "3dmatch") -> None:

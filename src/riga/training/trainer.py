@@ -165,6 +165,9 @@ def load_train_config(path: str | Path) -> TrainSetup:
         raise InputError(f"training config {p} is not valid YAML: {e}") from e
     if not isinstance(raw, dict):
         raise InputError(f"training config {p} must hold a mapping")
+    from riga.training.checks import check_raw_yaml
+
+    check_raw_yaml(raw, p)
     return setup_from_dict(raw)
 
 
@@ -225,7 +228,7 @@ def build_datasets(data: DataConfig) -> tuple[Any, Any]:
         SyntheticPairs = _lazy("riga.data.synthetic", "SyntheticPairs", kind)
         k = kind.split("-", 1)[1]
         vseed = data.seed + 1 if data.val_seed is None else data.val_seed
-        train = SyntheticPairs(kind=k, n=int(data.train_pairs or 200), seed=data.seed, **opts)
+        train = SyntheticPairs(kind=k, n=200 if data.train_pairs is None else int(data.train_pairs), seed=data.seed, **opts)
         val = SyntheticPairs(kind=k, n=int(data.val_pairs or 0), seed=vseed, **vopts)
         return train, val
     if data.root is None:
@@ -867,9 +870,9 @@ class Trainer:
             raise InputError(f"{d} is not a checkpoint folder (model.safetensors + state.pt)")
         load_weights(self.model, d / "model.safetensors", self.config)
         self.model.to(device=self.device, dtype=self.dtype)
-        state = torch.load(d / "state.pt", map_location="cpu", weights_only=True)
-        if state.get("format") != "riga-train-state-1":
-            raise InputError(f"{d / 'state.pt'} is not a riga training state")
+        from riga.training.checks import load_state
+
+        state = load_state(d / "state.pt")
         self.optimizer.load_state_dict(state["optimizer"])
         self.scheduler.load_state_dict(state["scheduler"])
         self.step = int(state["step"])
@@ -944,11 +947,14 @@ def run_train(args) -> int:
     if getattr(args, "out", None):
         run.out_dir = str(args.out)
     if getattr(args, "max_steps", None) is not None:
-        run.max_steps = int(args.max_steps)
+        run.max_steps = args.max_steps
     if getattr(args, "quiet", False):
         run.quiet = True
     if getattr(args, "device", None):
         run.device = args.device
+    from riga.training.checks import check_setup
+
+    check_setup(setup, getattr(args, "resume", None))  # every refusal before any work
     train_set, val_set = build_datasets(setup.data)
     trainer = Trainer(setup.config, train_set, val_set, run=run, data=setup.data,
                       init_weights=getattr(args, "init_weights", None))

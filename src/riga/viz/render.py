@@ -191,7 +191,10 @@ def save_figure(fig, path: str | Path) -> Path:
     """Write ``fig`` as PNG at its own size in pixels (never ``bbox_inches='tight'``)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=fig.dpi, facecolor=fig.get_facecolor(), format="png")
+    from riga.atomic import atomic_path
+
+    with atomic_path(path) as tmp:  # a crash never leaves half a PNG
+        fig.savefig(tmp, dpi=fig.dpi, facecolor=fig.get_facecolor(), format="png")
     return path
 
 

@@ -234,11 +234,17 @@ def add_visualize_arguments(parser: argparse.ArgumentParser) -> argparse.Argumen
 
 def run_visualize(args: argparse.Namespace) -> int:
     """``riga visualize``: write the PNGs and/or the HTML page and print their paths, one per line."""
+    from riga import validate
     from riga.geometry.io import load_cloud
 
     html_out = getattr(args, "html", None)
     if args.out is None and html_out is None:
         raise InputError("give --out DIR (PNGs) and/or --html FILE.html")
+    if args.out is not None:
+        validate.output_dir(args.out, "--out")
+    validate.seed(args.seed, "--seed")
+    validate.integer(args.tsne_points, "--tsne-points", minimum=1)
+    validate.real(args.voxel_size, "--voxel-size", minimum=0.0, allow_none=True)
     if html_out is not None:
         from riga.viz.html import VIEW_POINTS, _check_html_path
 
