@@ -6,11 +6,23 @@ traceback), 1 for anything else (a bug: please report it with its traceback).
 
 from __future__ import annotations
 
+import os
+import signal
+import sys
+
+
+def _interrupted_early(signum, frame):  # Ctrl-C before the command runs: nothing to clean up
+    os.write(2, b"riga: interrupted\n")
+    os._exit(130)
+
+
+if __name__ == "__main__" or os.path.basename(sys.argv[0] if sys.argv else "") == "riga":
+    signal.signal(signal.SIGINT, _interrupted_early)  # before the imports below (python -m / the script)
+
 import argparse
 import importlib
 import json
-import os
-import sys
+import threading
 import warnings
 from pathlib import Path
 
@@ -192,19 +204,29 @@ def _configure_warnings(quiet: bool) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.getsignal(signal.SIGINT) if main_thread else None
+    if main_thread:  # while the parser imports torch, Open3D...: exit 130 at once, one line
+        signal.signal(signal.SIGINT, _interrupted_early)
     try:
-        return _main(argv)
-    except KeyboardInterrupt:  # also while the imports still run
+        return _main(argv, main_thread)
+    except KeyboardInterrupt:
         print("riga: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if main_thread and previous is not None:
+            signal.signal(signal.SIGINT, previous if previous is not _interrupted_early else signal.default_int_handler)
 
 
-def _main(argv: list[str] | None) -> int:
+def _main(argv: list[str] | None, main_thread: bool) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     _configure_warnings(getattr(args, "quiet", False))
     try:
         import torch
+
+        if main_thread:  # the command runs: Ctrl-C is a KeyboardInterrupt it may handle (train checkpoints)
+            signal.signal(signal.SIGINT, signal.default_int_handler)
 
         torch.set_num_threads(int(os.environ.get("RIGA_THREADS", torch.get_num_threads())))
         if getattr(args, "_plugin", None):

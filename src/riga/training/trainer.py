@@ -439,6 +439,8 @@ class Trainer:
         if self.dist.world > len(train_set):
             raise InputError(f"{len(train_set)} training pairs cannot be shared by {self.dist.world} processes")
 
+        # bit-identical runs where PyTorch allows (ops without a deterministic kernel warn)
+        torch.use_deterministic_algorithms(True, warn_only=True)
         torch.manual_seed(self.seed)
         np.random.seed(self.seed % 2**32)
         random.seed(self.seed)
