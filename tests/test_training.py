@@ -376,3 +376,26 @@ def test_ddp_two_processes(tmp_path):
     assert [r["step"] for r in rows] == ["1", "2"]
     assert all(r["num_pairs"] == "4" for r in rows)  # 2 pairs per rank x 2 ranks
     assert all(math.isfinite(float(r["loss"])) for r in rows)
+
+
+def test_two_identical_runs_are_bit_identical_and_resume_is_exact(tmp_path):
+    """Deterministic algorithms + per-(seed, epoch, pair) generators: same weights to the bit,
+    with two intra-op threads (they differed by 1.4e-5 before), also across a resume."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        a = _trainer(tmp_path, "a", max_steps=3, checkpoint_every=0)
+        a.fit()
+        b = _trainer(tmp_path, "b", max_steps=3, checkpoint_every=0)
+        b.fit()
+        part = _trainer(tmp_path, "c", max_steps=2, checkpoint_every=0)
+        part.fit()
+        c = _trainer(tmp_path, "c", max_steps=3, checkpoint_every=0)
+        c.resume()
+        c.fit()
+    finally:
+        torch.set_num_threads(threads)
+    sa, sb, sc = (t.model.state_dict() for t in (a, b, c))
+    for k in sa:
+        assert torch.equal(sa[k], sb[k]), k
+        assert torch.equal(sa[k], sc[k]), k

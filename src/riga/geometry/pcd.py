@@ -170,6 +170,8 @@ def _read_ascii(payload: bytes, h: PcdHeader, label: str) -> np.ndarray:
         text = payload.decode("ascii")
     except UnicodeDecodeError:
         raise InputError(f"could not read {label}: ascii PCD data holds binary bytes") from None
+    if h.points and not text.rstrip(" \t\r").endswith("\n"):
+        raise InputError(f"could not read {label}: the file is truncated (its last row has no line end)")
     rows = [ln for ln in text.splitlines() if ln.strip()]
     if len(rows) != h.points:
         raise InputError(f"could not read {label}: {_mismatch(len(rows) < h.points)} (its header declares "

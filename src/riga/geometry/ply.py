@@ -50,6 +50,8 @@ def read_ply(raw: bytes, label: str, *, faces: bool = False) -> PlyVertices:
     offset = raw.find(b"\n", end) + 1
     payload = len(raw) - offset
     _check_counts(header, raw, offset, payload, label)
+    if header.text and payload and not raw.rstrip(b" \t\r").endswith(b"\n"):
+        raise InputError(f"could not read {label}: the file is truncated (its last row has no line end)")
     stream = _io.StringIO(raw.decode("latin-1")) if header.text else _io.BytesIO(raw)
     try:
         data = plyfile.PlyData.read(stream, mmap=False)

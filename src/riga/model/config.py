@@ -8,6 +8,7 @@ Presets live in ``riga/configs/<name>.yaml``: the paper's exact sizes
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, get_args, get_origin, get_type_hints
@@ -181,8 +182,39 @@ class RigaConfig:
         return RigaConfig.from_dict(deep_merge(self.to_dict(), sections))
 
     def validate(self) -> "RigaConfig":
+        try:
+            self._validate()
+        except (TypeError, ValueError, ZeroDivisionError, OverflowError) as exc:  # a value of the wrong kind
+            if isinstance(exc, InputError):
+                raise
+            raise InputError(f"invalid configuration: a value has the wrong type ({exc})") from None
+        return self
+
+    def _validate(self) -> None:
         s, n, m, e = self.sampling, self.network, self.matching, self.estimator
+        fin = math.isfinite
         checks = [
+            (n.num_heads >= 1, "network.num_heads must be >= 1"),
+            (n.descriptor_dim >= 1, "network.descriptor_dim must be >= 1"),
+            (len(n.pointnet_widths) >= 1 and all(w >= 1 for w in n.pointnet_widths),
+             "network.pointnet_widths must be a non-empty list of positive integers"),
+            (all(w >= 1 for w in n.head_widths), "network.head_widths must be positive integers"),
+            (n.num_blocks >= 0, "network.num_blocks must be >= 0"),
+            (fin(n.local_distance_scale) and n.local_distance_scale > 0
+             and fin(n.global_distance_scale) and n.global_distance_scale > 0,
+             "network distance scales must be finite and > 0"),
+            (s.normal_k >= 3, "sampling.normal_k must be >= 3"),
+            (s.min_points >= 1, "sampling.min_points must be >= 1"),
+            (s.max_points is None or s.max_points >= 1, "sampling.max_points must be >= 1 or null"),
+            (s.global_partners is None or s.global_partners >= 1, "sampling.global_partners must be >= 1 or null"),
+            (s.normal_radius is None or (fin(s.normal_radius) and s.normal_radius > 0),
+             "sampling.normal_radius must be > 0 or null"),
+            (fin(s.support_radius) and fin(s.voxel_size), "sampling lengths must be finite"),
+            (fin(e.inlier_threshold) and e.inlier_threshold > 0, "estimator.inlier_threshold must be > 0"),
+            (e.ransac_iterations >= 1 and e.ransac_n >= 3, "estimator: ransac_iterations >= 1, ransac_n >= 3"),
+            (m.sinkhorn_iterations >= 0 and m.interpolation_k >= 1, "matching: sinkhorn_iterations >= 0, interpolation_k >= 1"),
+        ]
+        checks += [
             (s.num_nodes >= 4, "sampling.num_nodes must be >= 4"),
             (s.support_radius > 0, "sampling.support_radius must be > 0"),
             (s.support_points >= 1 and s.vicinity_points >= 1, "group sizes must be >= 1"),
@@ -206,7 +238,6 @@ class RigaConfig:
         for ok, msg in checks:
             if not ok:
                 raise InputError(f"invalid configuration: {msg}")
-        return self
 
 
 def available_presets() -> list[str]:
@@ -267,7 +298,11 @@ def _coerce(v, tp, where):
     if origin is tuple:
         if not isinstance(v, (list, tuple)):
             raise InputError(f"{where} must be a list")
-        return tuple(int(x) for x in v)
+        kind = float if args and args[0] is float else int
+        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                   and (kind is float or float(x).is_integer()) for x in v):
+            raise InputError(f"{where} must be a list of {'numbers' if kind is float else 'integers'}, got {v!r}")
+        return tuple(kind(x) for x in v)
     if type(None) in args:  # Optional[X]
         tp = next(a for a in args if a is not type(None))
     try:
