@@ -234,7 +234,7 @@ CASES = [
 
 
 def _clean(text: str, d: Path) -> str:
-    return text.replace(str(d), "<tmp>")
+    return text.replace(str(d), "<tmp>").replace(str(ROOT), "<riga>")
 
 
 def _run(case: Case, d: Path, capsys) -> tuple[int, list[str]]:
@@ -284,6 +284,36 @@ def test_ctrl_c_in_the_first_second(tmp_path, delay):
     RESULTS[f"ctrl-c-{delay}"] = {"id": f"ctrl-c-{delay}s", "group": "traceback",
                                   "input": f"Ctrl-C {delay} s after start (imports running)", "code": 130,
                                   "message": "riga: interrupted"}
+    out = os.environ.get("RIGA_RELIABILITY_JSON")
+    if out:
+        with open(out, "a", encoding="utf-8") as fh:
+            fh.write(json.dumps(RESULTS[f"ctrl-c-{delay}"]) + "\n")
+
+
+API_CASES = [
+    ("seed='x'", dict(seed="x"), r"seed must be an integer in \[0, 2\*\*32\), got 'x'"),
+    ("seed=-1", dict(seed=-1), r"seed must be in \[0, 2\*\*32\)"),
+    ("seed=1.5", dict(seed=1.5), r"seed must be an integer"),
+    ("voxel_size='abc'", dict(voxel_size="abc"), r"voxel_size must be a number, got 'abc'"),
+    ("source_sensor='abc'", dict(source_sensor="abc"), r"source_sensor must be 3 numbers"),
+    ("weights=5", dict(weights=5), r"weights must be 'default', None or a .safetensors path, got 5"),
+    ("icp='no'", dict(icp="no"), r"icp must be True, False or None, got 'no'"),
+    ("estimator='foo'", dict(estimator="foo"), r"unknown estimator 'foo'"),
+]
+
+
+@pytest.mark.parametrize("what,kwargs,message", API_CASES, ids=[c[0] for c in API_CASES])
+def test_python_api_validates_at_the_door(what, kwargs, message):
+    import riga
+
+    with pytest.raises(riga.RigaError, match=message) as info:
+        riga.register(hf.CLOUD[:500], hf.CLOUD[:500], preset="object", **{"weights": None, **kwargs})
+    RESULTS[f"api-{what}"] = {"id": f"api-{what}", "group": "python api", "input": f"`riga.register(..., {what})`",
+                              "code": "RigaError", "message": _clean(str(info.value), ROOT)}
+    out = os.environ.get("RIGA_RELIABILITY_JSON")
+    if out:
+        with open(out, "a", encoding="utf-8") as fh:
+            fh.write(json.dumps(RESULTS[f"api-{what}"]) + "\n")
 
 
 def test_reliability_doc_is_current():

@@ -135,7 +135,7 @@ def coordinates(points: np.ndarray, name: str) -> None:
         big = float(np.abs(points).max())
         if big > MAX_COORDINATE:
             raise InputError(
-                f"{name}: coordinates reach {big:.3g}; riga supports |x| <= {MAX_COORDINATE:.0e} "
+                f"{name}: coordinates reach {big:.3g}; riga supports magnitudes up to {MAX_COORDINATE:.0e} "
                 "(a corrupt file or wrong units?)"
             )
 

@@ -450,16 +450,15 @@ def _from_open3d(pc, label: str, use_file_normals: bool, extra: dict) -> PointCl
 def _load_ply_pcd(path: Path, ext: str, label: str, use_file_normals: bool, extra: dict) -> PointCloud:
     """PLY through :mod:`riga.geometry.ply`, PCD through :mod:`riga.geometry.pcd`: both validate
     the header against the payload, so Open3D's unchecked readers never see a hostile file."""
-    raw = path.read_bytes()
     if ext == ".ply":
         from riga.geometry.ply import read_ply
 
-        v = read_ply(raw, label)
+        v = read_ply(path, label)
         xyz, normals, colors, fields = v.points, v.normals, v.colors, v.fields
     else:
         from riga.geometry.pcd import read_pcd
 
-        header, rec = read_pcd(raw, label)
+        header, rec = read_pcd(path.read_bytes(), label)
         xyz, normals, colors, fields = _pcd_columns(header, rec, label)
     if len(xyz) == 0:
         raise InputError(f"{label} contains no points (its header declares 0)")
@@ -670,7 +669,7 @@ def _read_mesh(path: Path, ext: str, label: str) -> tuple[np.ndarray, np.ndarray
     if ext == ".ply":
         from riga.geometry.ply import read_ply
 
-        ply = read_ply(path.read_bytes(), label, faces=True)
+        ply = read_ply(path, label, faces=True)
         if len(ply.points) == 0:
             raise InputError(f"could not read {label}: the PLY mesh has no vertices")
         return ply.points, ply.faces, ply.normals

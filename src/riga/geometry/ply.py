@@ -11,7 +11,9 @@ does not account for, so a file gives exactly the vertices it holds or an
 from __future__ import annotations
 
 import io as _io
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -34,38 +36,57 @@ class PlyVertices:
     faces: np.ndarray | None = None  # (F, 3) int64 triangles (polygons fan-triangulated), if any
 
 
-def read_ply(raw: bytes, label: str, *, faces: bool = False) -> PlyVertices:
-    """The vertices of a PLY file's bytes; InputError for anything the header does not match."""
+def read_ply(path: Path, label: str, *, faces: bool = False) -> PlyVertices:
+    """The vertices of a PLY file; InputError for anything the header does not match.
+
+    Binary files are memory-mapped by plyfile (fast); the arrays returned are copies.
+    """
     import plyfile
 
-    if not raw.startswith(b"ply"):
-        raise InputError(f"could not read {label}: not a PLY file (it does not start with 'ply')")
+    with open(path, "rb") as fh:
+        if fh.read(3) != b"ply":
+            raise InputError(f"could not read {label}: not a PLY file (it does not start with 'ply')")
+        fh.seek(0)
+        try:
+            header = plyfile.PlyData._parse_header(fh)
+        except (plyfile.PlyParseError, ValueError, UnicodeDecodeError, IndexError, KeyError) as exc:
+            raise InputError(f"could not read {label}: bad PLY header ({_short(exc)})") from None
+        offset = fh.tell()
+        size = os.fstat(fh.fileno()).st_size
+        if header.text:
+            fh.seek(0)
+            raw = fh.read()
+            _check_counts(header, raw.count(b"\n", offset) + 1, size - offset, label)
+            if size > offset and not raw.rstrip(b" \t\r").endswith(b"\n"):
+                raise InputError(f"could not read {label}: the file is truncated (its last row has no line end)")
+            stream = _io.StringIO(raw.decode("latin-1"))
+            data = _parse(plyfile, stream, False, label)
+            rest = stream.read().strip()
+            extra = f"{len(rest.splitlines())} rows" if rest else ""
+        else:
+            _check_counts(header, 0, size - offset, label)
+            fh.seek(0)
+            data = _parse(plyfile, fh, "c", label)
+            left = size - fh.tell()
+            extra = f"{left} bytes" if left else ""
+        if extra:
+            raise InputError(
+                f"could not read {label}: {extra} of data follow the elements its header declares "
+                "(the header's counts are wrong)"
+            )
+        return _vertices(data, label, faces)
+
+
+def _parse(plyfile, stream, mmap, label):
     try:
-        header = plyfile.PlyData._parse_header(_io.BytesIO(raw))
-    except plyfile.PlyParseError as exc:
-        raise InputError(f"could not read {label}: bad PLY header ({_short(exc)})") from None
-    except (ValueError, UnicodeDecodeError, IndexError, KeyError) as exc:
-        raise InputError(f"could not read {label}: bad PLY header ({_short(exc)})") from None
-    end = raw.find(b"end_header")
-    offset = raw.find(b"\n", end) + 1
-    payload = len(raw) - offset
-    _check_counts(header, raw, offset, payload, label)
-    if header.text and payload and not raw.rstrip(b" \t\r").endswith(b"\n"):
-        raise InputError(f"could not read {label}: the file is truncated (its last row has no line end)")
-    stream = _io.StringIO(raw.decode("latin-1")) if header.text else _io.BytesIO(raw)
-    try:
-        data = plyfile.PlyData.read(stream, mmap=False)
+        return plyfile.PlyData.read(stream, mmap=mmap)
     except plyfile.PlyParseError as exc:
         raise InputError(f"could not read {label}: corrupt PLY data ({_short(exc)})") from None
     except (ValueError, TypeError, OverflowError, MemoryError, UnicodeDecodeError, IndexError) as exc:
         raise InputError(f"could not read {label}: corrupt PLY data ({_short(exc)})") from None
-    rest = stream.read()
-    if (rest.strip() if header.text else rest):
-        what = f"{len(rest)} bytes" if not header.text else f"{len(rest.strip().splitlines())} rows"
-        raise InputError(
-            f"could not read {label}: {what} of data follow the elements its header declares "
-            "(the header's counts are wrong)"
-        )
+
+
+def _vertices(data, label: str, faces: bool) -> PlyVertices:
     if "vertex" not in data:
         raise InputError(f"could not read {label}: the PLY file has no vertex element")
     v = data["vertex"].data
@@ -86,16 +107,15 @@ def read_ply(raw: bytes, label: str, *, faces: bool = False) -> PlyVertices:
             break
     for lower, name in names.items():
         if v[name].dtype.kind in "iuf":
-            out.fields[lower] = np.asarray(v[name], dtype=np.float64)
+            out.fields[lower] = np.array(v[name], dtype=np.float64)  # a copy: v may be a memory map
     if faces:
         out.faces = _faces(data, len(out.points), label)
     return out
 
 
-def _check_counts(header, raw: bytes, offset: int, payload: int, label: str) -> None:
+def _check_counts(header, rows: int, payload: int, label: str) -> None:
     """Refuse counts the data cannot hold before plyfile allocates for them."""
     if header.text:
-        rows = raw.count(b"\n", offset) + 1
         need = sum(int(e.count) for e in header.elements)
         if need > rows:
             raise InputError(
@@ -116,7 +136,7 @@ def _check_counts(header, raw: bytes, offset: int, payload: int, label: str) -> 
 
 
 def _stack(v: np.ndarray, names: dict, keys) -> np.ndarray:
-    return np.stack([np.asarray(v[names[k]], dtype=np.float64) for k in keys], axis=1).reshape(-1, 3)
+    return np.stack([np.array(v[names[k]], dtype=np.float64) for k in keys], axis=1).reshape(-1, 3)
 
 
 def _faces(data, nv: int, label: str) -> np.ndarray:

@@ -81,9 +81,8 @@ def load_state(path: Path) -> dict:
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # truncated zip, bad pickle: torch raises several types
-        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-        why = "" if ("weights_only" in first or "Weights only" in first) else f" ({first[:100]})"
-        raise InputError(f"cannot resume from {path}: the file is corrupt or truncated{why}") from None
+        raise InputError(f"cannot resume from {path}: the file is corrupt or truncated "
+                         f"({type(exc).__name__})") from None
     if not isinstance(state, dict) or state.get("format") != "riga-train-state-1":
         raise InputError(f"{path} is not a riga training state")
     return state
