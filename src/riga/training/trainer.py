@@ -48,6 +48,7 @@ import numpy as np
 import torch
 import yaml
 
+from riga.atomic import atomic_write_text
 from riga.errors import InputError, RigaError
 from riga.model.config import RigaConfig, build_dataclass, deep_merge, preset_dict
 from riga.model.frame import Frame, prepare_frame
@@ -638,7 +639,7 @@ class Trainer:
 
         if self.dist.main:
             self.out_dir.mkdir(parents=True, exist_ok=True)
-            (self.out_dir / "config.yaml").write_text(yaml.safe_dump(_plain(self._setup_dict()), sort_keys=False))
+            atomic_write_text(self.out_dir / "config.yaml", yaml.safe_dump(_plain(self._setup_dict()), sort_keys=False))
         quiet = self.run.quiet or not self.dist.main
         bar = tqdm(total=self.total_steps(), initial=min(self.step, self.total_steps()), disable=quiet,
                    desc="train", dynamic_ncols=True)
