@@ -113,12 +113,21 @@ def main() -> int:
             print(f"fuzz: {state['n']} inputs, {state['n'] / (now - state['t0']):.0f}/s", file=sys.stderr, flush=True)
 
     print(f"machine: {platform.node()} {platform.machine()}, {os.cpu_count()} CPUs, Python "
-          f"{platform.python_version()}, atheris {getattr(atheris, '__version__', '?')}, 1 thread", flush=True)
+          f"{platform.python_version()}, atheris {_version('atheris')}, 1 thread", flush=True)
     atheris.Setup([sys.argv[0], str(corpus), f"-max_len={args.max_len}", "-rss_limit_mb=4096",
                    f"-runs={args.runs + 10}"], one)
     atheris.Fuzz()
     report(state, args, crashes=0)
     return 0
+
+
+def _version(name: str) -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(name)
+    except PackageNotFoundError:
+        return "?"
 
 
 def report(state: dict, args, crashes: int) -> None:
