@@ -1,7 +1,8 @@
-"""The ``riga`` command line: register | demo | evaluate | benchmark | train | visualize.
+"""The ``riga`` command line: register | demo | evaluate | benchmark | train | batch | map | visualize.
 
 Exit codes: 0 success, 2 bad input (one line on stderr naming the problem, no
-traceback), 1 for anything else (a bug: please report it with its traceback).
+traceback), 1 for anything else (a bug: please report it with its traceback);
+``riga batch`` and ``riga map`` exit 3 when some pairs failed (the rest are done).
 """
 
 from __future__ import annotations
@@ -39,6 +40,10 @@ _PLUGINS = {
                   "the paper's tables on the data here, side by side with baselines"),
     "train": ("riga.training.trainer", "add_train_arguments", "run_train",
               "train RIGA (checkpoints, --resume, torchrun for several processes)"),
+    "batch": ("riga.batch.run", "add_batch_arguments", "run_batch",
+              "register many pairs (crash-safe results store, est.log per scene, --workers, --ray)"),
+    "map": ("riga.mapping.run", "add_map_arguments", "run_map",
+            "a scene map from many scans: pairwise edges + Open3D pose graph with line processes"),
     "visualize": ("riga.viz.report", "add_visualize_arguments", "run_visualize",
                   "PNG pictures (--out) or a 3-D HTML page (--html) of a pair: before/after, "
                   "correspondences, t-SNE"),

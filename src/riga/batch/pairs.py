@@ -1,0 +1,179 @@
+"""Which pairs a batch registers: a folder of scans, a ``source target`` list, a 3DMatch
+``gt.log`` or the shared ``pairs.json``.
+
+Each pair becomes a :class:`PairJob` named by its scene and 3DMatch fragment ids
+(``cloud_bin_N.*`` keeps ``N``; other names get their index in the sorted folder), so
+results can be written as a per-scene ``est.log``: record ``i j n`` with the matrix
+that maps fragment ``j`` (the source) into fragment ``i`` (the target).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from riga.errors import InputError
+from riga.geometry.io import SUPPORTED_EXTENSIONS
+
+_BIN = re.compile(r"cloud_bin_(\d+)$")
+
+
+@dataclass(frozen=True)
+class PairJob:
+    """One registration: ``source`` (fragment ``j``) into ``target`` (fragment ``i``) of ``scene``
+    with ``n`` fragments. ``key`` names it uniquely in the results store."""
+
+    scene: str
+    i: int
+    j: int
+    n: int
+    source: str
+    target: str
+
+    @property
+    def key(self) -> str:
+        return f"{self.scene}/{self.i}_{self.j}"
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def fragment_id(path: str | Path) -> int | None:
+    """``N`` of ``cloud_bin_N.<ext>``, else None."""
+    m = _BIN.match(Path(path).name.split(".")[0])
+    return int(m.group(1)) if m else None
+
+
+def scan_files(folder: str | Path) -> list[Path]:
+    """Scans in ``folder`` (readable extensions), by fragment id where named like 3DMatch, else by name.
+
+    Missing or unreadable files are the executor's business: a folder lists what is there.
+    """
+    folder = Path(folder)
+    files = [p for p in folder.iterdir()
+             if p.is_file() and p.suffix.lower() in SUPPORTED_EXTENSIONS and not p.name.startswith(".")]
+
+    def order(p: Path):
+        k = fragment_id(p)
+        return (0, k, p.name) if k is not None else (1, 0, p.name)
+
+    return sorted(files, key=order)
+
+
+def _ids(files: list[Path]) -> list[int]:
+    ids = [fragment_id(p) for p in files]
+    if all(k is not None for k in ids) and len(set(ids)) == len(ids):
+        return ids  # type: ignore[return-value]
+    return list(range(len(files)))
+
+
+def jobs_from_folder(folder: str | Path, mode: str = "all", scene: str | None = None) -> list[PairJob]:
+    """Pairs among the scans of ``folder``: ``all`` (every i < j) or ``sequence`` (neighbours)."""
+    folder = Path(folder)
+    files = scan_files(folder)
+    if len(files) < 2:
+        raise InputError(f"{folder}: fewer than two scans ({len(files)}) with a readable extension")
+    ids = _ids(files)
+    n = max(ids) + 1
+    scene = scene or folder.resolve().name
+    idx = range(len(files))
+    if mode == "all":
+        pairs = [(a, b) for a in idx for b in idx if a < b]
+    elif mode == "sequence":
+        pairs = [(a, a + 1) for a in idx[:-1]]
+    else:
+        raise InputError(f"unknown pair mode {mode!r}; choose all or sequence")
+    return [PairJob(scene, ids[a], ids[b], n, str(files[b]), str(files[a])) for a, b in pairs]
+
+
+def _find_scan(folder: Path, k: int) -> str:
+    for ext in SUPPORTED_EXTENSIONS:
+        p = folder / f"cloud_bin_{k}{ext}"
+        if p.is_file():
+            return str(p)
+    return str(folder / f"cloud_bin_{k}.ply")  # missing: recorded as failed when it is read
+
+
+def jobs_from_gt_log(path: str | Path, scans: str | Path | None = None) -> list[PairJob]:
+    """The pairs of a 3DMatch ``gt.log``; fragments ``cloud_bin_N.*`` from ``scans``
+    (default: the gt.log's folder). Record ``i j n`` registers ``j`` into ``i``."""
+    from riga.evaluation.logio import read_log
+
+    path = Path(path)
+    folder = Path(scans) if scans else path.parent
+    scene = path.parent.name
+    return [PairJob(scene, r.i, r.j, r.n, _find_scan(folder, r.j), _find_scan(folder, r.i)) for r in read_log(path)]
+
+
+def jobs_from_list(path: str | Path) -> list[PairJob]:
+    """``source target`` per line (``#`` comments; paths relative to the list's folder).
+    The scene is the source's folder name; fragment ids from ``cloud_bin_N`` names, else
+    each distinct path gets the next id in order of appearance."""
+    path = Path(path)
+    rows = []
+    for ln, line in enumerate(path.read_text().splitlines(), 1):
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        parts = line.split()
+        if len(parts) != 2:
+            raise InputError(f"{path}:{ln}: expected 'source target', got {line!r}")
+        rows.append(tuple(str((path.parent / p) if not Path(p).is_absolute() else Path(p)) for p in parts))
+    return _jobs_from_path_pairs(rows, path)
+
+
+def jobs_from_pairs_json(path: str | Path) -> list[PairJob]:
+    """The shared ``3dmatch/pairs.json`` (``source``/``target`` relative to its data root);
+    pairs listed twice (3DMatch and 3DLoMatch) are registered once."""
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text())
+        entries = doc["pairs"] if isinstance(doc, dict) else doc
+        base = path.parent.parent
+        rows = [(str(base / e["source"]), str(base / e["target"])) for e in entries]
+    except (ValueError, KeyError, TypeError) as exc:
+        raise InputError(f"{path}: not a pairs file ({exc})") from exc
+    return _jobs_from_path_pairs(rows, path)
+
+
+def _jobs_from_path_pairs(rows: list[tuple[str, str]], where: Path) -> list[PairJob]:
+    if not rows:
+        raise InputError(f"{where}: no pairs")
+    paths = list(dict.fromkeys(p for s, t in rows for p in (t, s)))
+    ids = {p: fragment_id(p) for p in paths}
+    clash = len({(Path(p).parent.name, ids[p]) for p in paths}) != len(paths)
+    if clash or any(k is None for k in ids.values()):
+        # not all 3DMatch-named: number each scene's scans in order of appearance
+        count: dict[str, int] = {}
+        for p in paths:
+            sc = Path(p).parent.name
+            ids[p] = count.get(sc, 0)
+            count[sc] = ids[p] + 1
+    named: dict[str, int] = ids  # type: ignore[assignment]
+    out, seen = [], set()
+    for s, t in rows:
+        scene = Path(s).parent.name
+        job = PairJob(scene, named[t], named[s], 0, s, t)
+        if job.key not in seen:
+            seen.add(job.key)
+            out.append(job)
+    n = {}
+    for jb in out:
+        n[jb.scene] = max(n.get(jb.scene, 0), jb.i + 1, jb.j + 1)
+    return [PairJob(jb.scene, jb.i, jb.j, n[jb.scene], jb.source, jb.target) for jb in out]
+
+
+def jobs_from_input(spec: str | Path, mode: str = "all", scans: str | Path | None = None) -> list[PairJob]:
+    """Jobs from a folder, a ``.log`` (3DMatch gt.log), a ``.json`` pairs file or a text list."""
+    p = Path(spec)
+    if p.is_dir():
+        return jobs_from_folder(p, mode)
+    if not p.is_file():
+        raise InputError(f"pairs: no such folder or file: {p}")
+    if p.suffix == ".log":
+        return jobs_from_gt_log(p, scans)
+    if p.suffix == ".json":
+        return jobs_from_pairs_json(p)
+    return jobs_from_list(p)
