@@ -103,6 +103,10 @@ def register_job(worker: _Worker, job: PairJob, source=None, target=None) -> Pai
     try:
         src = source if source is not None else load_cloud(job.source, name="source")
         tgt = target if target is not None else load_cloud(job.target, name="target")
+        if job.source_sensor is not None:
+            src = src.with_sensor(job.source_sensor)
+        if job.target_sensor is not None:
+            tgt = tgt.with_sensor(job.target_sensor)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             if s.method == "riga":
@@ -180,10 +184,17 @@ class LocalExecutor:
     def map(self, jobs: list[PairJob]) -> Iterator[PairResult]:
         """Results as they finish (any order)."""
         if self.workers == 1:
-            if self._worker is None:
-                self._worker = _Worker(self.settings)
-            for job in jobs:
-                yield self._worker.run(job)
+            import torch
+
+            threads = torch.get_num_threads()  # the worker sets its own; give the caller's back
+            try:
+                if self._worker is None:
+                    self._worker = _Worker(self.settings)
+                torch.set_num_threads(max(1, int(self.settings.threads)))
+                for job in jobs:
+                    yield self._worker.run(job)
+            finally:
+                torch.set_num_threads(threads)
             return
         import multiprocessing as mp
 

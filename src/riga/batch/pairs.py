@@ -23,7 +23,9 @@ _BIN = re.compile(r"cloud_bin_(\d+)$")
 @dataclass(frozen=True)
 class PairJob:
     """One registration: ``source`` (fragment ``j``) into ``target`` (fragment ``i``) of ``scene``
-    with ``n`` fragments. ``key`` names it uniquely in the results store."""
+    with ``n`` fragments. ``key`` names it uniquely in the results store.
+    ``source_sensor`` / ``target_sensor``: (3,) sensor positions in each scan's frame
+    when it is not the frame's origin (moved scans)."""
 
     scene: str
     i: int
@@ -31,6 +33,8 @@ class PairJob:
     n: int
     source: str
     target: str
+    source_sensor: tuple[float, float, float] | None = None
+    target_sensor: tuple[float, float, float] | None = None
 
     @property
     def key(self) -> str:

@@ -63,18 +63,22 @@ class ScanSequence:
 def make_scan_sequence(
     seed: int = 0,
     n_fragments: int = 12,
-    views: int = 4,
-    view_span_deg: float = 30.0,
+    views: int = 5,
+    view_span_deg: float = 50.0,
     wobble: float = 0.15,
     max_points: int = 20000,
     resolution_scale: float = 0.5,
     max_translation: float = 1.0,
     move: bool = True,
+    step_deg: float | None = None,
+    room_kwargs: dict | None = None,
 ) -> ScanSequence:
     """A closed loop of ``n_fragments`` fragments (see the module docstring).
 
-    Fragment k's cameras look at yaw ``360·k/n + [0, view_span]`` from points on a circle of
-    radius ``wobble`` m around a free spot. With ``move``, each fragment is moved by a
+    Fragment k's cameras look at yaw ``step·k + [0, view_span]`` (``step_deg``, default
+    360/n: a closed loop; smaller gives an open arc) from points on a circle of
+    radius ``wobble`` m around a free spot of the room (``room_kwargs`` go to
+    :func:`~riga.data.synthetic.make_room`; the default is a furnished 4-6 m room). With ``move``, each fragment is moved by a
     random rotation (uniform on SO(3)) and a translation U(-max_translation, max_translation)³.
     """
     if n_fragments < 3:
@@ -82,14 +86,16 @@ def make_scan_sequence(
     if views < 1:
         raise InputError(f"views must be >= 1, got {views}")
     rng = np.random.default_rng(seed)
-    sc = as_scene(make_room(rng), ROOM_SHELL_TRIANGLES)
+    kw = {"size_range": (4.0, 6.0), "n_furniture": (8, 12), "clutter_density": 10.0} | (room_kwargs or {})
+    sc = as_scene(make_room(rng, **kw), ROOM_SHELL_TRIANGLES)
     pose, (yaw0, pitch, roll) = random_camera_pose(sc, rng, pitch_range_deg=(-25.0, 0.0))
     centre = pose[:3, 3]
     clouds, poses, motions, sensors = [], [], [], []
     for k in range(n_fragments):
         cams = []
         for v in range(views):
-            a = yaw0 + 2 * math.pi * k / n_fragments + math.radians(view_span_deg) * v / max(1, views - 1)
+            step = math.radians(step_deg) if step_deg is not None else 2 * math.pi / n_fragments
+            a = yaw0 + step * k + math.radians(view_span_deg) * v / max(1, views - 1)
             eye = centre + wobble * np.array([math.cos(a + 1.0), math.sin(a + 1.0), 0.0])
             cams.append(camera_pose_from_angles(eye, a, pitch, roll))
         frag = make_fragment(sc, np.stack(cams), rng=rng, max_points=max_points, resolution_scale=resolution_scale)
