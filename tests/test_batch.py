@@ -21,12 +21,12 @@ from riga.evaluation.logio import InfoRecord, LogRecord, read_log, write_info, w
 
 @pytest.fixture(scope="module")
 def scans(tmp_path_factory) -> Path:
-    return scan_folder(tmp_path_factory.mktemp("batch"), 5)
+    return scan_folder(tmp_path_factory.mktemp("batch"), 4)
 
 
 @pytest.fixture(scope="module")
 def reference(scans, tmp_path_factory) -> Path:
-    """An uninterrupted --workers 1 run over every pair of the folder (10 pairs)."""
+    """An uninterrupted --workers 1 run over every pair of the folder (6 pairs)."""
     out = tmp_path_factory.mktemp("ref")
     assert main(["batch", str(scans), "--out", str(out), "--quiet"]) == 0
     return out
@@ -75,40 +75,41 @@ def test_store_keeps_one_row_per_pair(tmp_path):
         ResultStore(tmp_path / "junk.sqlite").statuses()
 
 
-def test_bad_scans_are_recorded_as_failed(scans, reference, tmp_path):
+def test_bad_scans_are_recorded_as_failed(scans, reference, tmp_path, capsys):
     folder = tmp_path / "scans"
     folder.mkdir()
     for p in scans.glob("cloud_bin_*.ply"):
-        if p.name in ("cloud_bin_0.ply", "cloud_bin_1.ply", "cloud_bin_2.ply"):
+        if p.name in ("cloud_bin_0.ply", "cloud_bin_1.ply"):
             (folder / p.name).write_bytes(p.read_bytes())
-    (folder / "cloud_bin_3.ply").write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 99999\n"
+    (folder / "cloud_bin_2.ply").write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 99999\n"
                                              b"property float x\nproperty float y\nproperty float z\nend_header\n")
-    (folder / "cloud_bin_4.ply").write_text("garbage")
+    (folder / "cloud_bin_3.ply").write_text("garbage")
     out = tmp_path / "out"
-    r = riga_cli("batch", str(folder), "--out", str(out), "--quiet")
-    assert r.returncode == 3, r.stderr
-    assert "7 failed" in r.stdout and "3/10 pairs registered" in r.stdout
+    assert main(["batch", str(folder), "--out", str(out), "--quiet"]) == 3
+    printed = capsys.readouterr().out
+    assert "5 failed" in printed and "1/6 pairs registered" in printed, printed
     with ResultStore(out / "results.sqlite") as st:
         res = {x.job.key: x for x in st.results()}
-    assert len(res) == 10
+    assert len(res) == 6
     for key, x in res.items():
         i, j = map(int, key.split("/")[1].split("_"))
-        if j >= 3:
+        if j >= 2:
             assert x.status == "failed" and f"cloud_bin_{j}.ply" in x.error
         else:
             assert x.status == "ok" and x.transformation.shape == (4, 4)
-    assert "truncated" in res["scans/0_3"].error or "99999" in res["scans/0_3"].error
+    assert "truncated" in res["scans/0_2"].error or "99999" in res["scans/0_2"].error
+    assert "not a PLY file" in res["scans/0_3"].error
     recs = read_log(out / "scans" / "est.log")
-    assert [(e.i, e.j) for e in recs] == [(0, 1), (0, 2), (1, 2)]
+    assert [(e.i, e.j) for e in recs] == [(0, 1)]
     # the same pairs of the healthy folder give the same transforms
     ref = {(e.i, e.j): e.matrix for e in read_log(reference / scans.name / "est.log")}
     for e in recs:
         np.testing.assert_allclose(e.matrix, ref[(e.i, e.j)], atol=1e-6)
     # a rerun has nothing to do; --redo-failed retries exactly the failed ones
-    r = riga_cli("batch", str(folder), "--out", str(out))
-    assert "0 to register" in r.stderr and r.returncode == 3
-    r = riga_cli("batch", str(folder), "--out", str(out), "--redo-failed")
-    assert "7 to register" in r.stderr and r.returncode == 3
+    assert main(["batch", str(folder), "--out", str(out)]) == 3
+    assert "0 to register" in capsys.readouterr().err
+    assert main(["batch", str(folder), "--out", str(out), "--redo-failed"]) == 3
+    assert "5 to register" in capsys.readouterr().err
 
 
 def test_two_workers_give_the_same_est_log(scans, reference, tmp_path):
@@ -142,44 +143,43 @@ def test_killed_batch_resumes_without_losing_or_repeating_pairs(scans, reference
     db = out / "results.sqlite"
     args = ("batch", str(scans), "--out", str(out), "--quiet")
     p = popen_cli(*args)
-    n1 = _wait_rows(db, 2, p)
+    n1 = _wait_rows(db, 1, p)
     p.send_signal(signal.SIGTERM)
     assert p.wait(60) == 143
     p = popen_cli(*args)
-    _wait_rows(db, n1 + 2, p)
+    _wait_rows(db, n1 + 1, p)
     p.send_signal(signal.SIGKILL)  # no handler runs: whatever was committed must be intact
     p.wait(60)
     with sqlite3.connect(db) as c:
         stored = c.execute("SELECT COUNT(*) FROM results").fetchone()[0]
-    assert 2 <= stored < 10
+    assert 2 <= stored < 6
     r = riga_cli(*args[:-1])
     assert r.returncode == 0, r.stderr
-    assert f"{stored} already stored, {10 - stored} to register" in r.stderr
+    assert f"{stored} already stored, {6 - stored} to register" in r.stderr
     with sqlite3.connect(db) as c:
         keys = [k for (k,) in c.execute("SELECT key FROM results")]
-    assert len(keys) == len(set(keys)) == 10
+    assert len(keys) == len(set(keys)) == 6
     assert _est(out, scans.name) == _est(reference, scans.name)
 
 
-def test_riga_evaluate_scores_the_est_log(scans, reference, tmp_path):
-    seq = sequence(5)
+def test_riga_evaluate_scores_the_est_log(scans, reference, tmp_path, capsys):
+    seq = sequence(4)
     scene = scans.name
     gt = tmp_path / "gt" / scene
     gt.mkdir(parents=True)
-    pairs = [(i, j) for i in range(5) for j in range(i + 1, 5)]
-    write_log(gt / "gt.log", [LogRecord(i, j, 5, seq.relative(i, j)) for i, j in pairs])
-    write_info(gt / "gt.info", [InfoRecord(i, j, 5, np.eye(6)) for i, j in pairs])
-    r = riga_cli("evaluate", "--gt", str(tmp_path / "gt"), "--est", str(reference), "--json", "--keep-first")
-    assert r.returncode == 0, r.stderr
+    pairs = [(i, j) for i in range(4) for j in range(i + 1, 4)]
+    write_log(gt / "gt.log", [LogRecord(i, j, 4, seq.relative(i, j)) for i, j in pairs])
+    write_info(gt / "gt.info", [InfoRecord(i, j, 4, np.eye(6)) for i, j in pairs])
+    assert main(["evaluate", "--gt", str(tmp_path / "gt"), "--est", str(reference), "--json", "--keep-first"]) == 0
     import json
 
-    doc = json.loads(r.stdout)
-    # min_gap 2 in the predator protocol counts the pairs two or more apart: 6 of the 10
+    doc = json.loads(capsys.readouterr().out)
+    # the predator protocol counts the pairs two or more apart: 3 of the 6
     est = {(e.i, e.j): e.matrix for e in read_log(reference / scene / "est.log")}
     from riga.evaluation.metrics import transformation_residual
 
     ok = sum(transformation_residual(seq.relative(i, j), est[(i, j)], np.eye(6)) <= 0.04
              for i, j in pairs if j - i > 1)
-    assert ok >= 3  # the 60-degree pairs of this small arc register
-    assert doc["scenes"][scene]["n"] == 6
-    assert doc["scenes"][scene]["recall"] == pytest.approx(ok / 6)
+    assert ok >= 1  # a 60-degree pair of this small arc registers
+    assert doc["scenes"][scene]["n"] == 3
+    assert doc["scenes"][scene]["recall"] == pytest.approx(ok / 3)

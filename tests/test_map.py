@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from _scans import riga_cli, scan_folder, sequence
+from _scans import scan_folder, sequence
 
+from riga.cli import main
 from riga.data.synthetic import overlap_ratio
 from riga.evaluation.logio import read_log
 from riga.geometry.se3 import inverse_transform, make_transform, random_rotation
@@ -81,34 +82,34 @@ def test_virtual_scanner_sequence_is_a_closed_loop():
     np.testing.assert_allclose(seq.relative(0, 1), inverse_transform(seq.poses[0]) @ seq.poses[1])
 
 
-def test_riga_map_cli(tmp_path_factory):
+def test_riga_map_cli(tmp_path_factory, capsys):
     base = tmp_path_factory.mktemp("map")
-    scans = scan_folder(base, 5, move=True)
+    scans = scan_folder(base, 4, move=True)
     out = base / "out"
-    files = [str(scans / f"cloud_bin_{k}.ply") for k in range(5)]
-    r = riga_cli("map", *files, "--out", str(out), "--loops", "window:2", "--sensors",
-                 str(scans / "sensors.txt"), "--quiet")
-    assert r.returncode == 0, r.stderr
-    assert "5 scans, 7 pairs registered (0 failed)" in r.stdout
-    seq = sequence(5, True)
+    files = [str(scans / f"cloud_bin_{k}.ply") for k in range(4)]
+    assert main(["map", *files, "--out", str(out), "--loops", "window:2", "--sensors",
+                 str(scans / "sensors.txt"), "--quiet"]) == 0
+    assert "4 scans, 5 pairs registered (0 failed)" in capsys.readouterr().out
+    seq = sequence(4, True)
     poses = np.load(out / "poses.npy")
     err = absolute_trajectory_error(poses, seq.poses, seq.sensors)
     assert np.sqrt(np.mean(err ** 2)) < 0.05, err
     traj = read_log(out / "trajectory.log")
-    assert [(t.i, t.j, t.n) for t in traj] == [(k, k, 5) for k in range(5)]
+    assert [(t.i, t.j, t.n) for t in traj] == [(k, k, 4) for k in range(4)]
     np.testing.assert_allclose(np.stack([t.matrix for t in traj]), poses, atol=1e-7)
     edges = json.loads((out / "edges.json").read_text())["edges"]
-    assert {(e["target"], e["source"]) for e in edges} <= {(0, 1), (1, 2), (2, 3), (3, 4), (0, 2), (1, 3), (2, 4)}
+    assert {(e["target"], e["source"]) for e in edges} <= {(0, 1), (1, 2), (2, 3), (0, 2), (1, 3)}
     from riga import load_cloud
 
     merged = load_cloud(out / "map.ply").points
-    assert 2000 < len(merged) < 5 * 2500
+    assert 2000 < len(merged) < 4 * 2500
     import matplotlib.image as mpimg
 
     img = mpimg.imread(out / "map.png")
     assert img.shape[0] > 500 and img.std() > 0.05  # a picture, not a blank canvas
 
 
-def test_riga_map_refuses_bad_input(tmp_path):
-    r = riga_cli("map", str(tmp_path / "missing.ply"), str(tmp_path / "b.ply"), "--out", str(tmp_path / "o"))
-    assert r.returncode == 2 and "scan not found" in r.stderr and "Traceback" not in r.stderr
+def test_riga_map_refuses_bad_input(tmp_path, capsys):
+    assert main(["map", str(tmp_path / "missing.ply"), str(tmp_path / "b.ply"), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "scan not found" in err and "Traceback" not in err

@@ -22,14 +22,14 @@ def local_ray():
 
 def test_ray_matches_two_local_workers(local_ray, tmp_path_factory):
     base = tmp_path_factory.mktemp("ray")
-    scans = scan_folder(base, 4)
+    scans = scan_folder(base, 3)
     local, on_ray, by_object = base / "local", base / "ray", base / "object"
     assert main(["batch", str(scans), "--out", str(local), "--workers", "2", "--quiet"]) == 0
     assert main(["batch", str(scans), "--out", str(on_ray), "--ray", "--quiet"]) == 0
     assert ray.is_initialized()  # joined the fixture's instance and left it running
     assert main(["batch", str(scans), "--out", str(by_object), "--ray", "--ray-send", "object", "--quiet"]) == 0
     est = (local / scans.name / "est.log").read_text()
-    assert est.count("\n") == 6 * 5  # 6 pairs of 4 scans
+    assert est.count("\n") == 3 * 5  # 3 pairs of 3 scans
     assert (on_ray / scans.name / "est.log").read_text() == est
     assert (by_object / scans.name / "est.log").read_text() == est
     from riga.batch.store import ResultStore

@@ -25,8 +25,9 @@ EXIT_SOME_FAILED = 3
 EXIT_TERMINATED = 143
 
 
-class Terminated(Exception):
-    """SIGTERM arrived: stop handing out pairs; stored results stay."""
+class Terminated(BaseException):
+    """SIGTERM arrived: stop handing out pairs; stored results stay. A BaseException, so the
+    per-pair ``except Exception`` that records failures does not swallow it."""
 
 
 def add_executor_arguments(p: argparse.ArgumentParser) -> None:

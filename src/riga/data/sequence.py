@@ -50,13 +50,17 @@ class ScanSequence:
         return inverse_transform(self.poses[i]) @ self.poses[j]
 
     def save(self, folder: str | Path) -> list[Path]:
-        """``cloud_bin_k.ply`` per fragment and ``gt_poses.npy`` (n, 4, 4) into ``folder``."""
+        """``cloud_bin_k.ply`` per fragment and ``gt_poses.log`` (3DMatch format, record ``k k n``
+        then the ground-truth pose of fragment k) into ``folder``."""
         from riga.geometry.io import save_cloud
 
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         paths = [save_cloud(folder / f"cloud_bin_{k}.ply", PointCloud(c.points)) for k, c in enumerate(self.clouds)]
-        np.save(folder / "gt_poses.npy", self.poses)
+        from riga.evaluation.logio import LogRecord, write_log
+
+        n = len(self.poses)
+        write_log(folder / "gt_poses.log", [LogRecord(k, k, n, P) for k, P in enumerate(self.poses)])
         return paths
 
 
