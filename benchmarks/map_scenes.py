@@ -107,32 +107,61 @@ def wrong_edges(n, ov, k, rng, template):
             for i, j in far[:k]]
 
 
+def stored_edges(folder: Path, paths):
+    """The real (not injected) edges of an earlier run's edges.json, with their information
+    matrices recomputed from the scans (the same function the workers use), and its time."""
+    from riga import load_cloud
+    from riga.batch.executors import information_matrix
+    from riga.mapping import Edge
+
+    doc = json.loads((folder / "edges.json").read_text())
+    if len(doc["scans"]) != len(paths):
+        raise SystemExit(f"{folder}: {len(doc['scans'])} scans stored, {len(paths)} here")
+    clouds = [load_cloud(p).points for p in paths]
+    edges = []
+    for e in doc["edges"]:
+        if e["kind"] == "injected":
+            continue
+        T = np.asarray(e["transformation"])
+        info = information_matrix(clouds[e["source"]], clouds[e["target"]], T, 0.025)
+        if abs(info[5, 5] - e["support"]) > 0.01 * e["support"] + 5:
+            raise SystemExit(f"{folder}: edge {e['source']}->{e['target']} does not match these scans")
+        edges.append(Edge(e["source"], e["target"], T, info, e["kind"], e["success"], e["fitness"]))
+    run = json.loads((folder / "run.json").read_text()) if (folder / "run.json").is_file() else {}
+    return edges, list(paths), clouds, run.get("seconds", float("nan")), run.get("pairs")
+
+
 def run_method(method, paths, loops, args, truth, sensors, ov, out: Path):
     from riga.batch.executors import LocalExecutor, RegistrationSettings
     from riga.mapping.output import write_map_outputs
     from riga.mapping.posegraph import absolute_trajectory_error, optimize_pose_graph, rotation_errors_deg
     from riga.mapping.run import build_map
 
-    ex = LocalExecutor(RegistrationSettings(method=method, seed=args.seed, information=True), args.workers)
     t0 = time.perf_counter()
+    if args.edges_from:
+        real, names, clouds, secs, pairs = stored_edges(Path(args.edges_from) / out.parent.name / method, paths)
+    else:
+        ex = LocalExecutor(RegistrationSettings(method=method, seed=args.seed, information=True), args.workers)
 
-    def progress(done, total):
-        print(f"\r  {method}: {done}/{total} pairs, {time.perf_counter() - t0:.0f} s", end="", file=sys.stderr, flush=True)
+        def progress(done, total):
+            print(f"\r  {method}: {done}/{total} pairs, {time.perf_counter() - t0:.0f} s", end="", file=sys.stderr,
+                  flush=True)
 
-    try:
-        m = build_map(paths, ex, loops, 0.025, progress=progress, sensors=sensors)
-    finally:
-        ex.close()
-    print(file=sys.stderr)
-    secs = time.perf_counter() - t0
+        try:
+            m = build_map(paths, ex, loops, 0.025, progress=progress, sensors=sensors)
+        finally:
+            ex.close()
+        print(file=sys.stderr)
+        secs = time.perf_counter() - t0
+        real, names, clouds, pairs = m.result.edges, m.names, m.clouds, len(m.pairs)
     n = len(paths)
-    real = m.result.edges
+    clean_res = optimize_pose_graph(n, real, max_correspondence_distance=1.5 * 0.025)
     template = max(real, key=lambda e: e.information[5, 5]).information
     inj = wrong_edges(n, ov, args.inject, np.random.default_rng(args.seed + 7), template)
     res = optimize_pose_graph(n, real + inj, max_correspondence_distance=1.5 * 0.025)
     err = absolute_trajectory_error(res.poses, truth, sensors)
     rot = rotation_errors_deg(res.poses, truth)
-    clean = absolute_trajectory_error(m.result.poses, truth, sensors)
+    clean = absolute_trajectory_error(clean_res.poses, truth, sensors)
     # a real edge is wrong when its transform is > 10 deg or > 20 cm off the ground truth
     from riga.mapping.posegraph import _close
 
@@ -140,9 +169,10 @@ def run_method(method, paths, loops, args, truth, sensors, ov, out: Path):
                   for e in real]
     kept = res.kept
     centres = np.einsum("nij,nj->ni", res.poses[:, :3, :3], sensors) + res.poses[:, :3, 3]
-    write_map_outputs(out, m.names, m.clouds, res, centres, 0.025)
+    write_map_outputs(out, names, clouds, res, centres, 0.025)
+    (out / "run.json").write_text(json.dumps({"seconds": secs, "pairs": pairs}))
     return {
-        "method": method, "pairs": len(m.pairs), "seconds": secs,
+        "method": method, "pairs": pairs, "seconds": secs,
         "edges": len(real), "wrong_real_edges": int(sum(wrong_real)),
         "wrong_real_pruned": int(sum(w and not k for w, k in zip(wrong_real, kept[: len(real)]))),
         "right_real_pruned": int(sum((not w) and not k for w, k in zip(wrong_real, kept[: len(real)]))),
@@ -163,6 +193,9 @@ def main(argv=None) -> int:
     ap.add_argument("--methods", nargs="+", default=["riga", "fpfh"])
     ap.add_argument("--data", default=str(ROOT.parent / "shared" / "data"))
     ap.add_argument("--out", default="map-benchmark")
+    ap.add_argument("--edges-from", metavar="DIR",
+                    help="skip the registrations: take the pair results from an earlier run's --out "
+                         "(its edges.json; same scenes, seed and scans) and rerun the pose-graph stage")
     args = ap.parse_args(argv)
     import torch
 

@@ -82,16 +82,18 @@ def triangle_support(n: int, edges: list[Edge], rot_deg: float = 5.0, trans: flo
 
 def spanning_tree_poses(n: int, edges: list[Edge]) -> np.ndarray:
     """(n, 4, 4) initial poses: a maximum spanning tree of the edges (Prim's algorithm from
-    node 0), composed out from fragment 0. An edge weighs its support (correspondences
-    within the distance, a tenth for an unsuccessful result) times one plus its
-    :func:`triangle_support`, so cycle-consistent edges carry the tree and a lone wrong
-    one does not. Nodes it cannot reach keep the identity."""
+    node 0), composed out from fragment 0. Edges rank first by tier (2: successful
+    odometry, the sequence's own chain; 1: confirmed by at least one cycle of
+    :func:`triangle_support`; 0: the rest, among them lone wrong loop closures), then by
+    support (correspondences within the distance, a tenth for an unsuccessful result)
+    times one plus the cycle votes. Nodes it cannot reach keep the identity."""
     import heapq
 
     poses = np.tile(np.eye(4), (n, 1, 1))
     adj: dict[int, list[tuple[float, int, np.ndarray]]] = {k: [] for k in range(n)}
     for e, votes in zip(edges, triangle_support(n, edges)):
-        w = _support(e) * (1 + votes)
+        tier = 2 if (e.kind == "odometry" and e.success) else int(votes > 0)
+        w = tier * 1e12 + _support(e) * (1 + votes)
         # pose[source] = pose[target] @ T and pose[target] = pose[source] @ inv(T)
         adj[e.target].append((w, e.source, e.transformation))
         adj[e.source].append((w, e.target, inverse_transform(e.transformation)))
