@@ -88,7 +88,7 @@ def test_riga_map_cli(tmp_path_factory, capsys):
     out = base / "out"
     files = [str(scans / f"cloud_bin_{k}.ply") for k in range(4)]
     assert main(["map", *files, "--out", str(out), "--loops", "window:2", "--sensors",
-                 str(scans / "sensors.txt"), "--quiet"]) == 0
+                 str(scans / "sensors.txt"), "--html", str(out / "map.html"), "--quiet"]) == 0
     assert "4 scans, 5 pairs registered (0 failed)" in capsys.readouterr().out
     seq = sequence(4, True)
     poses = np.load(out / "poses.npy")
@@ -107,6 +107,9 @@ def test_riga_map_cli(tmp_path_factory, capsys):
 
     img = mpimg.imread(out / "map.png")
     assert img.shape[0] > 500 and img.std() > 0.05  # a picture, not a blank canvas
+    html = (out / "map.html").read_text()
+    assert html.startswith("<!DOCTYPE html>") or "<html" in html[:500]
+    assert "cloud_bin_3.ply" in html
 
 
 def test_riga_map_refuses_bad_input(tmp_path, capsys):

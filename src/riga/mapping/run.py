@@ -158,7 +158,9 @@ def run_map(args) -> int:
             bar.close()
     files = write_map_outputs(args.out, m.names, m.clouds, m.result, _in_map(m), args.map_voxel)
     if save_html is not None:
-        save_html(m.clouds, m.result.poses, m.result.edges, args.html)
+        edges = [(e.target, e.source, ("odometry" if e.kind == "odometry" else "loop") if kept else "pruned")
+                 for e, kept in zip(m.result.edges, m.result.kept)]
+        save_html(m.clouds, m.result.poses, edges, args.html, names=[Path(p).name for p in m.names])
     failed = [r for r in m.pairs if r.status == "failed"]
     for r in failed:
         print(f"riga: failed {r.job.j} -> {r.job.i}: {r.error}", file=sys.stderr)
