@@ -19,7 +19,6 @@ from pathlib import Path
 from riga.batch.executors import METHODS, RegistrationSettings, make_executor
 from riga.batch.pairs import jobs_from_input
 from riga.batch.store import ResultStore, pending, write_est_logs
-from riga.errors import RigaError
 
 EXIT_SOME_FAILED = 3
 EXIT_TERMINATED = 143
