@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import json
 import sys
 import warnings
 
@@ -31,6 +32,13 @@ from node_hit_rate import with_val_overlap  # noqa: E402
 from riga.evaluation.metrics import rmse_rms  # noqa: E402
 from riga.registration.pipeline import Registrator  # noqa: E402
 from riga.training.trainer import build_datasets, load_train_config  # noqa: E402
+
+
+def _auc(pos: np.ndarray, neg: np.ndarray) -> float:
+    """P(a right pose's score > a wrong one's), ties half; NaN if either is empty."""
+    if len(pos) == 0 or len(neg) == 0:
+        return float("nan")
+    return float(np.mean((pos[:, None] > neg[None]) + 0.5 * (pos[:, None] == neg[None])))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -51,12 +59,17 @@ def main(argv: list[str] | None = None) -> int:
                          "(default: the preset's)")
     ap.add_argument("--icp-hypotheses", type=int, nargs="+", default=None,
                     help="node-pair poses also refined by ICP, best kept (default: the preset's)")
-    ap.add_argument("--estimators", nargs="+", default=["ransac"], choices=["ransac", "lgr", "svd"],
+    ap.add_argument("--estimators", nargs="+", default=["ransac"], choices=["ransac", "lgr", "svd", "sc2"],
                     help="pose estimators before ICP (default: ransac)")
+    ap.add_argument("--matches-per-row", type=int, nargs="+", default=None,
+                    help="matching.matches_per_row settings (0: mutual maxima; default: the preset's)")
     ap.add_argument("--first", type=int, default=0,
                     help="index of the first validation pair (pairs --first .. --first+--pairs-1)")
     ap.add_argument("--val-overlap", type=float, nargs=2, default=None, metavar=("LO", "HI"))
     ap.add_argument("--rr", type=float, default=None)
+    ap.add_argument("--sc2-max-correspondences", type=int, default=None,
+                    help="estimator.sc2_max_correspondences (default: the preset's)")
+    ap.add_argument("--json", default=None, help="also write every pair's RMSE and num_inliers here")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     torch.set_num_threads(1)
@@ -66,6 +79,8 @@ def main(argv: list[str] | None = None) -> int:
         with_val_overlap(setup.data, args.val_overlap)
     _, val = build_datasets(setup.data)
     cfg = setup.config
+    if args.sc2_max_correspondences is not None:
+        cfg = cfg.replace(estimator={"sc2_max_correspondences": args.sc2_max_correspondences})
     thresholds = args.thresholds or [cfg.estimator.inlier_threshold, 2 * cfg.estimator.inlier_threshold]
     node_pairs = args.node_pairs or [cfg.matching.num_node_pairs, 2 * cfg.matching.num_node_pairs]
     rr_thr = args.rr if args.rr is not None else setup.run.rr_threshold
@@ -76,8 +91,10 @@ def main(argv: list[str] | None = None) -> int:
     iters = args.ransac_iterations or [cfg.estimator.ransac_iterations]
     rows = {}
     nodes = args.num_nodes or [cfg.sampling.num_nodes]
-    for nn, k in itertools.product(nodes, node_pairs):
-        c = cfg.replace(matching={"num_node_pairs": k}, sampling={"num_nodes": nn})
+    mprs = args.matches_per_row if args.matches_per_row is not None else [cfg.matching.matches_per_row]
+    counts = {}
+    for nn, k, mpr in itertools.product(nodes, node_pairs, mprs):
+        c = cfg.replace(matching={"num_node_pairs": k, "matches_per_row": mpr}, sampling={"num_nodes": nn})
         regs = {(thr, it, sc): Registrator(c.replace(estimator={
                     "inlier_threshold": thr, "ransac_iterations": it, "icp_scales": list(sc[0] if sc else (1.0,)),
                     "icp_hypotheses": sc[1] if sc else 0}), weights=args.weights)
@@ -90,22 +107,36 @@ def main(argv: list[str] | None = None) -> int:
                 reg.seed = i  # seeds FPS, support subsets and RANSAC per pair
                 if described is None:
                     described = reg.register(pair.source, pair.target, icp=False)
+                    # correspondence count and IR (0.1 m) under the true pose
+                    gt_in = np.linalg.norm(described.source_points @ pair.transform[:3, :3].T + pair.transform[:3, 3]
+                                           - described.target_points, axis=1) < 0.1
+                    counts.setdefault((nn, k, mpr), []).append((len(gt_in), float(gt_in.mean()) if len(gt_in) else 0.0))
                 res = reg.reestimate(described, est, icp=sc is not None)
                 err = rmse_rms(pair.source.points, pair.transform, res.transformation)
-                rows.setdefault((est, nn, k, thr, it, sc), []).append(err)
+                rows.setdefault((est, nn, k, mpr, thr, it, sc), []).append((err, res.num_inliers))
             print(f"nodes {nn}, node pairs {k}: pair {i + 1 - args.first}/{args.pairs} done", file=sys.stderr,
                   flush=True)
     ov = f", overlap {args.val_overlap[0]:g}-{args.val_overlap[1]:g}" if args.val_overlap else ""
     ov += f", from pair {args.first}" if args.first else ""
-    print(f"| estimator | nodes | node pairs | RANSAC threshold | RANSAC iterations | ICP (threshold multipliers) | "
-          f"ICP hypotheses | RR (%) | median RMSE |  ({args.pairs} pairs{ov}, RR: RMSE < {rr_thr})")
-    print("|---|---:|---:|---:|---:|---|---:|---:|---:|")
-    for (est, nn, k, thr, it, sc), errs in rows.items():
-        e = np.asarray(errs)
+    print(f"| estimator | nodes | node pairs | matches per row | mean correspondences | IR (%) | RANSAC threshold | "
+          f"RANSAC iterations | ICP (threshold multipliers) | ICP hypotheses | RR (%) | median RMSE | AUC num_inliers |  "
+          f"({args.pairs} pairs{ov}, RR: RMSE < {rr_thr})")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|")
+    dump = []
+    for (est, nn, k, mpr, thr, it, sc), errs in rows.items():
+        e, ni = np.asarray(errs, dtype=np.float64).T
+        right = e < rr_thr
+        auc = _auc(ni[right], ni[~right])
+        dump.append({"estimator": est, "nodes": nn, "node_pairs": k, "matches_per_row": mpr, "threshold": thr,
+                     "icp": None if sc is None else list(sc[0]), "icp_hypotheses": None if sc is None else sc[1],
+                     "rmse": e.tolist(), "num_inliers": ni.tolist()})
         name = "no" if sc is None else ", ".join(f"{x:g}" for x in sc[0])
         h = "–" if sc is None else str(sc[1])
-        print(f"| {est} | {nn} | {k} | {thr:g} | {it} | {name} | {h} | {100 * np.mean(e < rr_thr):.1f} | "
-              f"{np.median(e):.3f} |")
+        cnt = np.asarray(counts[(nn, k, mpr)])
+        print(f"| {est} | {nn} | {k} | {mpr} | {cnt[:, 0].mean():.0f} | {100 * cnt[:, 1].mean():.1f} | {thr:g} | {it} | "
+              f"{name} | {h} | {100 * np.mean(e < rr_thr):.1f} | {np.median(e):.3f} | {auc:.2f} |")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"rr_threshold": rr_thr, "first": args.first, "rows": dump}, indent=1))
     return 0
 
 

@@ -70,8 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("source", metavar="SOURCE")
     r.add_argument("target", metavar="TARGET")
     _add_common_model_args(r)
-    r.add_argument("--estimator", choices=("ransac", "lgr", "svd"), default=None,
-                   help="pose estimator (default: the preset's, ransac)")
+    r.add_argument("--estimator", choices=("ransac", "lgr", "svd", "sc2"), default=None,
+                   help="pose estimator (default: the preset's)")
     r.add_argument("--icp", action=argparse.BooleanOptionalAction, default=None,
                    help="refine with point-to-plane ICP (default: the preset's; indoor and outdoor do)")
     r.add_argument("--source-sensor", nargs=3, type=float, metavar=("X", "Y", "Z"),
@@ -88,7 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--preset", default="indoor", choices=("indoor", "object"))
     d.add_argument("--weights", default="default")
     d.add_argument("--seed", type=int, default=0)
-    d.add_argument("--estimator", choices=("ransac", "lgr", "svd"), default=None)
+    d.add_argument("--estimator", choices=("ransac", "lgr", "svd", "sc2"), default=None)
     d.add_argument("--json", action="store_true")
     d.add_argument("--quiet", action="store_true")
 

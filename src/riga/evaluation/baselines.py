@@ -137,3 +137,36 @@ def icp_point_to_plane(source: PointCloud, target: PointCloud, voxel_size: float
     corr = np.asarray(res.correspondence_set, dtype=np.int64).reshape(-1, 2)
     return BaselineResult(np.asarray(res.transformation).copy(), sp[corr[:, 0]], tp[corr[:, 1]],
                           t1 - t0, t2 - t1, {"fitness": res.fitness})
+
+
+def fpfh_sc2(source: PointCloud, target: PointCloud, voxel_size: float = 0.025, seed: int = 0,
+             distance_factor: float = 4.0, **sc2_options) -> BaselineResult:
+    """Open3D FPFH (as :func:`fpfh_ransac`), mutual nearest feature matches, then the SC²
+    consensus of :mod:`riga.registration.sc2` at ``distance_factor``·voxel (0.1 m at 2.5 cm,
+    the SC²-PCR 3DMatch setting): the method a user would pick instead of RIGA.
+
+    ``sc2_options``: keyword arguments of :func:`~riga.registration.sc2.sc2_consensus`.
+    """
+    import open3d as o3d
+
+    from riga.registration.sc2 import sc2_consensus
+
+    reg = o3d.pipelines.registration
+    t0 = time.perf_counter()
+    out, prepared = [], []
+    for cloud in (source, target):
+        pts, nrm = _prepare(cloud, voxel_size, 2 * voxel_size)
+        prepared.append((pts, nrm))
+        f = reg.compute_fpfh_feature(_o3d_cloud(pts, nrm),
+                                     o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_size, max_nn=100))
+        out.append((pts, np.asarray(f.data).T))
+    (sp, sf), (tp, tf) = out
+    si, ti = _mutual_matches(sf, tf)
+    t1 = time.perf_counter()
+    if len(si) >= 3:
+        r = sc2_consensus(sp[si], tp[ti], inlier_threshold=distance_factor * voxel_size, seed=seed, **sc2_options)
+        T, extra = r.transformation, {"num_inliers": r.num_inliers, "consensus_size": r.consensus_size}
+    else:  # too few feature matches for any pose
+        T, extra = np.eye(4), {"num_inliers": 0}
+    t2 = time.perf_counter()
+    return BaselineResult(T, sp[si], tp[ti], t1 - t0, t2 - t1, extra, prepared=tuple(prepared))

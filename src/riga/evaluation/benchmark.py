@@ -4,7 +4,8 @@ Every method goes through ONE code path (:func:`run_pairs`): a :class:`Method` t
 :class:`~riga.data.pair.RegistrationPair` into a :class:`MethodOutput` (estimate,
 correspondences, seconds), and :func:`score_pair` turns that into a :class:`PairResult`
 with the same metrics for every method. Methods: RIGA with each estimator
-(``riga-ransac``, ``riga-lgr``, ``riga-svd``), Open3D FPFH + RANSAC (``fpfh-ransac``) and
+(``riga-ransac``, ``riga-lgr``, ``riga-svd``, ``riga-sc2``), Open3D FPFH + RANSAC (``fpfh-ransac``),
+FPFH + SC² consensus (``fpfh-sc2``) and
 point-to-plane ICP from the identity (``icp``, whose correspondences are its final
 correspondence set).
 
@@ -64,6 +65,7 @@ __all__ = [
     "Method",
     "RigaMethod",
     "FpfhRansacMethod",
+    "FpfhSc2Method",
     "IcpMethod",
     "sample_by_confidence",
     "score_pair",
@@ -74,13 +76,15 @@ __all__ = [
 ]
 
 SUITES = ("real-scans", "objects", "runtime", "ablations", "threedmatch", "kitti")
-METHODS = ("riga-ransac", "riga-lgr", "riga-svd", "fpfh-ransac", "fpfh-ransac-icp", "icp")
+METHODS = ("riga-ransac", "riga-lgr", "riga-svd", "riga-sc2", "fpfh-ransac", "fpfh-ransac-icp", "fpfh-sc2", "icp")
 METHOD_LABELS = {
     "riga-ransac": "RIGA + RANSAC",
     "riga-lgr": "RIGA + LGR",
     "riga-svd": "RIGA + SVD",
+    "riga-sc2": "RIGA + SC²",
     "fpfh-ransac": "FPFH + RANSAC",
     "fpfh-ransac-icp": "FPFH + RANSAC + ICP",
+    "fpfh-sc2": "FPFH + SC²",
     "icp": "ICP (point-to-plane, identity)",
 }
 DEFAULT_SAMPLES = (5000, 2500, 1000, 500, 250)
@@ -198,6 +202,24 @@ class FpfhRansacMethod(Method):
             reg_s += time.perf_counter() - t
             extra["icp_thresholds"] = self.icp_thresholds
         return MethodOutput(T, b.source_points, b.target_points, b.description_s, reg_s, None, extra)
+
+
+class FpfhSc2Method(Method):
+    """Open3D FPFH, mutual feature matches, SC² consensus (:func:`riga.evaluation.baselines.fpfh_sc2`)."""
+
+    name = "fpfh-sc2"
+    label = METHOD_LABELS["fpfh-sc2"]
+
+    def __init__(self, voxel_size: float, seed: int = 0):
+        self.voxel_size = float(voxel_size)
+        self.seed = int(seed)
+
+    def run(self, pair: RegistrationPair) -> MethodOutput:
+        from riga.evaluation.baselines import fpfh_sc2
+
+        b = fpfh_sc2(pair.source, pair.target, self.voxel_size, self.seed)
+        return MethodOutput(b.transformation, b.source_points, b.target_points, b.description_s,
+                            b.registration_s, None, dict(b.extra))
 
 
 class IcpMethod(Method):
@@ -659,6 +681,8 @@ def _methods(names: Sequence[str], registrator, voxel: float, seed: int) -> list
             # the RIGA preset's ICP schedule, scaled to the baseline's voxel
             icp = _icp_schedule(registrator, voxel)
             out.append(FpfhRansacMethod(voxel, seed, icp_thresholds=icp[0], icp_iterations=icp[1], cache=fpfh))
+        elif n == "fpfh-sc2":
+            out.append(FpfhSc2Method(voxel, seed))
         elif n == "icp":
             out.append(IcpMethod(voxel))
         else:

@@ -83,13 +83,17 @@ class MatchingConfig:
     slack_init: float = 1.0
     min_confidence: float = 0.0  # drop correspondences below this confidence
     slack_rejects: bool = False  # also drop matches that lose to the slack entry
+    # 0: mutual maxima (the paper, ~1 correspondence per node pair); k >= 1: the k largest
+    # entries of each vicinity row above row_match_min_confidence (more, for sc2)
+    matches_per_row: int = 0
+    row_match_min_confidence: float = 0.0
 
 
 @dataclass
 class EstimatorConfig:
     """Pose estimation from correspondences."""
 
-    method: str = "ransac"  # ransac | lgr | svd
+    method: str = "ransac"  # ransac | lgr | svd | sc2
     inlier_threshold: float = 0.05  # metres (RANSAC distance, inlier counting)
     ransac_iterations: int = 50000
     ransac_confidence: float = 0.999
@@ -98,6 +102,14 @@ class EstimatorConfig:
     lgr_min_correspondences: int = 3
     lgr_refine_iterations: int = 5
     lgr_inlier_threshold: float = 0.1
+    # sc2 (second-order spatial compatibility, riga.registration.sc2): compatibility/inlier
+    # radius (None: inlier_threshold), seeds after NMS, the two consensus-set sizes, and the
+    # most correspondences it takes (memory 8 C^2 bytes; above it a draw by confidence)
+    sc2_threshold: float | None = None
+    sc2_seeds: int = 100
+    sc2_k1: int = 30
+    sc2_k2: int = 20
+    sc2_max_correspondences: int = 2500
     icp: bool = False
     icp_threshold: float | None = None  # default: 2 x voxel size (or inlier threshold)
     icp_iterations: int = 30  # per scale
@@ -225,8 +237,11 @@ class RigaConfig:
             (n.pointnet_pool in ("max", "max+mean"), "network.pointnet_pool: max|max+mean"),
             (n.local_input in LOCAL_INPUTS, f"network.local_input must be one of {LOCAL_INPUTS}"),
             (n.global_input in GLOBAL_INPUTS, f"network.global_input must be one of {GLOBAL_INPUTS}"),
-            (e.method in ("ransac", "lgr", "svd"), "estimator.method: ransac|lgr|svd"),
+            (e.method in ("ransac", "lgr", "svd", "sc2"), "estimator.method: ransac|lgr|svd|sc2"),
+            (e.sc2_k1 >= e.sc2_k2 >= 3 and e.sc2_seeds >= 1 and e.sc2_max_correspondences >= 3,
+             "estimator.sc2_*: need sc2_k1 >= sc2_k2 >= 3, sc2_seeds >= 1, sc2_max_correspondences >= 3"),
             (m.num_node_pairs >= 1, "matching.num_node_pairs must be >= 1"),
+            (m.matches_per_row >= 0, "matching.matches_per_row must be >= 0"),
             (isinstance(e.icp_scales, (list, tuple)) and len(e.icp_scales) >= 1
              and all(isinstance(x, (int, float)) and x > 0 for x in e.icp_scales),
              "estimator.icp_scales must be a non-empty list of positive numbers"),

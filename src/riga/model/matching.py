@@ -175,3 +175,31 @@ def mutual_max_matches(log_z: torch.Tensor, mask_x: torch.Tensor, mask_y: torch.
         mutual &= (conf > slack_col) & (conf > slack_row)
     p, r = torch.nonzero(mutual, as_tuple=True)
     return Matches(p, r, best_col[p, r], conf[p, r])
+
+
+def row_topk_matches(log_z: torch.Tensor, mask_x: torch.Tensor, mask_y: torch.Tensor, k: int,
+                     min_confidence: float = 0.0) -> Matches:
+    """The ``k`` largest entries of each valid row of the real block of Z above ``min_confidence``:
+    more, less certain correspondences per node pair than mutual maxima (every mutual maximum
+    above the floor is among them), for estimators that sift outliers (sc2).
+
+    Args:
+        log_z: (P, R+1, C+1); mask_x: (P, R); mask_y: (P, C); k ≥ 1.
+    Returns:
+        Matches ordered by (pair, row, rank in the row).
+    """
+    z = log_z.exp()
+    R, C = mask_x.shape[1], mask_y.shape[1]
+    real = z[:, :R, :C].masked_fill(~(mask_x.unsqueeze(2) & mask_y.unsqueeze(1)), -1.0)
+    conf, col = torch.topk(real, min(int(k), C), dim=2)  # (P, R, k)
+    ok = mask_x.unsqueeze(2) & (conf > min_confidence)
+    p, r, j = torch.nonzero(ok, as_tuple=True)
+    return Matches(p, r, col[p, r, j], conf[p, r, j])
+
+
+def fine_matches(log_z: torch.Tensor, mask_x: torch.Tensor, mask_y: torch.Tensor, cfg) -> Matches:
+    """Point correspondences of the node pairs as ``cfg`` (a MatchingConfig) asks: mutual
+    maxima (``matches_per_row`` 0, the paper) or the top ``matches_per_row`` of each row."""
+    if cfg.matches_per_row > 0:
+        return row_topk_matches(log_z, mask_x, mask_y, cfg.matches_per_row, cfg.row_match_min_confidence)
+    return mutual_max_matches(log_z, mask_x, mask_y, cfg.min_confidence, cfg.slack_rejects)

@@ -18,7 +18,7 @@ from riga.model.config import MatchingConfig, NetworkConfig, RigaConfig
 from riga.model.frame import Frame
 from riga.model.inputs import global_input_dim, global_inputs, local_input_dim, local_inputs
 from riga.model.interpolation import interpolate_descriptors, inverse_distance_weights
-from riga.model.matching import Matches, NodePairs, SlackMatcher, mutual_max_matches, top_node_pairs
+from riga.model.matching import Matches, NodePairs, SlackMatcher, fine_matches, top_node_pairs
 from riga.model.pointnet import PointNet
 
 
@@ -140,8 +140,7 @@ class RIGA(nn.Module):
         vy = tgt.vicinity_index[node_pairs.tgt]
         my = tgt.vicinity_mask[node_pairs.tgt]
         log_z = self.matcher(ds.point_proj[vx], dt.point_proj[vy], mx, my)
-        matches = mutual_max_matches(log_z, mx, my, self.matching_cfg.min_confidence,
-                                     self.matching_cfg.slack_rejects)
+        matches = fine_matches(log_z, mx, my, self.matching_cfg)
         return RigaOutput(
             src=ds,
             tgt=dt,

@@ -31,6 +31,7 @@ from riga.registration.estimators import (
     select_refined,
 )
 from riga.registration.preprocess import PreparedCloud, preprocess
+from riga.registration.sc2 import estimate_sc2
 
 
 @dataclass
@@ -219,7 +220,10 @@ class Registrator:
                                             e.lgr_min_correspondences, e.lgr_refine_iterations)
         if method == "svd":
             return estimate_svd(src_pts, tgt_pts, confidence, e.inlier_threshold)
-        raise InputError(f"unknown estimator {method!r}; choose ransac, lgr or svd")
+        if method == "sc2":
+            return estimate_sc2(src_pts, tgt_pts, confidence, e.sc2_threshold or e.inlier_threshold, e.sc2_seeds,
+                                e.sc2_k1, e.sc2_k2, e.sc2_max_correspondences, e.lgr_refine_iterations, self.seed)
+        raise InputError(f"unknown estimator {method!r}; choose ransac, lgr, svd or sc2")
 
     # ---- the whole path ---------------------------------------------------------------
     def register(self, source, target, *, source_sensor=None, target_sensor=None, estimator: str | None = None,
@@ -231,7 +235,7 @@ class Registrator:
             source, target: paths, (N, 3) arrays, Open3D clouds or PointClouds.
             source_sensor, target_sensor: (3,) sensor positions in each cloud's own frame,
                 for orienting normals (default: the cloud's own, else its origin).
-            estimator: ``ransac`` | ``lgr`` | ``svd`` (default from the config).
+            estimator: ``ransac`` | ``lgr`` | ``svd`` | ``sc2`` (default from the config).
             icp: refine with point-to-plane ICP (default from the config).
             keep_descriptors: attach :class:`Descriptors` of both clouds to the result.
             progress: optional callable receiving a short message as each stage starts.
@@ -366,14 +370,14 @@ class Registrator:
 
     def _match_described(self, sf, tf, ds, dt) -> RigaOutput:
         """Matching half of ``RIGA.forward`` on already computed descriptors."""
-        from riga.model.matching import mutual_max_matches, top_node_pairs
+        from riga.model.matching import fine_matches, top_node_pairs
 
         m = self.model
         pairs = top_node_pairs(ds.node_proj, dt.node_proj, m.matching_cfg.num_node_pairs)
         vx, mx = sf.vicinity_index[pairs.src], sf.vicinity_mask[pairs.src]
         vy, my = tf.vicinity_index[pairs.tgt], tf.vicinity_mask[pairs.tgt]
         log_z = m.matcher(ds.point_proj[vx], dt.point_proj[vy], mx, my)
-        mm = mutual_max_matches(log_z, mx, my, m.matching_cfg.min_confidence, m.matching_cfg.slack_rejects)
+        mm = fine_matches(log_z, mx, my, m.matching_cfg)
         return RigaOutput(ds, dt, pairs, log_z, mm, vx[mm.pair, mm.row], vy[mm.pair, mm.col], mm.confidence)
 
     def _icp(self, sp: PreparedCloud, tp: PreparedCloud, T: np.ndarray, source_rows=None) -> np.ndarray:
