@@ -5,7 +5,8 @@
 Pair: 7-scenes-redkitchen fragments 0 (target) and 5 (source) from
 $RIGA_DATA/3dmatch/pairs.json. Each method runs in its own subprocess (so peak memory
 is its own), ``--repeats`` times; medians are reported, with the ratio to FPFH + RANSAC
-measured in the same run on the same machine. Untrained weights unless shipped ones
+measured in the same run on the same machine, and the stage times of every estimator
+(RANSAC, LGR, SC²; FPFH + RANSAC and FPFH + SC² as baselines). Untrained weights unless shipped ones
 exist: speed does not depend on the weights' values.
 """
 
@@ -36,12 +37,14 @@ def worker(method: str, repeats: int, data_root: Path) -> dict:
     src_path, tgt_path = _pair(data_root)
     src, tgt = load_cloud(src_path), load_cloud(tgt_path)
     runs = []
-    if method == "fpfh-ransac":
-        from riga.evaluation.baselines import fpfh_ransac
+    if method in ("fpfh-ransac", "fpfh-sc2"):
+        from riga.evaluation import baselines
 
+        fn = baselines.fpfh_ransac if method == "fpfh-ransac" else baselines.fpfh_sc2
         for i in range(repeats):
-            r = fpfh_ransac(src, tgt, voxel_size=0.025, seed=i)
-            runs.append({"description_s": r.description_s, "registration_s": r.registration_s, "stages": {}})
+            r = fn(src, tgt, voxel_size=0.025, seed=i)
+            runs.append({"description_s": r.description_s, "registration_s": r.registration_s,
+                         "stages": {"estimation_s": r.registration_s}})
     else:
         import warnings
 
@@ -62,7 +65,9 @@ def worker(method: str, repeats: int, data_root: Path) -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--presets", nargs="+", default=["indoor", "paper-3dmatch"])
-    ap.add_argument("--estimators", nargs="+", default=["ransac", "lgr"])
+    ap.add_argument("--estimators", nargs="+", default=["ransac", "lgr", "sc2"])
+    ap.add_argument("--baselines", nargs="+", default=["fpfh-ransac", "fpfh-sc2"],
+                    help="FPFH baselines (the first is the reference of the ratio column)")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--data", default=None, help="data root (default: $RIGA_DATA or ../shared/data)")
     ap.add_argument("--json", default=None, help="also write the results here")
@@ -77,7 +82,7 @@ def main() -> int:
 
     from riga.machine import machine_line
 
-    methods = ["fpfh-ransac"] + [f"{p}:{e}" for p in args.presets for e in args.estimators]
+    methods = list(args.baselines) + [f"{p}:{e}" for p in args.presets for e in args.estimators]
     results = []
     for i, m in enumerate(methods, 1):
         print(f"[{i}/{len(methods)}] {m} ...", file=sys.stderr, flush=True)
@@ -99,17 +104,17 @@ def main() -> int:
     print(f"\nRuntime on 3DMatch 7-scenes-redkitchen 5 -> 0 ({base['points'][0]} / {base['points'][1]} points), "
           f"median of {args.repeats} runs")
     print(f"Machine: {machine_line()}\n")
-    print("| method | description (s) | registration (s) | total (s) | vs FPFH+RANSAC | peak RSS (MiB) |")
+    print(f"| method | description (s) | registration (s) | total (s) | vs {base['method']} | peak RSS (MiB) |")
     print("|---|---:|---:|---:|---:|---:|")
     for r in results:
         d, g = med(r, "description_s"), med(r, "registration_s")
         print(f"| {r['method']} | {d:.3f} | {g:.3f} | {d + g:.3f} | {(d + g) / base_total:.2f}x | "
               f"{r['peak_rss_mib']:.0f} |")
-    print("\nRIGA stages (median seconds):")
-    stage_names = sorted({k for r in results[1:] for run in r["runs"] for k in run["stages"]})
+    print("\nStages (median seconds; FPFH's estimation is its whole registration):")
+    stage_names = sorted({k for r in results for run in r["runs"] for k in run["stages"]})
     print("| method | " + " | ".join(stage_names) + " |")
     print("|---|" + "---:|" * len(stage_names))
-    for r in results[1:]:
+    for r in results:
         vals = [statistics.median(run["stages"].get(k, 0.0) for run in r["runs"]) for k in stage_names]
         print(f"| {r['method']} | " + " | ".join(f"{v:.3f}" for v in vals) + " |")
     if args.json:

@@ -93,7 +93,7 @@ def test_cli_prints_rigid_matrix(pair_files):
 def test_api_registers_moved_copy(pair_files):
     src, _ = pair_files
     cloud = load_cloud(src)
-    for estimator in ("ransac", "lgr"):
+    for estimator in ("ransac", "lgr", "sc2"):
         res = riga.register(cloud, cloud.transformed(MOTION), weights=None, voxel_size=0, estimator=estimator)
         rre, rte = _errors(res.transformation, MOTION)
         assert rre < 1.0 and rte < 0.01, estimator

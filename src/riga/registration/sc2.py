@@ -20,8 +20,9 @@ far more likely to be right than a pair that is merely compatible with each othe
 
 Memory is bounded: at most ``max_correspondences`` (C) are used; above that a seeded draw
 without replacement with probability ∝ confidence keeps C of them. The peak is two (C, C)
-float32 matrices (the soft and the hard compatibility, 8 C² bytes: 200 MB at the default
-C = 5000) plus O(num_seeds · C) rows; the pairwise distances are made in row blocks.
+float32 matrices (the soft and the hard compatibility, 8 C² bytes: 50 MB at the default
+C = 2500, 200 MB at 5000) plus O(num_seeds · C) rows; the pairwise distances are made in
+row blocks of 1024 (torch temporaries of 1024 × C floats).
 Written from the published description, in NumPy; every step is deterministic for a seed.
 """
 
@@ -35,7 +36,7 @@ import torch
 from riga.errors import DegenerateGeometryError, InputError
 from riga.geometry.se3 import make_transform, weighted_procrustes
 
-MAX_CORRESPONDENCES = 5000  # default cap; see the module docstring for the memory it implies
+MAX_CORRESPONDENCES = 2500  # default cap; see the module docstring for the memory it implies
 _BLOCK = 1024  # rows of the pairwise-distance blocks
 
 

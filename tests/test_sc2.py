@@ -1,0 +1,135 @@
+"""SC² consensus: known poses from 95 % and 99 % outliers, clear errors for unusable input,
+the same pose for the same seed, bounded memory at and above the correspondence cap."""
+
+import tracemalloc
+
+import numpy as np
+import pytest
+import torch
+
+from riga.errors import RigaError
+from riga.geometry.se3 import make_transform, random_rotation, rotation_angle
+from riga.model.config import RigaConfig
+from riga.model.matching import mutual_max_matches, row_topk_matches
+from riga.registration.sc2 import MAX_CORRESPONDENCES, estimate_sc2, sc2_consensus
+
+
+def _problem(seed: int, n: int, outlier_ratio: float, noise: float = 0.005, extent: float = 2.0):
+    """n correspondences in a room-sized box, a fraction ``outlier_ratio`` with random targets."""
+    rng = np.random.default_rng(seed)
+    T = make_transform(random_rotation(rng), rng.uniform(-2, 2, 3))
+    src = rng.uniform(-extent, extent, (n, 3)) * [1.0, 1.0, 0.6]
+    tgt = src @ T[:3, :3].T + T[:3, 3] + rng.normal(0, noise, (n, 3))
+    bad = rng.permutation(n)[: int(round(outlier_ratio * n))]
+    tgt[bad] = rng.uniform(-extent, extent, (len(bad), 3)) + T[:3, 3]
+    good = np.ones(n, dtype=bool)
+    good[bad] = False
+    return T, src, tgt, good
+
+
+def _errors(T, E):
+    D = np.linalg.inv(T) @ E
+    return np.degrees(rotation_angle(D[:3, :3])), float(np.linalg.norm(T[:3, 3] - E[:3, 3]))
+
+
+@pytest.mark.parametrize("n, outliers", [(1000, 0.95), (2500, 0.99)])
+def test_recovers_pose_from_mostly_outliers(n, outliers):
+    T, src, tgt, good = _problem(3, n, outliers)
+    r = sc2_consensus(src, tgt, inlier_threshold=0.05)
+    rre, rte = _errors(T, r.transformation)
+    assert rre < 1.0 and rte < 0.01, (rre, rte)
+    # the inliers are the true correspondences (a random outlier lands within 5 cm rarely)
+    assert r.inliers[good].mean() > 0.95 and r.inliers[~good].mean() < 0.01
+    assert r.consensus_size >= 0.9 * good.sum()
+
+
+def test_estimate_sc2_is_a_pose_estimate():
+    T, src, tgt, good = _problem(4, 600, 0.9)
+    est = estimate_sc2(src, tgt, inlier_threshold=0.05)
+    assert est.transformation.shape == (4, 4) and est.inliers.shape == (600,)
+    assert est.num_inliers >= 0.9 * good.sum()
+    rre, rte = _errors(T, est.transformation)
+    assert rre < 1.0 and rte < 0.01
+
+
+def test_refuses_too_few_and_collinear():
+    rng = np.random.default_rng(0)
+    p = rng.normal(size=(2, 3))
+    with pytest.raises(RigaError, match="at least 3"):
+        sc2_consensus(p, p)
+    line = np.outer(np.linspace(0, 1, 50), [1.0, 2.0, -0.5]) + [0.3, 0.1, 0.2]
+    other = rng.normal(size=(50, 3))
+    with pytest.raises(RigaError, match="source points .* collinear"):
+        sc2_consensus(line, other)
+    with pytest.raises(RigaError, match="target points .* collinear"):
+        sc2_consensus(other, line)
+    with pytest.raises(RigaError, match="NaN"):
+        sc2_consensus(np.full((5, 3), np.nan), other[:5])
+    with pytest.raises(RigaError, match=r"\(C, 3\)"):
+        sc2_consensus(other, other[:, :2])
+    with pytest.raises(RigaError, match="k1 >= k2"):
+        sc2_consensus(other, other, k1=5, k2=10)
+
+
+def test_same_seed_same_pose_and_draw_by_confidence():
+    # 20000 correspondences, 0.5 % right: above the cap, a seeded draw ∝ confidence keeps
+    # 2500, and the right ones (confidence 1 against 0.01) survive it
+    T, src, tgt, good = _problem(5, 20000, 0.995)
+    conf = np.where(good, 1.0, 0.01)
+    a = sc2_consensus(src, tgt, conf, inlier_threshold=0.05, max_correspondences=2500, seed=7)
+    b = sc2_consensus(src, tgt, conf, inlier_threshold=0.05, max_correspondences=2500, seed=7)
+    c = sc2_consensus(src, tgt, conf, inlier_threshold=0.05, max_correspondences=2500, seed=8)
+    assert np.array_equal(a.transformation, b.transformation) and np.array_equal(a.used, b.used)
+    assert len(a.used) == 2500 and not np.array_equal(a.used, c.used)
+    assert good[a.used].sum() >= 0.6 * good.sum()  # 100 right ones; a uniform draw would keep 12
+    rre, rte = _errors(T, a.transformation)
+    assert rre < 1.0 and rte < 0.01
+    assert a.inliers.shape == (20000,)  # inliers are counted over all input correspondences
+
+
+@pytest.mark.parametrize("n", [MAX_CORRESPONDENCES, 3 * MAX_CORRESPONDENCES])
+def test_memory_bounded_by_the_cap(n):
+    """NumPy allocations (traced) stay within the two (C, C) float32 matrices plus 25 %, C the cap;
+    the torch temporaries of the distance blocks are (1024, C) and not traced."""
+    cap = MAX_CORRESPONDENCES  # the default, the largest count the estimator takes as it is
+    T, src, tgt, _ = _problem(6, n, 0.9)
+    tracemalloc.start()
+    try:
+        r = sc2_consensus(src, tgt, inlier_threshold=0.05)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    c = min(n, cap)
+    assert peak < 1.25 * 8 * c**2 + 64 * n + 2**20, (peak, c)
+    assert len(r.used) == c
+    rre, rte = _errors(T, r.transformation)
+    assert rre < 1.0 and rte < 0.01
+
+
+def test_row_topk_matches_contain_the_mutual_maxima():
+    g = torch.Generator().manual_seed(0)
+    log_z = torch.randn(4, 7, 6, generator=g, dtype=torch.float64) - 2
+    mx = torch.ones(4, 6, dtype=torch.bool)
+    mx[1, 4:] = False
+    my = torch.ones(4, 5, dtype=torch.bool)
+    my[2, 3:] = False
+    mm = mutual_max_matches(log_z, mx, my)
+    k2 = row_topk_matches(log_z, mx, my, 2)
+    assert len(k2.pair) == 2 * int(mx.sum())  # two per valid row
+    got = set(zip(k2.pair.tolist(), k2.row.tolist(), k2.col.tolist()))
+    assert set(zip(mm.pair.tolist(), mm.row.tolist(), mm.col.tolist())) <= got
+    assert all(my[p, c] for p, _, c in got)  # never a padded column
+    z = log_z.exp()
+    assert torch.allclose(k2.confidence, z[k2.pair, k2.row, k2.col])
+    floor = float(k2.confidence.median())
+    hi = row_topk_matches(log_z, mx, my, 2, floor)
+    assert len(hi.pair) == int((k2.confidence > floor).sum())
+
+
+def test_config_accepts_sc2_and_refuses_bad_sizes():
+    cfg = RigaConfig.preset("indoor").replace(estimator={"method": "sc2"}, matching={"matches_per_row": 1})
+    assert cfg.validate().estimator.method == "sc2"
+    with pytest.raises(RigaError, match="sc2"):
+        RigaConfig.preset("indoor").replace(estimator={"sc2_k2": 2}).validate()
+    with pytest.raises(RigaError, match="matches_per_row"):
+        RigaConfig.preset("indoor").replace(matching={"matches_per_row": -1}).validate()
