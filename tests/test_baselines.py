@@ -1,4 +1,5 @@
-"""The FPFH + RANSAC baseline reports IR/FMR on its feature matches, not on RANSAC's inliers."""
+"""The FPFH baselines: FPFH + RANSAC reports IR/FMR on its feature matches, not on RANSAC's inliers;
+FPFH + SC² runs the SC² consensus on those same matches."""
 
 import numpy as np
 
@@ -18,3 +19,17 @@ def test_fpfh_ransac_correspondences_are_the_feature_matches():
     moved = b.source_points @ pair.transform[:3, :3].T + pair.transform[:3, 3]
     ir = float(np.mean(np.linalg.norm(moved - b.target_points, axis=1) < 0.1))
     assert 0.0 < ir < 0.9
+
+
+def test_fpfh_sc2_registers_on_the_same_feature_matches():
+    from riga.evaluation.baselines import fpfh_sc2
+    pair = S.make_indoor_pair(11, overlap_range=(0.3, 1.0), n_views=4, resolution_scale=0.5)
+    b = fpfh_sc2(pair.source, pair.target, 0.025, seed=0)
+    src, _ = fpfh_correspondences(pair.source, pair.target, 0.025)
+    np.testing.assert_allclose(np.sort(b.source_points, axis=0), np.sort(src, axis=0))
+    # a consensus maximiser: its pose has at least the support the true pose has among the
+    # matches (on this pair, IR 0.8 %, a wrong pose has more, and FPFH + RANSAC fails too)
+    T = pair.transform
+    true_support = int((np.linalg.norm(b.source_points @ T[:3, :3].T + T[:3, 3] - b.target_points, axis=1)
+                        < 0.1).sum())
+    assert b.extra["num_inliers"] >= b.extra["consensus_size"] >= true_support > 10

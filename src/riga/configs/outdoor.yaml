@@ -15,6 +15,10 @@ network:
   local_distance_scale: 3.6
   global_distance_scale: 36.0
 estimator:
+  # RANSAC + ICP with the 5 node-pair poses, as before indoor moved to sc2 (sc2 is unmeasured
+  # outdoors: no outdoor training or validation data here)
+  method: ransac
+  icp_hypotheses: 5
   inlier_threshold: 0.6
   lgr_inlier_threshold: 1.2
   icp_threshold: 0.6
