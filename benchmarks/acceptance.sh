@@ -9,12 +9,13 @@ DATA=${RIGA_DATA:-../shared/data}
 mkdir -p "$OUT"
 RIGA=.venv/bin/riga
 # Indoor: every voxelized pair of pairs.json, original + 3 independent random motions per pair,
-# RIGA (3 estimators) vs Open3D FPFH + RANSAC and ICP, with the #samples sweep.
+# RIGA (4 estimators: the indoor preset's ICP follows each) vs Open3D FPFH + RANSAC, FPFH + SC² and ICP,
+# with the #samples sweep.
 $RIGA benchmark --suite real-scans --motions 3 --out "$OUT/real-scans" --quiet
-# The same with two more motion seeds (seed also drives FPS and RANSAC), RIGA + RANSAC + ICP
-# against FPFH + RANSAC only: 15 rotated pairs move RR by 6.7 points each, so pool 45.
+# The same with two more motion seeds (seed also drives FPS and RANSAC), RIGA + SC² / RANSAC + ICP
+# against FPFH + SC² / RANSAC only: 15 rotated pairs move RR by 6.7 points each, so pool 45.
 for s in 1 2; do
-  $RIGA benchmark --suite real-scans --motions 3 --seed $s --methods riga-ransac fpfh-ransac --samples none \
+  $RIGA benchmark --suite real-scans --motions 3 --seed $s --methods riga-sc2 riga-ransac fpfh-sc2 fpfh-ransac --samples none \
     --out "$OUT/real-scans-seed$s" --quiet
 done
 .venv/bin/python benchmarks/pooled_rr.py "$OUT"/real-scans "$OUT"/real-scans-seed1 "$OUT"/real-scans-seed2 \

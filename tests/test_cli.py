@@ -115,8 +115,10 @@ def test_reestimate_applies_icp_like_register(pair_files):
     moved = cloud.transformed(MOTION)
     reg = riga.Registrator("indoor", weights=None)
     assert reg.config.estimator.icp  # the indoor preset refines with ICP
-    with_icp = reg.register(cloud, moved, target_sensor=MOTION[:3, 3])
-    plain = reg.register(cloud, moved, target_sensor=MOTION[:3, 3], icp=False)
+    assert reg.config.estimator.method == "sc2"  # the preset's estimator
+    assert reg.register(cloud, moved, target_sensor=MOTION[:3, 3], icp=False).estimator == "sc2"
+    with_icp = reg.register(cloud, moved, target_sensor=MOTION[:3, 3], estimator="ransac")
+    plain = reg.register(cloud, moved, target_sensor=MOTION[:3, 3], icp=False, estimator="ransac")
     assert with_icp.estimator == "ransac+icp" and plain.estimator == "ransac"
     again = reg.reestimate(plain, "ransac", icp=True)
     assert again.estimator == "ransac+icp"

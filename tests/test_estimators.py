@@ -157,7 +157,10 @@ def test_select_refined_keeps_the_candidate_that_refines_best():
 def test_icp_hypotheses_config():
     from riga.model.config import RigaConfig
 
-    assert RigaConfig.preset("indoor").estimator.icp_hypotheses == 5
+    # indoor: sc2 + ICP on its pose alone; outdoor keeps RANSAC + 5 node-pair poses
+    indoor, outdoor = RigaConfig.preset("indoor").estimator, RigaConfig.preset("outdoor").estimator
+    assert (indoor.method, indoor.icp_hypotheses) == ("sc2", 0)
+    assert (outdoor.method, outdoor.icp_hypotheses) == ("ransac", 5)
     for bad in (-1, 2.5):
         with pytest.raises(InputError, match="icp_hypotheses"):
             RigaConfig.preset("indoor").replace(estimator={"icp_hypotheses": bad}).validate()
