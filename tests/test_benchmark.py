@@ -72,12 +72,12 @@ def real_scans(tmp_path_factory, data_root):
 def test_real_scans_outputs(real_scans):
     text = _check_markdown(real_scans / "real-scans.md")
     for word in ("3DMatch", "3DLoMatch", "original", "rotated", "RIGA + RANSAC", "RIGA + LGR", "RIGA + SVD",
-                 "FPFH + RANSAC", "FPFH + RANSAC + ICP", "ICP"):
+                 "RIGA + SC² + ICP", "FPFH + RANSAC", "FPFH + RANSAC + ICP", "FPFH + SC²", "ICP"):
         assert word in text, word
     assert "| 1000 | 100 |" in text  # the #samples table
     doc = _check_json(real_scans / "real-scans.json", "real-scans")
     assert doc["config_name"] == "indoor" and doc["weights"] is None
-    assert len(doc["pairs"]) == 2 * 2 * 6  # 2 gt pairs x (original, rotated) x 6 methods
+    assert len(doc["pairs"]) == 2 * 2 * 8  # 2 gt pairs x (original, rotated) x 8 methods
     assert doc["method_labels"]["riga-ransac"] == "RIGA + RANSAC + ICP"  # the tables' labels, for pooled_rr
     assert doc["method_labels"]["fpfh-ransac-icp"] == "FPFH + RANSAC + ICP"
     riga = [p for p in doc["pairs"] if p["method"] == "riga-ransac"]
@@ -92,6 +92,11 @@ def test_real_scans_outputs(real_scans):
                 and p["variant"] == "original"]
     assert fpfh_icp and fpfh_icp[0]["num_correspondences"] == fpfh[0]["num_correspondences"]
     assert fpfh_icp[0]["success"] and fpfh_icp[0]["rmse"] < 0.1 and fpfh_icp[0]["rre"] < 5
+    # FPFH + SC² on the same feature matches aligns the easy pair too
+    fpfh_sc2 = [p for p in doc["pairs"] if p["method"] == "fpfh-sc2" and p["pair"] == fpfh[0]["pair"]
+                and p["variant"] == "original"]
+    assert fpfh_sc2 and fpfh_sc2[0]["num_correspondences"] == fpfh[0]["num_correspondences"]
+    assert fpfh_sc2[0]["success"] and fpfh_sc2[0]["rre"] < 5
     assert set(doc["samples"]["summary"]) == {"3DMatch/original", "3DMatch/rotated", "3DLoMatch/original",
                                               "3DLoMatch/rotated"}
 
