@@ -401,9 +401,9 @@ def _weights_value(weights):
 
 
 def _estimator_value(estimator):
-    if estimator is None or estimator in ("ransac", "lgr", "svd"):
+    if estimator is None or estimator in ("ransac", "lgr", "svd", "sc2"):
         return estimator
-    raise InputError(f"unknown estimator {estimator!r}; choose ransac, lgr or svd")
+    raise InputError(f"unknown estimator {estimator!r}; choose ransac, lgr, svd or sc2")
 
 
 def _fitness(src: np.ndarray, tgt: np.ndarray, T: np.ndarray, thr: float) -> float:

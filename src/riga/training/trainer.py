@@ -767,9 +767,15 @@ class Trainer:
                                                 e.lgr_min_correspondences, e.lgr_refine_iterations).transformation
             if method == "svd":
                 return estimate_svd(xs, ys, conf, e.inlier_threshold).transformation
+            if method == "sc2":
+                from riga.registration.sc2 import estimate_sc2
+
+                return estimate_sc2(xs, ys, conf, e.sc2_threshold or e.inlier_threshold, e.sc2_seeds, e.sc2_k1,
+                                    e.sc2_k2, e.sc2_max_correspondences, e.lgr_refine_iterations,
+                                    self.seed).transformation
         except RigaError:
             return np.eye(4)
-        raise InputError(f"unknown estimator {method!r}; choose ransac, lgr or svd")
+        raise InputError(f"unknown estimator {method!r}; choose ransac, lgr, svd or sc2")
 
     # ------------------------------------------------------------------ logging
     def _log(self, row: dict) -> None:
