@@ -310,7 +310,7 @@ def _coerce(v, tp, where):
         if type(None) in args:
             return None
         raise InputError(f"{where} must not be null")
-    if origin is tuple:
+    if origin is tuple:  # tuple[X, ...]: every element coerced to X
         if not isinstance(v, (list, tuple)):
             raise InputError(f"{where} must be a list")
         kind = float if args and args[0] is float else int
@@ -328,7 +328,11 @@ def _coerce(v, tp, where):
         if tp in (int, float):
             if isinstance(v, bool):
                 raise TypeError
-            return tp(v) if tp is float or float(v).is_integer() else _bad()
+            if tp is float:
+                return float(v)
+            if not float(v).is_integer():
+                raise ValueError
+            return int(v)
         if tp is str:
             if not isinstance(v, str):
                 raise TypeError
@@ -337,6 +341,3 @@ def _coerce(v, tp, where):
         raise InputError(f"{where} has the wrong type: {v!r}") from e
     return v
 
-
-def _bad():
-    raise ValueError

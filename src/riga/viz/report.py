@@ -35,18 +35,20 @@ from riga.viz.render import (
 )
 from riga.viz.tsne import TSNE_POINTS, render_tsne_pair, tsne_colors
 
-DEFAULT_THRESHOLD = 0.05  # metres, the indoor preset's inlier threshold
-
-
 def _threshold(result, threshold: float | None) -> float:
+    """The inlier threshold to colour by: the caller's, else the one the result was scored with
+    (``info["inlier_threshold"]``), else its preset's, else the indoor preset's."""
+    from riga.errors import RigaError
+    from riga.model.config import RigaConfig
+
     if threshold is not None:
         return float(threshold)
+    if "inlier_threshold" in result.info:
+        return float(result.info["inlier_threshold"])
     try:
-        from riga.model.config import RigaConfig
-
-        return float(RigaConfig.preset(result.info["config"]).estimator.inlier_threshold)
-    except Exception:  # custom config or no name: fall back to the indoor value
-        return DEFAULT_THRESHOLD
+        return float(RigaConfig.preset(result.info.get("config", "indoor")).estimator.inlier_threshold)
+    except RigaError:  # a custom config's name is no preset
+        return float(RigaConfig.preset("indoor").estimator.inlier_threshold)
 
 
 def _title(result, gt_transform) -> str:
