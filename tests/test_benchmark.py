@@ -24,7 +24,7 @@ from riga.evaluation.benchmark import (
 )
 from riga.evaluation.logio import InfoRecord, LogRecord, write_info, write_log
 from riga.geometry.cloud import PointCloud
-from riga.geometry.se3 import apply_transform, inverse_transform, make_transform
+from riga.geometry.se3 import transform_points, inverse_transform, make_transform
 
 JSON_KEYS = {"suite", "seed", "config_name", "config", "weights", "weights_sha256", "versions", "machine",
              "pairs", "summary"}
@@ -157,7 +157,7 @@ def tiny_3dmatch(tmp_path_factory):
     world = _room(rng)
     poses = {0: np.eye(4), 2: make_transform(Rotation.from_euler("z", 0.3).as_matrix(), [0.2, -0.1, 0.05])}
     for k, P in poses.items():
-        torch.save(apply_transform(inverse_transform(P), world), scene / f"cloud_bin_{k}.pth",
+        torch.save(transform_points(inverse_transform(P), world), scene / f"cloud_bin_{k}.pth",
                    _use_new_zipfile_serialization=False)
     T = inverse_transform(poses[0]) @ poses[2]  # fragment 2 -> fragment 0
     meta = [{"overlap": 1.0, "pcd0": "test/room/cloud_bin_0.pth", "pcd1": "test/room/cloud_bin_2.pth",
@@ -211,7 +211,7 @@ def tiny_kitti(tmp_path_factory):
                   rng.uniform(-10, 30, m)]
     world = np.vstack([ground, left, right])  # camera frame of frame 0 (y down, z forward)
     for k, P in enumerate(poses):
-        velo = apply_transform(inverse_transform(P @ Tr), world)
+        velo = transform_points(inverse_transform(P @ Tr), world)
         np.c_[velo, np.zeros(len(velo))].astype(np.float32).tofile(seq / "velodyne" / f"{k:06d}.bin")
     return root
 
@@ -307,11 +307,11 @@ def test_score_pair_maps_moved_estimate_back():
     A = make_transform(Rotation.random(random_state=1).as_matrix(), [0.5, 0.1, -0.2])
     B = make_transform(Rotation.random(random_state=2).as_matrix(), [-0.3, 0.2, 0.4])
     Tm = B @ T @ inverse_transform(A)
-    pair = RegistrationPair(PointCloud(apply_transform(A, pts)), PointCloud(apply_transform(Tm @ A, pts)), Tm,
+    pair = RegistrationPair(PointCloud(transform_points(A, pts)), PointCloud(transform_points(Tm @ A, pts)), Tm,
                             name="p", meta={"scene": "s", "A": A, "B": B})
     np.testing.assert_allclose(frame_motions(pair)[0], A)
     src = pair.source.points[:50]
-    out = MethodOutput(Tm, src, apply_transform(Tm, src), 0.2, 0.1)
+    out = MethodOutput(Tm, src, transform_points(Tm, src), 0.2, 0.1)
     r = score_pair(pair, out, method="x", benchmark="3DMatch", variant="rotated", gt=GtInfo(T, np.eye(6) * 100))
     assert r.ir == 1.0 and r.success and r.rre < 1e-4 and r.rmse < 1e-9
     assert r.residual_info == pytest.approx(0.0, abs=1e-12) and r.success_info

@@ -21,7 +21,7 @@ from riga.data.kitti import KittiPairs, select_pairs
 from riga.data.modelnet import ModelNet40Pairs, ModelNetMeshPairs, ModelNetProtocol
 from riga.data.threedmatch import ThreeDMatchPairs, load_metadata, pairs_from_json
 from riga.errors import InputError
-from riga.geometry.se3 import apply_transform, inverse_transform, make_transform, rotation_angle
+from riga.geometry.se3 import transform_points, inverse_transform, make_transform, rotation_angle
 
 # --------------------------------------------------------------------------- helpers
 
@@ -32,7 +32,7 @@ def _nn(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _aligned_median(pair, radius: float = 0.1) -> tuple[float, float]:
     """(median NN distance of the source points within ``radius`` after T, their fraction)."""
-    d = _nn(apply_transform(pair.transform, pair.source.points), pair.target.points)
+    d = _nn(transform_points(pair.transform, pair.source.points), pair.target.points)
     m = d < radius
     return float(np.median(d[m])) if m.any() else np.inf, float(m.mean())
 
@@ -95,8 +95,6 @@ def test_augment_rotations_and_noise():
     assert idx.shape == (768,) and len(set(idx.tolist())) == 768 and np.all(np.abs(np.abs(vp) - 500) <= 1)
     keep, _ = augment.plane_crop(rng.normal(size=(1024, 3)), rng, 0.7)
     assert len(keep) == 717
-    vox = augment.voxelize_first_point(np.array([[0.01, 0, 0], [0.02, 0, 0], [0.03, 0, 0], [-0.001, 0, 0]]), 0.025)
-    np.testing.assert_array_equal(vox, [0, 2, 3])  # first point per voxel, file order
     with pytest.raises(InputError):
         augment.viewpoint_crop(pts, np.zeros(3), 501)
 
@@ -119,7 +117,7 @@ def test_modelnet_partial_pairs(modelnet_root):
         si, ti = p.meta["source_index"], p.meta["target_index"]
         common, a, b = np.intersect1d(si, ti, return_indices=True)
         assert len(common) > 0 and len(common) < 768  # partial overlap
-        np.testing.assert_allclose(apply_transform(p.transform, p.source.points[a]), p.target.points[b], atol=1e-6)
+        np.testing.assert_allclose(transform_points(p.transform, p.source.points[a]), p.target.points[b], atol=1e-6)
         vp = p.meta["viewpoint"]
         for cloud in (p.source, p.target):
             np.testing.assert_allclose(cloud.sensor, vp)
@@ -192,7 +190,7 @@ def test_modelnet_mesh_pairs(tmp_path, data_root):
         assert len(p.source) == 768
         si, ti = p.meta["source_index"], p.meta["target_index"]
         _, a, b = np.intersect1d(si, ti, return_indices=True)
-        np.testing.assert_allclose(apply_transform(p.transform, p.source.points[a]), p.target.points[b], atol=1e-9)
+        np.testing.assert_allclose(transform_points(p.transform, p.source.points[a]), p.target.points[b], atol=1e-9)
     np.testing.assert_array_equal(ds[0].source.points, ModelNetMeshPairs(paths)[0].source.points)
 
 
@@ -219,7 +217,7 @@ def predator_root(tmp_path_factory):
     poses = [make_transform(Rotation.from_euler("zyx", rng.uniform(-1, 1, 3)).as_matrix(), rng.uniform(-2, 2, 3))
              for _ in range(2)]  # fragment -> world
     for k, P in enumerate(poses):
-        torch.save(apply_transform(inverse_transform(P), world), scene / f"cloud_bin_{k}.pth",
+        torch.save(transform_points(inverse_transform(P), world), scene / f"cloud_bin_{k}.pth",
                    _use_new_zipfile_serialization=False)
     T10 = inverse_transform(poses[0]) @ poses[1]  # fragment 1 -> fragment 0
     geo = [{"overlap": np.float64(1.0), "pcd0": "test/room/cloud_bin_0.pth", "pcd1": "test/room/cloud_bin_1.pth",
@@ -239,7 +237,7 @@ def test_threedmatch_direction_both_layouts(predator_root):
         ds = ThreeDMatchPairs(root, metadata=root / meta, max_points=None)
         p = ds[0]
         np.testing.assert_allclose(p.transform, T10, atol=1e-12)
-        np.testing.assert_allclose(apply_transform(p.transform, p.source.points), p.target.points, atol=1e-9)
+        np.testing.assert_allclose(transform_points(p.transform, p.source.points), p.target.points, atol=1e-9)
         assert p.meta["source_id"] == 1 and p.meta["target_id"] == 0
         np.testing.assert_array_equal(p.source.sensor, np.zeros(3))
     sub = ThreeDMatchPairs(root, metadata=root / "geo.pkl", max_points=1500)
@@ -255,7 +253,7 @@ def test_threedmatch_direction_both_layouts(predator_root):
 def test_threedmatch_rotated_consistent(predator_root):
     root, T10 = predator_root
     p = ThreeDMatchPairs(root, metadata=root / "geo.pkl", rotated=True, max_points=None)[0]
-    np.testing.assert_allclose(apply_transform(p.transform, p.source.points), p.target.points, atol=1e-9)
+    np.testing.assert_allclose(transform_points(p.transform, p.source.points), p.target.points, atol=1e-9)
     # the peers' recipe: np.random.seed(index); rand(3)·2π; from_euler('zyx'); coin rand(1) > 0.5
     rs = np.random.RandomState(0)
     Q = Rotation.from_euler("zyx", rs.rand(3) * 2 * np.pi).as_matrix()
@@ -300,8 +298,8 @@ def test_pairs_from_json_real(data_root):
     m, o = moved[0], pairs[0]
     assert rotation_angle(m.meta["A"][:3, :3]) > 1e-3
     np.testing.assert_allclose(m.source.sensor, m.meta["A"][:3, 3])
-    np.testing.assert_allclose(apply_transform(m.transform, m.source.points),
-                               apply_transform(m.meta["B"] @ o.transform, o.source.points), atol=1e-9)
+    np.testing.assert_allclose(transform_points(m.transform, m.source.points),
+                               transform_points(m.meta["B"] @ o.transform, o.source.points), atol=1e-9)
 
 
 # --------------------------------------------------------------------------- KITTI
@@ -331,7 +329,7 @@ def kitti_root(tmp_path_factory):
     np.savetxt(root / "poses" / "08.txt", np.array([P[:3].reshape(-1) for P in poses]), fmt="%.12e")
     world = np.c_[rng.uniform(-20, 20, 300), rng.uniform(-3, 3, 300), rng.uniform(-10, 45, 300)]
     for k, P in enumerate(poses):
-        velo = apply_transform(inverse_transform(P @ Tr), world)
+        velo = transform_points(inverse_transform(P @ Tr), world)
         scan = np.c_[velo, rng.uniform(0, 1, len(velo))].astype(np.float32)
         scan.tofile(seq / "velodyne" / f"{k:06d}.bin")
     return root
@@ -344,7 +342,7 @@ def test_kitti_pair_rule_and_ground_truth(kitti_root):
     assert KittiPairs(kitti_root, sequences=[8], drop=()).pairs == [(8, 0, 14), (8, 15, 58), (8, 59, 102)]
     for p in ds:
         # same world points in every scan: T maps source rows onto target rows (float32 files)
-        np.testing.assert_allclose(apply_transform(p.transform, p.source.points), p.target.points, atol=1e-4)
+        np.testing.assert_allclose(transform_points(p.transform, p.source.points), p.target.points, atol=1e-4)
     p = KittiPairs(kitti_root, sequences=[8], voxel_size=None, icp_refine=True)[0]
     np.testing.assert_allclose(p.transform, p.meta["odometry_transform"], atol=1e-3)
     v = KittiPairs(kitti_root, sequences=[8])[0]

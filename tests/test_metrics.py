@@ -34,7 +34,7 @@ from riga.evaluation.metrics import (
     transformation_residual,
 )
 from riga.geometry.se3 import (
-    apply_transform,
+    transform_points,
     axis_angle_to_matrix,
     make_transform,
     quaternion_to_matrix,
@@ -124,7 +124,7 @@ def test_rmse_rejects_bad_shapes():
 def test_inlier_ratio_known_count():
     T = make_transform(axis_angle_to_matrix(np.array([0, 1.0, 0]), 0.7), [1.0, -2.0, 0.5])
     src = RNG.normal(size=(8, 3))
-    tgt = apply_transform(T, src)
+    tgt = transform_points(T, src)
     offsets = np.array([0.0, 0.05, 0.099, 0.101, 0.5, 0.0, 2.0, 0.09])
     dirs = RNG.normal(size=(8, 3))
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)

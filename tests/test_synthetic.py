@@ -12,7 +12,8 @@ from riga.data import synthetic as S
 from riga.data.pair import RegistrationPair
 from riga.errors import DataGenerationError, InputError, RigaError
 from riga.geometry.normals import estimate_normals, orient_normals
-from riga.geometry.se3 import apply_transform, axis_angle_to_matrix, inverse_transform, make_transform
+from riga.geometry.overlap import overlap_ratio
+from riga.geometry.se3 import transform_points, axis_angle_to_matrix, inverse_transform, make_transform
 
 SMALL = S.KINECT.scaled(0.25)  # 160 x 120, same field of view
 
@@ -66,18 +67,18 @@ def test_indoor_pair_overlap_and_ground_truth(indoor_pair):
     p = indoor_pair
     assert isinstance(p, RegistrationPair)
     assert 0.3 <= p.overlap <= 1.0
-    assert p.overlap == pytest.approx(S.overlap_ratio(p.source.points, p.target.points, p.transform), abs=1e-12)
+    assert p.overlap == pytest.approx(overlap_ratio(p.source.points, p.target.points, p.transform, S.OVERLAP_RADIUS), abs=1e-12)
     T = p.transform
     assert np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-9)
     assert np.allclose(T, inverse_transform(p.meta["pose_target"]) @ p.meta["pose_source"])
-    moved = apply_transform(T, p.source.points)
+    moved = transform_points(T, p.source.points)
     d, _ = cKDTree(p.target.points).query(moved)
     near = d < 0.10
     assert near.mean() > 0.25
     assert np.median(d[near]) < 0.02
     # a wrong transform (5 degrees off) aligns much worse
     bad = make_transform(axis_angle_to_matrix(np.array([1.0, 1.0, 0.0]), np.radians(5.0)), [0, 0, 0]) @ T
-    assert S.overlap_ratio(p.source.points, p.target.points, bad) < 0.8 * p.overlap
+    assert overlap_ratio(p.source.points, p.target.points, bad, S.OVERLAP_RADIUS) < 0.8 * p.overlap
 
 
 def test_lomatch_pair_overlap_in_range():
@@ -101,9 +102,7 @@ def test_fragments_voxelised_sensor_at_origin_and_normals_face_it(indoor_pair):
         assert np.median(agree) > 0.9
 
 
-def test_voxel_first_keeps_first_point():
-    pts = np.array([[0.001, 0, 0], [0.002, 0, 0], [0.03, 0, 0], [0.004, 0.001, 0.0]])
-    assert S.voxel_first(pts, 0.025).tolist() == [0, 2]
+def test_fragment_is_capped_at_max_points():
     frag = S.make_fragment(_wall_scene(1.5), np.eye(4)[None], SMALL, S.DepthNoise.none(), 0, max_points=500)
     assert len(frag) == 500
 
@@ -142,7 +141,7 @@ def test_kinect_noise_scan_basics(room):
     assert s.depth[valid].min() >= 0.4 and s.depth[valid].max() <= 4.5
     assert np.allclose(np.round(s.depth[valid] * 1000), s.depth[valid] * 1000)  # millimetres
     w = S.scan(room, pose, SMALL, rng=0, frame="world")
-    assert np.allclose(w.points, apply_transform(pose, s.points))
+    assert np.allclose(w.points, transform_points(pose, s.points))
     assert np.allclose(w.sensor, pose[:3, 3])
 
 
@@ -154,7 +153,7 @@ def test_object_pairs_in_unit_sphere():
         assert len(p.source) == len(p.target) == 768
         lim = 1.0 + 0.05 * np.sqrt(3) + 1e-9
         assert np.linalg.norm(p.source.points, axis=1).max() <= lim
-        back = apply_transform(inverse_transform(p.transform), p.target.points)
+        back = transform_points(inverse_transform(p.transform), p.target.points)
         assert np.linalg.norm(back, axis=1).max() <= lim
         assert p.source.sensor is not None and p.target.sensor is not None
         assert 0.0 < p.overlap <= 1.0

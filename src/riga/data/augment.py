@@ -19,7 +19,6 @@ from typing import Union
 import numpy as np
 
 from riga.errors import InputError
-from riga.geometry.sampling import voxel_downsample
 from riga.geometry.se3 import euler_to_matrix, random_rotation
 
 Rng = Union[np.random.Generator, np.random.RandomState]
@@ -211,26 +210,6 @@ def plane_crop(points: np.ndarray, rng: Rng, keep_ratio: float = 0.7) -> tuple[n
 
 
 # --------------------------------------------------------------------------- subsampling
-
-
-def voxelize_first_point(points: np.ndarray, voxel: float) -> np.ndarray:
-    """Keep the first point (file order) of each occupied voxel ``floor(p / voxel)`` (grid origin 0).
-
-    This is how the Predator-layout 3DMatch fragments were made (2.5 cm) and the
-    KITTI voxel rule (0.3 m).
-
-    Args:
-        points: (N, 3).
-        voxel: voxel edge (> 0).
-    Returns:
-        (M,) int64 sorted row indices of the kept points.
-    """
-    pts = _points(points)
-    if not voxel > 0:
-        raise InputError(f"voxel size must be positive, got {voxel!r}")
-    if len(pts) == 0:
-        return np.zeros(0, dtype=np.int64)
-    return voxel_downsample(pts, voxel)
 
 
 def random_subsample(num_points: int, max_points: int, rng: Rng) -> np.ndarray:

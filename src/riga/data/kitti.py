@@ -27,7 +27,8 @@ from riga.data import augment
 from riga.data.pair import RegistrationPair
 from riga.errors import InputError
 from riga.geometry.cloud import PointCloud
-from riga.geometry.se3 import apply_transform
+from riga.geometry.sampling import voxel_downsample
+from riga.geometry.se3 import transform_points
 
 SPLITS = {"train": (0, 1, 2, 3, 4, 5), "val": (6, 7), "test": (8, 9, 10)}
 DROPPED_PAIRS = ((8, 15, 58),)
@@ -155,9 +156,9 @@ def icp_refine_transform(
 
     if order not in ("exact", "fcgf"):
         raise InputError(f"order must be 'exact' or 'fcgf', got {order!r}")
-    s = source[augment.voxelize_first_point(source, voxel)] if voxel else source
-    t = target[augment.voxelize_first_point(target, voxel)] if voxel else target
-    pcd0 = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(apply_transform(init, s)))
+    s = source[voxel_downsample(source, voxel)] if voxel else source
+    t = target[voxel_downsample(target, voxel)] if voxel else target
+    pcd0 = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(transform_points(init, s)))
     pcd1 = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.ascontiguousarray(t)))
     reg = o3d.pipelines.registration.registration_icp(
         pcd0, pcd1, threshold, np.eye(4),
@@ -284,8 +285,8 @@ class KittiPairs:
         if self.icp_refine:
             T = icp_refine_transform(src, tgt, T, order=self.icp_order)
         if self.voxel_size:
-            src = src[augment.voxelize_first_point(src, self.voxel_size)]
-            tgt = tgt[augment.voxelize_first_point(tgt, self.voxel_size)]
+            src = src[voxel_downsample(src, self.voxel_size)]
+            tgt = tgt[voxel_downsample(tgt, self.voxel_size)]
         return RegistrationPair(
             source=PointCloud(src, sensor=np.zeros(3)),
             target=PointCloud(tgt, sensor=np.zeros(3)),

@@ -34,6 +34,7 @@ from riga.data import augment
 from riga.data.pair import RegistrationPair
 from riga.errors import InputError
 from riga.geometry.cloud import PointCloud
+from riga.geometry.sampling import sample_triangles
 from riga.geometry.se3 import make_transform
 
 _CATEGORIES = ("all", "unseen")
@@ -400,21 +401,6 @@ def normalize_unit_sphere(points: np.ndarray) -> np.ndarray:
     return (pts - c) / r
 
 
-def sample_surface(vertices: np.ndarray, faces: np.ndarray, num: int, rng: np.random.Generator) -> np.ndarray:
-    """``num`` points uniform on the triangle mesh surface (area-weighted); (num, 3)."""
-    tri = vertices[faces]
-    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    total = area.sum()
-    if not total > 0:
-        raise InputError("mesh has zero surface area")
-    fid = rng.choice(len(faces), size=num, p=area / total)
-    u = rng.random(num)
-    v = rng.random(num)
-    su = np.sqrt(u)
-    a, b, c = tri[fid, 0], tri[fid, 1], tri[fid, 2]
-    return (1 - su)[:, None] * a + (su * (1 - v))[:, None] * b + (su * v)[:, None] * c
-
-
 class ModelNetMeshPairs:
     """The ModelNet protocol applied to arbitrary meshes or clouds (real objects).
 
@@ -455,7 +441,7 @@ class ModelNetMeshPairs:
             rng = np.random.default_rng([self.seed, index])
             verts, faces = _read_mesh_or_cloud(self.paths[index])
             if faces is not None:
-                pts = sample_surface(normalize_unit_sphere(verts), faces, self.points_per_mesh, rng)
+                pts = sample_triangles(normalize_unit_sphere(verts), faces, self.points_per_mesh, rng).points
             else:
                 pts = normalize_unit_sphere(verts)
                 replace = len(pts) < self.points_per_mesh

@@ -56,13 +56,16 @@ import numpy as np
 from riga.data.pair import RegistrationPair
 from riga.errors import DataGenerationError, InputError
 from riga.geometry.cloud import PointCloud
+from riga.geometry.overlap import overlap_ratio
+from riga.geometry.sampling import sample_triangles, voxel_downsample
 from riga.geometry.se3 import (
-    apply_transform,
     axis_angle_to_matrix,
     euler_to_matrix,
     inverse_transform,
     make_transform,
     random_rotation,
+    rotate_vectors,
+    transform_points,
 )
 
 __all__ = [
@@ -82,7 +85,6 @@ __all__ = [
     "camera_pose_from_angles",
     "random_camera_pose",
     "random_trajectory",
-    "voxel_first",
     "make_fragment",
     "make_single_view",
     "overlap_ratio",
@@ -560,7 +562,7 @@ def _overlaps(rect, rects, margin=0.05) -> bool:
 
 def _footprint(b: _Builder, T: np.ndarray) -> tuple[float, float, float, float]:
     V, _ = b.arrays()
-    P = apply_transform(T, V)
+    P = transform_points(T, V)
     return float(P[:, 0].min()), float(P[:, 0].max()), float(P[:, 1].min()), float(P[:, 1].max())
 
 
@@ -946,17 +948,6 @@ def _rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.einsum("ij,ij->i", a, b)
 
 
-def _rot(P: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """``P @ R.T`` for (N, 3) rows without BLAS: threaded BLAS on tiny inner dimensions
-    fights Open3D's ray-casting threads and was 10-25x slower on a busy 2-core machine."""
-    return np.einsum("ij,kj->ik", P, np.asarray(R, dtype=P.dtype))
-
-
-def _apply(T: np.ndarray, P: np.ndarray) -> np.ndarray:
-    T = np.asarray(T, dtype=np.float64)
-    return _rot(np.asarray(P, dtype=np.float64), T[:3, :3]) + T[:3, 3]
-
-
 def scan(
     mesh_or_scene,
     camera_pose: np.ndarray,
@@ -995,7 +986,7 @@ def scan(
         jit = rng.standard_normal((2, H * W), dtype=np.float32) * np.float32(nz.lateral_px * ps)
         d_cam[:, 0] += jit[0] / K.fx
         d_cam[:, 1] += jit[1] / K.fy
-    d_w = _rot(d_cam, R).astype(np.float32)
+    d_w = rotate_vectors(R, d_cam).astype(np.float32)
     z_all, n_all = sc.cast(np.broadcast_to(t, d_w.shape), d_w)
     hit = np.isfinite(z_all) & (z_all > 0)
     if hit.all():
@@ -1073,9 +1064,9 @@ def scan(
     nrm[_rowdot(nrm, d[sel]) > 0] *= -1.0  # face the sensor
     ranges = np.sqrt(_rowdot(pts, pts))
     if frame == "world":
-        pts, nrm_out, sensor = _rot(pts, R) + t, nrm, t.copy()
+        pts, nrm_out, sensor = rotate_vectors(R, pts) + t, nrm, t.copy()
     else:
-        nrm_out, sensor = _rot(nrm, R.T), np.zeros(3)
+        nrm_out, sensor = rotate_vectors(R.T, nrm), np.zeros(3)
     rows, cols = np.divmod(flat, W)
     return Scan(
         depth=depth, points=pts, normals=nrm_out, pixels=np.stack([rows, cols], -1), cos_incidence=cos_inc[sel],
@@ -1137,7 +1128,7 @@ def _free(sc: RayScene, positions: np.ndarray, clearance: float) -> np.ndarray:
 def _view_ok(sc: RayScene, pose: np.ndarray, K: Intrinsics, min_valid: float, min_median: float, max_depth: float,
              min_content: float = 0.3) -> bool:
     Kp = K.scaled(24 / K.width)
-    d = _rot(_pixel_rays(Kp), pose[:3, :3])
+    d = rotate_vectors(pose[:3, :3], _pixel_rays(Kp))
     z, _, ids = sc.cast(np.broadcast_to(pose[:3, 3], d.shape), d, ids=True)
     good = np.isfinite(z) & (z > 0.45) & (z < max_depth)
     ok = good.mean() >= min_valid and np.median(np.where(np.isfinite(z), z, 1e3)) >= min_median
@@ -1224,34 +1215,18 @@ def random_trajectory(
 # ----------------------------------------------------------------------------- fragments
 
 
-def _voxel_keys(points: np.ndarray, voxel: float) -> np.ndarray:
-    k = np.floor(points / voxel).astype(np.int64)
-    k -= k.min(0)
-    span = k.max(0) + 1
-    return (k[:, 0] * span[1] + k[:, 1]) * span[2] + k[:, 2]
-
-
-def voxel_first(points: np.ndarray, voxel: float = VOXEL) -> np.ndarray:
-    """Indices (ascending) of the first point in each occupied voxel of floor(p / voxel)."""
-    pts = np.asarray(points, dtype=np.float64)
-    if len(pts) == 0:
-        return np.zeros(0, dtype=np.int64)
-    _, idx = np.unique(_voxel_keys(pts, voxel), return_index=True)
-    return np.sort(idx)
-
-
 def _fuse(scans_pts: list[np.ndarray], scans_nrm: list[np.ndarray], voxel: float, rng, max_points: int):
     # voxelise per view first (same result as voxelising the concatenation, cheaper)
     P, N = [], []
     for p, n in zip(scans_pts, scans_nrm):
         if len(p):
-            i = voxel_first(p, voxel)
+            i = voxel_downsample(p, voxel)
             P.append(p[i])
             N.append(n[i])
     if not P:
         return np.zeros((0, 3)), np.zeros((0, 3))
     P, N = np.concatenate(P), np.concatenate(N)
-    i = voxel_first(P, voxel)
+    i = voxel_downsample(P, voxel)
     P, N = P[i], N[i]
     if max_points and len(P) > max_points:
         keep = np.sort(rng.choice(len(P), max_points, replace=False))
@@ -1299,8 +1274,8 @@ def make_fragment(
         s = scan(sc, P, K, noise, rng, frame="camera")
         T = inv0 @ P
         rel.append(T)
-        pts.append(_apply(T, s.points))
-        nrm.append(_rot(s.normals, T[:3, :3]))
+        pts.append(transform_points(T, s.points))
+        nrm.append(rotate_vectors(T[:3, :3], s.normals))
     P, N = _fuse(pts, nrm, voxel, rng, max_points)
     return PointCloud(
         P, normals=N if with_normals else None, sensor=np.zeros(3),
@@ -1315,20 +1290,6 @@ def make_single_view(
     """One frame as a sensor-centred cloud (optionally voxelised / subsampled)."""
     return make_fragment(scene, np.asarray(camera_pose)[None], intrinsics, noise, rng,
                          voxel=voxel if voxel else 1e-9, max_points=max_points, with_normals=with_normals)
-
-
-def overlap_ratio(source: np.ndarray, target: np.ndarray, transform: np.ndarray | None = None,
-                  radius: float = OVERLAP_RADIUS) -> float:
-    """Fraction of ``source`` points (moved by ``transform``) with a target point within ``radius``."""
-    from scipy.spatial import cKDTree
-
-    src = np.asarray(source, dtype=np.float64)
-    if transform is not None:
-        src = _apply(transform, src)
-    if len(src) == 0 or len(target) == 0:
-        return 0.0
-    d, _ = cKDTree(np.asarray(target, dtype=np.float64)).query(src, k=1, distance_upper_bound=radius)
-    return float(np.mean(np.isfinite(d)))
 
 
 # ----------------------------------------------------------------------------- pairs
@@ -1349,7 +1310,7 @@ def _proxy(sc: RayScene, poses: np.ndarray, K: Intrinsics, voxel: float) -> np.n
     nz = DepthNoise.none()
     pts = [scan(sc, poses[i], Kp, nz, 0, frame="world").points for i in sel]
     P = np.concatenate(pts)
-    return P[voxel_first(P, voxel)]
+    return P[voxel_downsample(P, voxel)]
 
 
 def make_indoor_pair(
@@ -1418,7 +1379,7 @@ def make_indoor_pair(
             except DataGenerationError:
                 continue
             proxy_b = _proxy(sc, traj_b, K, voxel)
-            ov = overlap_ratio(proxy_b, proxy_a, radius=overlap_radius)
+            ov = overlap_ratio(proxy_b, proxy_a, None, overlap_radius)
             cands.append((abs(ov - want), ov, traj_b))
         cands.sort(key=lambda c: c[0])
         margin = 0.1 * (hi_ov - lo_ov) + 0.03
@@ -1456,24 +1417,11 @@ def sample_surface(mesh, n: int, rng: np.random.Generator | int | None = None, e
     rng = np.random.default_rng(rng)
     V = np.asarray(mesh.vertices, dtype=np.float64)
     F = np.asarray(mesh.triangles, dtype=np.int64)
-    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    cr = np.cross(b - a, c - a)
-    area = np.linalg.norm(cr, axis=1)
-    ok = area > 0
-    if not ok.any():
-        raise InputError("mesh has no triangle of positive area")
-    fn = np.zeros_like(cr)
-    fn[ok] = cr[ok] / area[ok, None]
-    prob = area / area.sum()
     sc = scene if scene is not None else (as_scene(mesh) if exterior_only else None)
     out_p, out_n, have = [], [], 0
     for _ in range(8):
         m = max(2 * (n - have), 64)
-        f = rng.choice(len(F), m, p=prob)
-        r1, r2 = rng.random(m), rng.random(m)
-        s = np.sqrt(r1)
-        p = (1 - s)[:, None] * a[f] + (s * (1 - r2))[:, None] * b[f] + (s * r2)[:, None] * c[f]
-        nn = fn[f]
+        p, nn, _f = sample_triangles(V, F, m, rng)
         if exterior_only:
             k = 8
             d = rng.standard_normal((m, k, 3))
@@ -1597,7 +1545,7 @@ def make_object_pair(
         Pt, Nt = P_all[keep], N_all[keep]
     else:
         Pt, Nt, vt = view(near=vs)
-    ov = overlap_ratio(Ps, Pt, radius=overlap_radius)
+    ov = overlap_ratio(Ps, Pt, None, overlap_radius)
 
     def noisy(P):
         if noise_std <= 0:
@@ -1608,7 +1556,7 @@ def make_object_pair(
     R, t = T[:3, :3], T[:3, 3]
     src = PointCloud(Ps_n, normals=Ns if with_normals else None, sensor=vs, extra={"true_normals": Ns})
     Nt_w = Nt @ R.T
-    tgt = PointCloud(apply_transform(T, Pt_n), normals=Nt_w if with_normals else None, sensor=R @ vt + t,
+    tgt = PointCloud(transform_points(T, Pt_n), normals=Nt_w if with_normals else None, sensor=R @ vt + t,
                      extra={"true_normals": Nt_w})
     name = f"synthetic-object-{seed if not isinstance(seed, np.random.Generator) else 'rng'}"
     return RegistrationPair(src, tgt, T, overlap=ov, name=name,

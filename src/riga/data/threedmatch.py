@@ -34,6 +34,7 @@ from riga.data import augment
 from riga.data.pair import RegistrationPair
 from riga.errors import InputError
 from riga.geometry.cloud import PointCloud
+from riga.geometry.sampling import voxel_downsample
 from riga.geometry.se3 import inverse_transform, make_transform, orthonormalize, random_rotation
 
 BENCHMARKS = ("3DMatch", "3DLoMatch")
@@ -354,7 +355,7 @@ def pairs_from_json(
         if key not in cache:
             pts = load_points(base / rel)
             if raw:
-                pts = pts[augment.voxelize_first_point(pts, voxel)]
+                pts = pts[voxel_downsample(pts, voxel)]
             cache[key] = pts
         return PointCloud(cache[key], sensor=np.zeros(3))
 

@@ -21,7 +21,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from riga.errors import InputError
-from riga.geometry.se3 import apply_transform
+from riga.geometry.se3 import transform_points
 
 __all__ = [
     "relative_rotation_error",
@@ -108,7 +108,7 @@ def _point_distances(points: np.ndarray, T_gt: np.ndarray, T_est: np.ndarray) ->
     if len(p) == 0:
         raise InputError("RMSE needs at least one source point")
     return np.linalg.norm(
-        apply_transform(_as_transform(T_est, "T_est"), p) - apply_transform(_as_transform(T_gt, "T_gt"), p),
+        transform_points(_as_transform(T_est, "T_est"), p) - transform_points(_as_transform(T_gt, "T_gt"), p),
         axis=1,
     )
 
@@ -173,7 +173,7 @@ def inlier_ratio(
         raise InputError(f"src_corr and tgt_corr differ in length: {len(x)} vs {len(y)}")
     if len(x) == 0:
         return 0.0
-    d = np.linalg.norm(apply_transform(_as_transform(T_gt, "T_gt"), x) - y, axis=1)
+    d = np.linalg.norm(transform_points(_as_transform(T_gt, "T_gt"), x) - y, axis=1)
     return float(np.mean(d < threshold))
 
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from riga.errors import InputError
+from riga.geometry.se3 import rotate_vectors, transform_points
 
 
 @dataclass(frozen=True)
@@ -66,13 +67,12 @@ class PointCloud:
         so the moved cloud's sensor is set to where that origin went.
         """
         T = np.asarray(transform, dtype=np.float64)
-        R, t = T[:3, :3], T[:3, 3]
         sensor = np.zeros(3) if self.sensor is None else self.sensor
         return replace(
             self,
-            points=self.points @ R.T + t,
-            normals=None if self.normals is None else self.normals @ R.T,
-            sensor=R @ sensor + t,
+            points=transform_points(T, self.points),
+            normals=None if self.normals is None else rotate_vectors(T[:3, :3], self.normals),
+            sensor=transform_points(T, sensor[None])[0],
         )
 
     def with_normals(self, normals: np.ndarray | None) -> "PointCloud":

@@ -61,6 +61,7 @@ import numpy as np
 
 from riga.errors import InputError
 from riga.geometry.cloud import PointCloud
+from riga.geometry.sampling import sample_triangles
 
 __all__ = ["SUPPORTED_EXTENSIONS", "SAVE_EXTENSIONS", "load_cloud", "save_cloud", "read_mesh"]
 
@@ -778,43 +779,11 @@ def _mesh_to_cloud(
         double_area = np.linalg.norm(cross, axis=1)
         total = double_area.sum()
         if np.isfinite(total) and total > 0:
-            points, normals = _sample_triangles(a, b, c, cross, double_area, mesh_samples, seed)
+            points, normals, _ = sample_triangles(vertices, triangles, mesh_samples, np.random.default_rng(seed))
             extra["mesh"] = {"vertices": len(vertices), "triangles": len(triangles), "samples": mesh_samples}
             return _finish(label, points, normals=normals if use_file_normals else None, extra=extra)
         _warn(f"{label}: every face has zero area; using the {len(vertices)} vertices as points")
     return _finish(label, vertices, normals=vnormals if use_file_normals else None, extra=extra)
-
-
-def _sample_triangles(
-    a: np.ndarray,
-    b: np.ndarray,
-    c: np.ndarray,
-    cross: np.ndarray,
-    double_area: np.ndarray,
-    n: int,
-    seed: int,
-) -> tuple[np.ndarray, np.ndarray]:
-    """``n`` points uniform on the surface of triangles (a, b, c) (each (F, 3)), with face normals.
-
-    Triangles are chosen with probability proportional to area using
-    ``np.random.default_rng(seed)``, then a uniform point in each by reflected
-    barycentric coordinates. Returns points (n, 3) and unit normals (n, 3).
-    """
-    rng = np.random.default_rng(seed)
-    cdf = np.cumsum(double_area)
-    pick = np.searchsorted(cdf, rng.random(n) * cdf[-1], side="right")
-    pick = np.minimum(pick, len(cdf) - 1)
-    # side='right': a zero-area face (cdf[j] == cdf[j-1]) is never picked
-    u = rng.random(n)
-    v = rng.random(n)
-    flip = u + v > 1.0
-    u[flip] = 1.0 - u[flip]
-    v[flip] = 1.0 - v[flip]
-    A = a[pick]
-    points = A + u[:, None] * (b[pick] - A) + v[:, None] * (c[pick] - A)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        normals = cross[pick] / double_area[pick, None]
-    return points, normals
 
 
 # --------------------------------------------------------------------------------------

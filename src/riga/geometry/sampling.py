@@ -1,7 +1,14 @@
-"""Voxel downsampling and farthest point sampling. Both return row indices into the
-input, so every sampled point can be traced back to the user's cloud."""
+"""Sampling: voxel downsampling and farthest point sampling (row indices into the input, so
+every sampled point can be traced back to the user's cloud), and uniform samples on triangles.
+
+``voxel_downsample`` is riga's one voxel rule (user clouds, 3DMatch, KITTI, the virtual
+scanner); ``sample_triangles`` its one surface sampler (mesh files, ModelNet meshes, the
+virtual scenes).
+"""
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -22,7 +29,7 @@ def voxel_downsample(points: np.ndarray, voxel_size: float) -> np.ndarray:
         (M,) int64 sorted row indices of the kept points.
     """
     pts = np.asarray(points, dtype=np.float64)
-    if voxel_size is None or voxel_size <= 0:
+    if voxel_size is None or voxel_size <= 0 or len(pts) == 0:
         return np.arange(len(pts), dtype=np.int64)
     keys = np.floor(pts / float(voxel_size)).astype(np.int64)
     keys -= keys.min(0)
@@ -75,3 +82,42 @@ def farthest_point_sampling(points: np.ndarray, num_samples: int, start_index: i
             d += tmp
         np.minimum(dist, d, out=dist)
     return chosen
+
+
+class SurfaceSample(NamedTuple):
+    """points: (n, 3) float64 on the surface; normals: (n, 3) unit normals of their faces
+    (the faces' winding decides the side); faces: (n,) int64 the face each point lies on."""
+
+    points: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+
+
+def sample_triangles(vertices: np.ndarray, faces: np.ndarray, n: int, rng: np.random.Generator) -> SurfaceSample:
+    """``n`` points uniform on the area of a triangle mesh.
+
+    A face is drawn with probability proportional to its area (``rng.choice``), then a point
+    ``(1 - √r1) a + √r1 (1 - r2) b + √r1 r2 c`` with r1, r2 uniform (Osada et al. 2002), which
+    is uniform on the triangle. Zero-area faces are never drawn.
+
+    Args:
+        vertices: (V, 3); faces: (F, 3) int vertex rows; n: number of samples;
+        rng: the generator (draws n face choices, then n r1, then n r2).
+    """
+    V = np.asarray(vertices, dtype=np.float64)
+    F = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    if len(F) and (F.min() < 0 or F.max() >= len(V)):
+        raise InputError(f"face indices outside the {len(V)} vertices")
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    cross = np.cross(b - a, c - a)
+    area = np.linalg.norm(cross, axis=1)  # twice the area: the factor cancels in the draw
+    ok = area > 0
+    if not np.isfinite(area).all() or not ok.any():
+        raise InputError("mesh has no triangle of positive finite area")
+    normals = np.zeros_like(cross)
+    normals[ok] = cross[ok] / area[ok, None]
+    f = rng.choice(len(F), int(n), p=area / area.sum())
+    r1, r2 = rng.random(int(n)), rng.random(int(n))
+    s = np.sqrt(r1)
+    pts = (1 - s)[:, None] * a[f] + (s * (1 - r2))[:, None] * b[f] + (s * r2)[:, None] * c[f]
+    return SurfaceSample(pts, normals[f], f.astype(np.int64))

@@ -19,10 +19,19 @@ def make_transform(R: np.ndarray, t: np.ndarray) -> np.ndarray:
     return T
 
 
-def apply_transform(T: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Apply (4, 4) ``T`` to (N, 3) ``points``; returns (N, 3)."""
+def transform_points(T: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``x' = R x + t`` for every row: (4, 4) ``T``, (N, 3) ``points`` -> (N, 3) float64.
+
+    The product is an einsum rather than ``points @ R.T``: threaded BLAS on an inner
+    dimension of 3 fights Open3D's threads and was 10-25x slower on a busy 2-core machine.
+    """
     T = np.asarray(T, dtype=np.float64)
-    return np.asarray(points, dtype=np.float64) @ T[:3, :3].T + T[:3, 3]
+    return rotate_vectors(T[:3, :3], points) + T[:3, 3]
+
+
+def rotate_vectors(R: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """``R v`` for every row: (3, 3) ``R``, (N, 3) ``vectors`` (normals, directions) -> (N, 3) float64."""
+    return np.einsum("ij,kj->ik", np.asarray(vectors, dtype=np.float64), np.asarray(R, dtype=np.float64))
 
 
 def inverse_transform(T: np.ndarray) -> np.ndarray:

@@ -20,17 +20,13 @@ import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
+from riga.geometry.se3 import transform_points
 from riga.model.frame import Frame
 from riga.model.matching import NodePairs
 
 
 def _np(x) -> np.ndarray:
     return x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else np.asarray(x)
-
-
-def _transform(points: np.ndarray, T: np.ndarray) -> np.ndarray:
-    T = np.asarray(T, dtype=np.float64)
-    return points @ T[:3, :3].T + T[:3, 3]
 
 
 @dataclass
@@ -81,7 +77,7 @@ def close_point_pairs(src_points: np.ndarray, tgt_points: np.ndarray, T: np.ndar
 
     KD-trees on both sides (``sparse_distance_matrix`` is ≤ τ; the strict test is reapplied).
     """
-    xs = _transform(np.asarray(src_points, dtype=np.float64), T)
+    xs = transform_points(T, src_points)
     ys = np.asarray(tgt_points, dtype=np.float64)
     if len(xs) == 0 or len(ys) == 0:
         return np.zeros((0, 2), dtype=np.int64)

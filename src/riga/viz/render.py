@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from riga.errors import InputError
+from riga.geometry.se3 import transform_points
 
 SOURCE_COLOR = (0.08, 0.40, 0.85)   # blue
 TARGET_COLOR = (1.00, 0.76, 0.00)   # yellow
@@ -99,10 +100,9 @@ def parse_size(size) -> tuple[int, int]:
     return w, h
 
 
-def transform_points(T: np.ndarray | None, pts: np.ndarray) -> np.ndarray:
-    if T is None:
-        return pts
-    return pts @ T[:3, :3].T + T[:3, 3]
+def moved(T: np.ndarray | None, pts: np.ndarray) -> np.ndarray:
+    """(N, 3) ``pts`` moved by ``T``, or as they are when ``T`` is None."""
+    return pts if T is None else transform_points(T, pts)
 
 
 def subsample(n: int, cap: int | None, seed: int = 0) -> np.ndarray:
@@ -366,7 +366,7 @@ def render_correspondences(src_points, tgt_points, src_corr, tgt_corr, inliers=N
     fig = new_figure(size, dpi)
     bottom = min(0.12, 2.6 * fs / h)
     ax = fig.add_axes((0.01, bottom, 0.98, 1 - bottom - min(0.1, 2.2 * fs / h)))
-    src_w = transform_points(T, src)
+    src_w = moved(T, src)
     ps, pt = side_by_side(src_w, tgt, centre, B)
     shift = ps[:, :2].mean(0) - project(src_w, centre, B)[:, :2].mean(0)
     n = len(ps) + len(pt)
@@ -376,7 +376,7 @@ def render_correspondences(src_points, tgt_points, src_corr, tgt_corr, inliers=N
     draw_points(ax, np.concatenate([ps, pt]), cols, _marker_size(n * 0.5, min(w / 2, h), dpi), shade=0.15)
     if len(sc):
         k = subsample(len(sc), max_lines, seed + 2)
-        a = project(transform_points(T, sc[k]), centre, B)[:, :2] + shift
+        a = project(moved(T, sc[k]), centre, B)[:, :2] + shift
         b = project(tc[k], centre, B)[:, :2]
         from matplotlib.collections import LineCollection
 
