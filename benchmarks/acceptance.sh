@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The measurements behind the README's result tables and the weight cards, on the real data
+# The measurements behind docs/results.md (the README's summary) and the weight cards, on the real data
 # in $RIGA_DATA (default ../shared/data). About 10 minutes on a 2-core CPU.
 #   bash benchmarks/acceptance.sh [OUT_DIR]
 set -euo pipefail

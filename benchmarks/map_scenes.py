@@ -39,7 +39,7 @@ def synthetic_scene(args, folder: Path):
 
 def real_scene(args, folder: Path):
     from riga import PointCloud, load_cloud, save_cloud
-    from riga.data.augment import voxelize_first_point
+    from riga.geometry.sampling import voxel_downsample
     from riga.evaluation.logio import read_log
     from riga.geometry.se3 import make_transform, orthonormalize, random_rotation
 
@@ -70,7 +70,7 @@ def real_scene(args, folder: Path):
         src = next(p for p in cand if p.is_file())
         pts = load_cloud(src).points
         if "raw" in src.parts:
-            pts = pts[voxelize_first_point(pts, 0.025)]
+            pts = pts[voxel_downsample(pts, 0.025)]
         M = make_transform(random_rotation(rng), rng.uniform(-1, 1, 3))
         out = folder / f"cloud_bin_{k}.ply"
         save_cloud(out, PointCloud(pts @ M[:3, :3].T + M[:3, 3]))

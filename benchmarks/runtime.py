@@ -43,8 +43,8 @@ def worker(method: str, repeats: int, data_root: Path) -> dict:
         fn = baselines.fpfh_ransac if method == "fpfh-ransac" else baselines.fpfh_sc2
         for i in range(repeats):
             r = fn(src, tgt, voxel_size=0.025, seed=i)
-            runs.append({"description_s": r.description_s, "registration_s": r.registration_s,
-                         "stages": {"estimation_s": r.registration_s}})
+            runs.append({"description_s": r.timings.description_s, "registration_s": r.timings.registration_s,
+                         "stages": {"estimation_s": r.timings.registration_s}})
     else:
         import warnings
 

@@ -38,7 +38,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
 
-    from riga.evaluation import benchmark as B
+    from riga.evaluation import methods as M
+    from riga.evaluation import scoring as S
+    from riga.evaluation import suites as U
+    from riga.evaluation import tables as TB
     from riga.machine import machine_line
     from riga.model.config import RigaConfig
     from riga.model.weights import shipped_weights
@@ -56,32 +59,32 @@ def main(argv=None) -> int:
 
     caches = {"mutual": {}, "rows": {}}  # one description per pair and correspondence set
     r_ransac = reg(0, 5, "ransac")
-    methods = [B.RigaMethod(r_ransac, "ransac", label="RIGA + RANSAC + ICP (indoor as on main)", cache=caches["mutual"])]
+    methods = [M.RigaMethod(r_ransac, "ransac", label="RIGA + RANSAC + ICP (indoor as on main)", cache=caches["mutual"])]
     for v in args.variants:
         kind, h = v.split("-h")
         label = (f"RIGA + SC² + ICP, {'mutual' if kind == 'mutual' else 'row'} maxima"
                  + (f", {h} node-pair poses" if int(h) else ""))
-        methods.append(B.RigaMethod(reg(int(kind == "rows"), int(h), "sc2"), "sc2", name=f"riga-sc2-{v}",
+        methods.append(M.RigaMethod(reg(int(kind == "rows"), int(h), "sc2"), "sc2", name=f"riga-sc2-{v}",
                                     label=label, cache=caches[kind]))
-    methods += [B.FpfhSc2Method(0.025, args.seed), B.FpfhRansacMethod(0.025, args.seed)]
+    methods += [M.FpfhSc2Method(0.025, args.seed), M.FpfhRansacMethod(0.025, args.seed)]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     if args.merge:
         docs = [json.loads(Path(f).read_text()) for f in args.merge]
-        names = set(B.PairResult.__dataclass_fields__)
-        results = [B.PairResult(**{k: v for k, v in d.items() if k in names}) for doc in docs for d in doc["pairs"]]
+        names = set(S.PairResult.__dataclass_fields__)
+        results = [S.PairResult(**{k: v for k, v in d.items() if k in names}) for doc in docs for d in doc["pairs"]]
     else:
         i, n = (int(x) for x in args.shard.split("/"))
-        jobs = B.real_scan_jobs(root, motions=args.motions, seed=args.seed, limit=args.limit,
+        jobs = U.real_scan_jobs(root, motions=args.motions, seed=args.seed, limit=args.limit,
                                 original=not args.no_original)[i::n]
-        results = B.run_pairs(jobs, methods, ir_threshold=0.1, seed=args.seed, progress=not args.quiet,
+        results = S.run_pairs(jobs, methods, ir_threshold=0.1, seed=args.seed, progress=not args.quiet,
                               desc=f"sc2 real-scans {args.shard}")
-    table, raw = B.registration_table(results, methods, 0.05, 0.1)
+    table, raw = TB.registration_table(results, methods, 0.05, 0.1)
     head = (f"Machine: {machine_line()}. Weights `{w}` (sha256 {r_ransac.weights_sha256[:12]}…); seed {args.seed}; "
             f"{args.motions} motions per pair.\n\n")
     tag = "" if args.merge or args.shard == "0/1" else "-shard" + args.shard.replace("/", "of")
     (out / f"real-scans{tag}.md").write_text(head + table + "\n")
-    (out / f"real-scans{tag}.json").write_text(json.dumps({**B._methods_block(methods), "seed": args.seed,
+    (out / f"real-scans{tag}.json").write_text(json.dumps({**TB.methods_block(methods), "seed": args.seed,
                                                       "weights_sha256": r_ransac.weights_sha256, "summary": raw,
                                                       "pairs": [r.to_dict() for r in results]}, indent=1,
                                                      default=str))

@@ -16,6 +16,10 @@ training:
   train_node_pairs: 128
   overlap_threshold: 0.0375
   seed: 0
+  # loss scaling of the reference code: circle loss / γ, fine NLL averaged per target entry
+  circle_normalize: true
+  circle_overlap_weighting: sqrt
+  fine_reduction: mean
 data:
   kind: synthetic-indoor
   train_pairs: 4000   # fresh pairs every step: 400 pairs repeated over epochs overfit (val worse after epoch 2)
@@ -36,7 +40,3 @@ run:
   ir_threshold: 0.1
   fmr_threshold: 0.05
   val_estimator: lgr
-  # loss scaling of the reference code: circle loss / γ, fine NLL averaged per target entry
-  circle_normalize: true
-  circle_overlap_weighting: sqrt
-  fine_reduction: mean

@@ -3,7 +3,7 @@
 # synthetic indoor fragments from riga's virtual scanner (30-100 % overlap), sized to train on a
 # 2-core CPU, 1 thread. lr 5e-4: with the preset's network
 # (no attention blocks) it raised held-out node matching faster than 1e-4; with K = 4
-# attention blocks 5e-4 drove it below the untrained model's (README, "CPU presets").
+# attention blocks 5e-4 drove it below the untrained model's (docs/presets.md).
 # Departures for the CPU: 128 ground-truth node pairs per pair instead of 256, at most 12k
 # points per fragment, constant lr within the one (unfinished) epoch.
 # riga train --config configs/train-indoor-cpu.yaml
@@ -19,6 +19,10 @@ training:
   train_node_pairs: 128
   overlap_threshold: 0.0375
   seed: 0
+  # loss scaling of the reference code: circle loss / γ, fine NLL averaged per target entry
+  circle_normalize: true
+  circle_overlap_weighting: sqrt
+  fine_reduction: mean
 data:
   kind: synthetic-indoor
   train_pairs: 4000   # fresh pairs every step: 400 pairs repeated over epochs overfit (val worse after epoch 2)
@@ -38,7 +42,3 @@ run:
   ir_threshold: 0.1
   fmr_threshold: 0.05
   val_estimator: lgr
-  # loss scaling of the reference code: circle loss / γ, fine NLL averaged per target entry
-  circle_normalize: true
-  circle_overlap_weighting: sqrt
-  fine_reduction: mean

@@ -13,6 +13,10 @@ training:
   train_node_pairs: 128
   overlap_threshold: 0.02
   seed: 0
+  # loss scaling of the reference code: circle loss / γ, fine NLL averaged per target entry
+  circle_normalize: true
+  circle_overlap_weighting: sqrt
+  fine_reduction: mean
 data:
   kind: synthetic-object
   train_pairs: 12000   # fresh pairs every step (the first recipe repeated 2000 pairs; its loss stalled after one epoch)
@@ -32,6 +36,3 @@ run:
   ir_threshold: 0.05
   fmr_threshold: 0.05
   val_estimator: lgr
-  circle_normalize: true
-  circle_overlap_weighting: sqrt
-  fine_reduction: mean

@@ -25,15 +25,14 @@ import numpy as np
 import torch
 import yaml
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from learning_speed import _set  # noqa: E402
-from success_indicator import _auc  # noqa: E402
-
-from riga.model.matching import NodePairs  # noqa: E402
-from riga.model.weights import load_weights  # noqa: E402
-from riga.training.losses import circle_loss  # noqa: E402
-from riga.training.targets import node_overlap  # noqa: E402
-from riga.training.trainer import Trainer, build_datasets, setup_from_dict  # noqa: E402
+from riga.evaluation.metrics import ranking_auc
+from riga.model.matching import NodePairs
+from riga.model.weights import load_weights
+from riga.training.losses import circle_loss
+from riga.training.targets import node_overlap
+from riga.training.config import set_option, setup_from_dict
+from riga.training.datasets import build_datasets
+from riga.training.trainer import Trainer
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -47,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     warnings.simplefilter("ignore")
     raw = yaml.safe_load(Path(args.config).read_text())
     for item in args.set:
-        _set(raw, item)
+        set_option(raw, item)
     setup = setup_from_dict(raw)
     tc, run = setup.config.training, setup.run
     train_set, val_set = build_datasets(setup.data)
@@ -68,8 +67,8 @@ def main(argv: list[str] | None = None) -> int:
             x, y = out.src.node_proj, out.tgt.node_proj
             D = torch.cdist(x, y).numpy()
             loss = float(circle_loss(x, y, torch.as_tensor(r), tc.positive_overlap, tc.circle_margin_pos,
-                                     tc.circle_margin_neg, tc.circle_gamma, run.circle_overlap_weighting,
-                                     run.circle_normalize))
+                                     tc.circle_margin_neg, tc.circle_gamma, tc.circle_overlap_weighting,
+                                     tc.circle_normalize))
             has = r.max(1) > tc.positive_overlap
             ov_s, ov_t = r.max(1) > 0, r.max(0) > 0
             hit = (r[np.arange(len(D)), D.argmin(1)] > 0)[has].mean()
@@ -77,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
             within = (rr[np.arange(len(D)), D[:, ov_t].argmin(1)] > 0)[has].mean()
             chance = (rr[has] > 0).mean(1).mean()
             dmin = D.min(1)
-            rows.append((hit, within, chance, _auc(-dmin[ov_s], -dmin[~ov_s]), loss))
+            rows.append((hit, within, chance, ranking_auc(-dmin[ov_s], -dmin[~ov_s]), loss))
             pos_d.append(D[r > tc.positive_overlap])
             neg_d.append(D[r == 0])
         t.close()

@@ -10,7 +10,7 @@ runs ICP at 1x the threshold, and coarse to fine at 4x, 2x, 1x), and the number 
 at test time, and the number of node-pair poses ICP refines besides RANSAC's
 (``--icp-hypotheses 0 5``). ``--val-overlap 0.1 0.3`` draws the validation pairs in that overlap range
 (3DLoMatch's) instead of the config's. This is how the presets' estimator settings were
-chosen (README, "CPU presets").
+chosen (docs/presets.md).
 """
 
 from __future__ import annotations
@@ -20,18 +20,16 @@ import itertools
 import json
 import sys
 import warnings
-
 from pathlib import Path
+
 
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from node_hit_rate import with_val_overlap  # noqa: E402
-
-from riga.evaluation.metrics import rmse_rms  # noqa: E402
-from riga.registration.pipeline import Registrator  # noqa: E402
-from riga.training.trainer import build_datasets, load_train_config  # noqa: E402
+from riga.evaluation.metrics import rmse_rms
+from riga.registration.pipeline import Registrator
+from riga.training.config import load_train_config
+from riga.training.datasets import build_datasets
 
 
 def _auc(pos: np.ndarray, neg: np.ndarray) -> float:
@@ -76,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     setup = load_train_config(args.config)
     setup.data.val_pairs = max(int(setup.data.val_pairs or 0), args.first + args.pairs)
     if args.val_overlap is not None:
-        with_val_overlap(setup.data, args.val_overlap)
+        setup.data.with_val_overlap(args.val_overlap)
     _, val = build_datasets(setup.data)
     cfg = setup.config
     if args.sc2_max_correspondences is not None:

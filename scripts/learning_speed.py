@@ -9,7 +9,7 @@ keeps their prepared frames in memory (``--cache DIR`` stores them for the next 
 then trains a freshly seeded model for ``--steps`` steps, one pair per step, each pair
 once, and prints the node hit rate and the top-128 rate (see ``node_hit_rate.py``) on the
 validation pairs every ``--steps/4`` steps. This is how the CPU presets' network was chosen
-(README, "CPU presets"); no real scan is involved.
+(docs/presets.md); no real scan is involved.
 """
 
 from __future__ import annotations
@@ -25,21 +25,17 @@ import numpy as np
 import torch
 import yaml
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from node_hit_rate import hit_rates  # noqa: E402
+from riga.evaluation.node_matching import NodeHitRate, mean_node_hit_rate
+from riga.training.config import set_option, setup_from_dict
+from riga.training.datasets import build_datasets
+from riga.training.trainer import Trainer
 
-from riga.training.trainer import Trainer, build_datasets, setup_from_dict  # noqa: E402
 
-
-def _set(raw: dict, item: str) -> None:
-    key, _, value = item.partition("=")
-    if not value:
-        raise SystemExit(f"--set needs section.key=value, got {item!r}")
-    *path, last = key.split(".")
-    d = raw
-    for p in path:
-        d = d.setdefault(p, {})
-    d[last] = yaml.safe_load(value)
+def hit_rates(t: Trainer, pairs: int, split: str = "val") -> NodeHitRate:
+    t.model.eval()
+    tc = t.config.training
+    frames = ((p.src, p.tgt, p.T) for p in (t.prepared_pair(split, i) for i in range(pairs)))
+    return mean_node_hit_rate(t.model, frames, tc.overlap_threshold, tc.positive_overlap)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -58,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     warnings.simplefilter("ignore")
     raw = yaml.safe_load(Path(args.config).read_text())
     for item in args.set:
-        _set(raw, item)
+        set_option(raw, item)
     raw.setdefault("data", {}).update(train_pairs=args.train_pairs, val_pairs=args.val_pairs, seed=args.data_seed)
     setup = setup_from_dict(raw)
     setup.run.cache_frames = True
@@ -71,9 +67,9 @@ def main(argv: list[str] | None = None) -> int:
             for i in range(n):
                 f = args.cache / f"{split}_{i}.pt" if args.cache else None
                 if f is not None and f.is_file():
-                    t._cache[(split, i)] = torch.load(f, weights_only=False)  # our own cache
+                    t.preload(split, i, torch.load(f, weights_only=False))  # our own cache
                 else:
-                    prepared = t._load(split, i, 0)
+                    prepared = t.prepared_pair(split, i)
                     if f is not None:
                         f.parent.mkdir(parents=True, exist_ok=True)
                         torch.save(prepared, f)

@@ -18,38 +18,19 @@ import sys
 import tempfile
 import warnings
 
-import numpy as np
-import torch
-
-from riga.model.matching import NodePairs
+from riga.evaluation.node_matching import NodeHitRate, mean_node_hit_rate
 from riga.model.weights import load_weights
-from riga.training.targets import node_overlap
-from riga.training.trainer import Trainer, build_datasets, load_train_config
+from riga.training.config import load_train_config
+from riga.training.datasets import build_datasets
+from riga.training.trainer import Trainer
 
 
-def with_val_overlap(data, overlap) -> None:
-    """Draw a config's validation pairs in the overlap range ``overlap`` = (lo, hi) instead."""
-    vopts = dict(data.val_options if data.val_options is not None else data.options or {})
-    vopts["overlap_range"] = list(overlap)
-    data.val_options = vopts
-
-
-def hit_rates(trainer: Trainer, pairs: int, split: str = "val") -> tuple[float, float]:
+def hit_rates(trainer: Trainer, pairs: int, split: str = "val") -> NodeHitRate:
+    """Mean node hit rate of the trainer's model on its first ``pairs`` pairs of ``split``."""
     trainer.model.eval()
-    tau = trainer.config.training.overlap_threshold
-    dummy = NodePairs(torch.zeros(1, dtype=torch.long), torch.zeros(1, dtype=torch.long), torch.zeros(1))
-    res = []
-    for i in range(pairs):
-        p = trainer._load(split, i, 0)
-        r = node_overlap(p.src, p.tgt, p.T, tau).ratio
-        with torch.no_grad():
-            out = trainer.model(p.src, p.tgt, dummy)
-        D = torch.cdist(out.src.node_proj, out.tgt.node_proj).numpy()
-        has = r.max(1) > trainer.config.training.positive_overlap
-        nn = D.argmin(1)
-        i_top, j_top = np.unravel_index(np.argsort(D, axis=None)[:128], D.shape)
-        res.append(((r[np.arange(len(nn)), nn] > 0)[has].mean(), (r[i_top, j_top] > 0).mean()))
-    return tuple(float(v) for v in np.mean(res, 0))
+    tc = trainer.config.training
+    frames = ((p.src, p.tgt, p.T) for p in (trainer.prepared_pair(split, i) for i in range(pairs)))
+    return mean_node_hit_rate(trainer.model, frames, tc.overlap_threshold, tc.positive_overlap)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -63,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     warnings.simplefilter("ignore")
     setup = load_train_config(args.config)
     if args.val_overlap is not None:
-        with_val_overlap(setup.data, args.val_overlap)
+        setup.data.with_val_overlap(args.val_overlap)
     setup.data.val_pairs = max(int(setup.data.val_pairs or 0), args.pairs)
     train_set, val_set = build_datasets(setup.data)
     if val_set is None or len(val_set) < args.pairs:

@@ -17,25 +17,15 @@ import argparse
 import sys
 import warnings
 
-from pathlib import Path
 
 import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from node_hit_rate import with_val_overlap  # noqa: E402
-
-from riga.evaluation.metrics import rmse_rms  # noqa: E402
-from riga.registration.pipeline import Registrator  # noqa: E402
-from riga.training.trainer import build_datasets, load_train_config  # noqa: E402
-
-
-def _auc(pos: np.ndarray, neg: np.ndarray) -> float:
-    """P(a score of ``pos`` > one of ``neg``), ties counting half; NaN if either is empty."""
-    if len(pos) == 0 or len(neg) == 0:
-        return float("nan")
-    return float(np.mean((pos[:, None] > neg[None]) + 0.5 * (pos[:, None] == neg[None])))
+from riga.evaluation.metrics import ranking_auc, rmse_rms
+from riga.registration.pipeline import Registrator
+from riga.training.config import load_train_config
+from riga.training.datasets import build_datasets
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -52,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
         setup = load_train_config(args.config)
         setup.data.val_pairs = args.pairs
         if overlap is not None:
-            with_val_overlap(setup.data, overlap)
+            setup.data.with_val_overlap(overlap)
         _, val = build_datasets(setup.data)
         reg = Registrator(setup.config, weights=args.weights)
         for i in range(args.pairs):
@@ -74,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         s = a[:, j]
         r = f"{s[right].min():.3g} / {np.median(s[right]):.3g}" if right.any() else "–"
         w = f"{np.median(s[~right]):.3g} / {s[~right].max():.3g}" if (~right).any() else "–"
-        print(f"| {name} | {_auc(s[right], s[~right]):.3f} | {r} | {w} |")
+        print(f"| {name} | {ranking_auc(s[right], s[~right]):.3f} | {r} | {w} |")
     print("\n| success = num_inliers >= | right flagged | wrong flagged |\n|---:|---:|---:|")
     for k in args.min_inliers:
         f = a[:, 1] >= k

@@ -32,4 +32,4 @@ def test_fpfh_sc2_registers_on_the_same_feature_matches():
     T = pair.transform
     true_support = int((np.linalg.norm(b.source_points @ T[:3, :3].T + T[:3, 3] - b.target_points, axis=1)
                         < 0.1).sum())
-    assert b.extra["num_inliers"] >= b.extra["consensus_size"] >= true_support > 10
+    assert b.num_inliers >= b.info["consensus_size"] >= true_support > 10

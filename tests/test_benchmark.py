@@ -12,9 +12,9 @@ from scipy.spatial.transform import Rotation
 
 from riga.cli import main
 from riga.data.pair import RegistrationPair
-from riga.evaluation.benchmark import (
+from riga.evaluation.methods import MethodOutput
+from riga.evaluation.scoring import (
     GtInfo,
-    MethodOutput,
     PairResult,
     frame_motions,
     sample_by_confidence,
@@ -24,7 +24,7 @@ from riga.evaluation.benchmark import (
 )
 from riga.evaluation.logio import InfoRecord, LogRecord, write_info, write_log
 from riga.geometry.cloud import PointCloud
-from riga.geometry.se3 import transform_points, inverse_transform, make_transform
+from riga.geometry.se3 import inverse_transform, make_transform, transform_points
 
 JSON_KEYS = {"suite", "seed", "config_name", "config", "weights", "weights_sha256", "versions", "machine",
              "pairs", "summary"}
@@ -129,14 +129,19 @@ def test_runtime_suite(tmp_path, data_root, capsys):
     _run(["--suite", "runtime", "--limit", "1", "--no-warmup", "--out", str(tmp_path), "--data-root",
           str(data_root), "--methods", "riga-ransac", "fpfh-ransac", "icp", "--json"], capsys)
     text = _check_markdown(tmp_path / "runtime.md")
-    assert "Total / FPFH+RANSAC" in text and "1.00×" in text and "Machine:" in text
+    assert "Total / FPFH+RANSAC" in text and "Machine:" in text
     doc = _check_json(tmp_path / "runtime.json", "runtime")
     by = {s["method"]: s for s in doc["summary"]}
     assert set(by) == {"riga-ransac", "fpfh-ransac", "icp"}
-    assert by["fpfh-ransac"]["total_ratio_to_fpfh_ransac"] == pytest.approx(1.0)
-    for s in by.values():
-        assert s["description_s"] > 0 and s["registration_s"] >= 0
-        assert s["total_s"] == pytest.approx(s["description_s"] + s["registration_s"])
+    # the summary and the table come from the measured per-pair seconds
+    for name, s in by.items():
+        rows = [p for p in doc["pairs"] if p["method"] == name]
+        assert s["pairs"] == len(rows) == 1
+        assert s["description_s"] == pytest.approx(rows[0]["description_s"]) and s["description_s"] > 0
+        assert s["registration_s"] == pytest.approx(rows[0]["registration_s"]) and s["registration_s"] >= 0
+    riga_ratio = by["riga-ransac"]["total_s"] / by["fpfh-ransac"]["total_s"]
+    assert by["riga-ransac"]["total_ratio_to_fpfh_ransac"] == pytest.approx(riga_ratio)
+    assert f"| {riga_ratio:.2f}×" in text
 
 
 def _room(rng, n=1500):

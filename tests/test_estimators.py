@@ -131,7 +131,8 @@ def test_local_hypotheses_ranked_by_inliers():
 def test_select_refined_keeps_the_candidate_that_refines_best():
     from scipy.spatial.transform import Rotation
 
-    from riga.registration.estimators import inliers_under, refine_icp, select_refined
+    from riga.geometry.overlap import correspondence_inliers
+    from riga.registration.estimators import refine_icp, select_refined
 
     tgt, nrm = _wavy_room(1)
     T = make_transform(Rotation.from_euler("z", 12, degrees=True).as_matrix(), np.array([0.25, -0.2, 0.06]))
@@ -143,13 +144,13 @@ def test_select_refined_keeps_the_candidate_that_refines_best():
     cs = np.vstack([src[i], src[j]])
     ct = np.vstack([tgt[i], src[j] @ W[:3, :3].T + W[:3, 3]])
     rough = np.eye(4)  # 12 degrees and 0.33 m from T: no correspondence within 10 cm
-    assert inliers_under(W, cs, ct, 0.1).sum() == 15 > inliers_under(rough, cs, ct, 0.1).sum()
+    assert correspondence_inliers(W, cs, ct, 0.1).sum() == 15 > correspondence_inliers(rough, cs, ct, 0.1).sum()
     refine = lambda P: refine_icp(src, tgt, nrm, P, [0.2, 0.1, 0.05])  # noqa: E731
     best, k = select_refined([W, rough], refine, cs, ct, 0.1)
     assert k == 1  # ICP pulls the rough pose onto T, where it has all 40 right matches
     r, t = _errors(T, best)
     assert r < 1e-4 and t < 1e-4
-    assert inliers_under(best, cs, ct, 0.1).sum() == 40
+    assert correspondence_inliers(best, cs, ct, 0.1).sum() == 40
     with pytest.raises(InputError, match="candidate"):
         select_refined([], refine, cs, ct, 0.1)
 
@@ -164,3 +165,48 @@ def test_icp_hypotheses_config():
     for bad in (-1, 2.5):
         with pytest.raises(InputError, match="icp_hypotheses"):
             RigaConfig.preset("indoor").replace(estimator={"icp_hypotheses": bad}).validate()
+
+
+# ------------------------------------------------------------------ estimator objects
+
+
+def test_estimators_are_built_from_the_config_by_name():
+    from riga.model.config import RigaConfig
+    from riga.registration.estimators import ESTIMATORS, Icp, Lgr, Ransac, Refined, Svd, build_estimator
+
+    cfg = RigaConfig.preset("indoor").replace(estimator={"method": "ransac"})
+    assert {"ransac", "lgr", "svd"} <= set(ESTIMATORS)
+    est = build_estimator(cfg)  # the indoor preset's ICP after RANSAC
+    assert isinstance(est, Refined) and est.name == "ransac+icp"
+    assert isinstance(est.first, Ransac) and est.first.distance_threshold == cfg.estimator.inlier_threshold
+    assert isinstance(est.then, Icp) and est.then.thresholds == tuple(cfg.estimator.icp_thresholds(0.025))
+    lgr = build_estimator(cfg, "lgr", icp=False)
+    assert isinstance(lgr, Lgr) and lgr.inlier_threshold == cfg.estimator.lgr_inlier_threshold
+    assert isinstance(build_estimator(cfg, "svd", icp=False), Svd)
+    with pytest.raises(InputError, match="unknown estimator 'sac'; choose lgr, ransac"):
+        build_estimator(cfg, "sac")
+    with pytest.raises(InputError, match="unknown estimator"):
+        from riga.registration.pipeline import Registrator
+
+        Registrator(cfg.replace(estimator={"method": "sac"}), weights=None)
+
+
+def test_estimator_objects_recover_the_pose_and_refuse_what_they_cannot_use():
+    from riga.registration.estimators import Icp, Lgr, PoseProblem, Ransac, Refined, Svd
+
+    T, si, ti, so, to, rng = _problem(4)
+    src, tgt = np.vstack([si, so]), np.vstack([ti, to])
+    groups = np.repeat(np.arange(50), 20)
+    problem = PoseProblem(src, tgt, np.ones(len(src)), groups)
+    for est in (Ransac(0.05), Lgr(0.1)):
+        pose = est(problem)
+        r, t = _errors(T, pose.transformation)
+        assert r < 1e-3 and t < 1e-3 and pose.inliers[:200].all(), est.name
+        assert pose.stages["estimation_s"] >= 0
+    r, _ = _errors(T, Svd()(PoseProblem(si, ti)).transformation)
+    assert r < 1e-9
+    with pytest.warns(UserWarning, match="only 2 correspondences"):
+        few = Ransac()(PoseProblem(si[:2], ti[:2]))
+    assert np.array_equal(few.transformation, np.eye(4)) and not few.inliers.any()
+    with pytest.raises(InputError, match="prepared clouds"):
+        Refined(Svd(), Icp())(PoseProblem(si, ti))

@@ -18,14 +18,12 @@ from riga.geometry.se3 import axis_angle_to_matrix, make_transform, random_rotat
 from riga.model.config import RigaConfig
 from riga.model.frame import prepare_frame
 from riga.model.riga import RIGA
-from riga.registration.preprocess import preprocess
 
 
 def _run(model, cfg, src, tgt, dtype):
     frames = []
     for cloud, name in ((src, "source"), (tgt, "target")):
-        prep = preprocess(cloud, cfg.sampling, name)
-        frames.append(prepare_frame(prep.points, prep.normals, cfg.sampling, cfg.matching, 0, dtype, name))
+        frames.append(prepare_frame(cloud, cfg, name).frame.to(dtype=dtype))
     with torch.no_grad():
         out = model(*frames)
     return out
@@ -117,8 +115,7 @@ def test_orientation_toward_fixed_world_point_would_break_invariance(fragments):
     model = RIGA.from_config(cfg).double().eval()
 
     def local(cloud):
-        prep = preprocess(cloud, cfg.sampling, "source")
-        frame = prepare_frame(prep.points, prep.normals, cfg.sampling, cfg.matching, 0, torch.float64)
+        frame = prepare_frame(cloud, cfg, "source").frame
         with torch.no_grad():
             return model.local_descriptors(frame)
 

@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 from _scans import scan_folder, sequence
 
 from riga.cli import main
-from riga.data.synthetic import overlap_ratio
+from riga.geometry.overlap import overlap_ratio
 from riga.evaluation.logio import read_log
 from riga.geometry.se3 import inverse_transform, make_transform, random_rotation
 from riga.mapping import Edge, absolute_trajectory_error, optimize_pose_graph
@@ -72,10 +72,10 @@ def test_virtual_scanner_sequence_is_a_closed_loop():
     seq = make_scan_sequence(seed=2, n_fragments=10, views=2, max_points=3000)
     assert len(seq) == 10 and seq.poses.shape == (10, 4, 4)
     world = [c.points @ P[:3, :3].T + P[:3, 3] for c, P in zip(seq.clouds, seq.poses)]
-    neighbours = [overlap_ratio(world[k + 1], world[k], radius=0.05) for k in range(9)]
+    neighbours = [overlap_ratio(world[k + 1], world[k], None, 0.05) for k in range(9)]
     assert min(neighbours) > 0.3
-    assert overlap_ratio(world[9], world[0], radius=0.05) > 0.3  # the loop closes
-    assert overlap_ratio(world[5], world[0], radius=0.05) < 0.1  # across the room: nothing shared
+    assert overlap_ratio(world[9], world[0], None, 0.05) > 0.3  # the loop closes
+    assert overlap_ratio(world[5], world[0], None, 0.05) < 0.1  # across the room: nothing shared
     # each fragment was moved: its sensor is not at its origin, and relative() agrees with the poses
     assert np.linalg.norm(seq.sensors, axis=1).min() > 0.05
     np.testing.assert_allclose(seq.relative(0, 1), inverse_transform(seq.poses[0]) @ seq.poses[1])

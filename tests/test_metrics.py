@@ -19,8 +19,6 @@ from riga.evaluation.logio import (
     write_log,
 )
 from riga.evaluation.metrics import (
-    PairMetrics,
-    aggregate_pair_metrics,
     feature_match_recall,
     inlier_ratio,
     kitti_success,
@@ -201,21 +199,6 @@ def test_kitti_success():
     assert kitti_success(4.99, 1.99)
     assert not kitti_success(5.0, 0.1)
     assert not kitti_success(0.1, 2.0)
-
-
-def test_pair_metrics_aggregation():
-    pm = [
-        PairMetrics(rre=1.0, rte=0.1, success=True, ir=0.5),
-        PairMetrics(rre=3.0, rte=0.3, success=True, ir=0.04),
-        PairMetrics(rre=5.0, rte=0.2, success=True, ir=0.06),
-        PairMetrics(rre=90.0, rte=2.0, success=False, ir=0.01),
-    ]
-    a = aggregate_pair_metrics(pm)
-    assert a["n"] == 4 and a["recall"] == 0.75
-    assert a["rre_median"] == 3.0 and a["rte_median"] == 0.2
-    assert a["rre_mean"] == pytest.approx(3.0) and a["rre_mean_all"] == pytest.approx(24.75)
-    assert a["fmr"] == 0.5 and a["ir"] == pytest.approx(0.1525)
-    assert math.isnan(aggregate_pair_metrics([])["recall"])
 
 
 # ------------------------------------------------------------------ log / info I/O

@@ -10,7 +10,9 @@ import torch
 import yaml
 
 from riga.training.pool import main as pool_main, open_pool, pool_key
-from riga.training.trainer import Trainer, build_datasets, load_train_config, prepare_training_pair
+from riga.training.config import load_train_config
+from riga.training.datasets import build_datasets, prepare_training_pair
+from riga.training.trainer import Trainer
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "configs" / "train-tiny.yaml"

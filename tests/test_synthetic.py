@@ -9,11 +9,13 @@ import pytest
 from scipy.spatial import cKDTree
 
 from riga.data import synthetic as S
+from riga.data.synthetic.cameras import _free
+from riga.data.synthetic.primitives import _Builder, _box
 from riga.data.pair import RegistrationPair
 from riga.errors import DataGenerationError, InputError, RigaError
 from riga.geometry.normals import estimate_normals, orient_normals
 from riga.geometry.overlap import overlap_ratio
-from riga.geometry.se3 import transform_points, axis_angle_to_matrix, inverse_transform, make_transform
+from riga.geometry.se3 import axis_angle_to_matrix, inverse_transform, make_transform, transform_points
 
 SMALL = S.KINECT.scaled(0.25)  # 160 x 120, same field of view
 
@@ -30,10 +32,10 @@ def indoor_pair():
 
 def _wall_scene(z: float, tilt_deg: float = 0.0):
     """A large flat slab whose front face is at depth ``z``, tilted about the camera's y axis."""
-    b = S._Builder()
+    b = _Builder()
     R = axis_angle_to_matrix(np.array([0.0, 1.0, 0.0]), np.radians(tilt_deg))
     T = make_transform(R, [0.0, 0.0, z])
-    S._box(b, (-20, -20, 0.0), (20, 20, 0.1), T)
+    _box(b, (-20, -20, 0.0), (20, 20, 0.1), T)
     return S.as_scene(b.mesh())
 
 
@@ -48,8 +50,8 @@ def test_room_is_deterministic_and_has_free_space(room):
     assert np.array_equal(np.asarray(a.triangles), np.asarray(b.triangles))
     assert not np.array_equal(np.asarray(a.vertices)[:50], np.asarray(S.make_room(4).vertices)[:50])
     pose, _ = S.random_camera_pose(room, 0)
-    assert S._free(room, pose[:3, 3], 0.3)[0]
-    assert not S._free(room, room.bounds[1] + 1.0, 0.0)[0]  # outside the room
+    assert _free(room, pose[:3, 3], 0.3)[0]
+    assert not _free(room, room.bounds[1] + 1.0, 0.0)[0]  # outside the room
 
 
 def test_pair_determinism_by_seed():

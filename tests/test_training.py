@@ -17,7 +17,7 @@ from riga.data.pair import RegistrationPair
 from riga.errors import InputError
 from riga.geometry.cloud import PointCloud
 from riga.geometry.se3 import random_rotation
-from riga.model.frame import prepare_frame
+from riga.model.frame import group
 from riga.model.matching import NodePairs
 from riga.training.losses import circle_loss, fine_nll, total_loss
 from riga.training.targets import fine_targets, node_overlap, sample_node_pairs
@@ -76,14 +76,14 @@ class Toy:
 
 
 def tiny_setup():
-    from riga.training.trainer import load_train_config
+    from riga.training.config import load_train_config
 
     return load_train_config(TINY)
 
 
 def frame_of(points: np.ndarray, cfg, seed: int = 0):
     normals = np.tile([0.0, 0.0, 1.0], (len(points), 1))
-    return prepare_frame(points, normals, cfg.sampling, cfg.matching, seed=seed)
+    return group(points, normals, cfg.sampling, cfg.matching, seed=seed)
 
 
 # ----------------------------------------------------------------------------- losses
@@ -345,7 +345,8 @@ DDP_SCRIPT = """
 import sys
 sys.path.insert(0, {tests!r})
 from test_training import Toy
-from riga.training.trainer import Trainer, load_train_config
+from riga.training.config import load_train_config
+from riga.training.trainer import Trainer
 s = load_train_config({config!r})
 tr = Trainer(s.config, Toy(4), Toy(1, seed=7), out_dir={out!r}, run=s.run, quiet=True, max_steps=2,
              checkpoint_every=0)

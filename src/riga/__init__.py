@@ -17,7 +17,7 @@ _LAZY = {
     "save_cloud": "riga.geometry.io",
     "RigaConfig": "riga.model.config",
     "RIGA": "riga.model.riga",
-    "RegistrationResult": "riga.registration.pipeline",
+    "RegistrationResult": "riga.registration.result",
     "Registrator": "riga.registration.pipeline",
     "register": "riga.registration.pipeline",
 }

@@ -30,7 +30,6 @@ from pathlib import Path
 from riga.errors import RigaError
 
 LARGE_CLOUD = 100_000  # points; above this `riga register` reports its stages as it goes
-PRESETS = ("indoor", "object", "outdoor", "paper-3dmatch", "paper-modelnet")
 
 # subcommands whose arguments and runner live beside the code they drive
 _PLUGINS = {
@@ -51,8 +50,10 @@ _PLUGINS = {
 
 
 def _add_common_model_args(p: argparse.ArgumentParser) -> None:
+    from riga.model.config import available_presets
+
     p.add_argument("--preset", default="indoor",
-                   help=f"one of {', '.join(PRESETS)}, or a YAML config path (default: indoor)")
+                   help=f"one of {', '.join(available_presets())}, or a YAML config path (default: indoor)")
     p.add_argument("--weights", default="default",
                    help="a .safetensors file; 'default' = the weights shipped for the preset; 'none' = untrained")
     p.add_argument("--voxel-size", type=float, default=None, metavar="M",
@@ -61,6 +62,9 @@ def _add_common_model_args(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from riga.registration.estimators import ESTIMATORS
+
+    estimators = tuple(sorted(ESTIMATORS))
     parser = argparse.ArgumentParser(prog="riga", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -70,7 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("source", metavar="SOURCE")
     r.add_argument("target", metavar="TARGET")
     _add_common_model_args(r)
-    r.add_argument("--estimator", choices=("ransac", "lgr", "svd", "sc2"), default=None,
+    r.add_argument("--estimator", choices=estimators, default=None,
                    help="pose estimator (default: the preset's)")
     r.add_argument("--icp", action=argparse.BooleanOptionalAction, default=None,
                    help="refine with point-to-plane ICP (default: the preset's; indoor and outdoor do)")
@@ -88,7 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--preset", default="indoor", choices=("indoor", "object"))
     d.add_argument("--weights", default="default")
     d.add_argument("--seed", type=int, default=0)
-    d.add_argument("--estimator", choices=("ransac", "lgr", "svd", "sc2"), default=None)
+    d.add_argument("--estimator", choices=estimators, default=None)
     d.add_argument("--json", action="store_true")
     d.add_argument("--quiet", action="store_true")
 
@@ -108,18 +112,13 @@ def _version() -> str:
     return f"riga {__version__}"
 
 
-def _weights_arg(value: str | None):
-    if value is None or value == "default":
-        return "default"
-    return None if value.lower() == "none" else value
-
-
 def cmd_register(args) -> int:
     import numpy as np
 
     from riga import validate
     from riga.atomic import atomic_path
     from riga.geometry.io import load_cloud, save_cloud
+    from riga.model.weights import parse_weights
     from riga.registration.pipeline import register
 
     validate.stdout("the transform")
@@ -138,7 +137,7 @@ def cmd_register(args) -> int:
     large = max(len(src), len(tgt)) > LARGE_CLOUD
     progress = (lambda msg: print(f"riga: {msg}", file=sys.stderr, flush=True)) if large and not args.quiet else None
     result = register(
-        src, tgt, preset=args.preset, progress=progress, weights=_weights_arg(args.weights), estimator=args.estimator,
+        src, tgt, preset=args.preset, progress=progress, weights=parse_weights(args.weights), estimator=args.estimator,
         icp=args.icp, voxel_size=args.voxel_size, seed=args.seed,
         source_sensor=args.source_sensor, target_sensor=args.target_sensor,
         use_file_normals=args.use_file_normals, keep_descriptors=bool(args.save_descriptors),
@@ -187,8 +186,9 @@ def _save_descriptors(path: str, result) -> None:
 
 def cmd_demo(args) -> int:
     from riga.demo import run_demo
+    from riga.model.weights import parse_weights
 
-    report = run_demo(preset=args.preset, weights=_weights_arg(args.weights), seed=args.seed,
+    report = run_demo(preset=args.preset, weights=parse_weights(args.weights), seed=args.seed,
                       estimator=args.estimator)
     if args.json:
         print(json.dumps(report, indent=2))

@@ -135,11 +135,11 @@ def _fpfh(src, tgt, voxel: float, seed: int):
     g = fpfh_ransac(src, tgt, voxel_size=voxel, seed=seed)
     r = icp_point_to_plane(src, tgt, voxel_size=voxel, threshold=1.5 * voxel, init=g.transformation)
     T = r.transformation
-    sp, tp = g.prepared[0][0], g.prepared[1][0]
+    sp, tp = g.prepared[0].points, g.prepared[1].points
     info = information_matrix(sp, tp, T, voxel, downsample=False)
     overlap = info[5, 5] / max(1, min(len(sp), len(tp)))
     n_in = int(round(info[5, 5]))
-    return T, overlap >= 0.3, float(r.extra["fitness"]), n_in, float(overlap)
+    return T, overlap >= 0.3, float(r.fitness), n_in, float(overlap)
 
 
 def information_matrix(source: np.ndarray, target: np.ndarray, T: np.ndarray, voxel: float,

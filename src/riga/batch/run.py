@@ -37,7 +37,9 @@ def add_executor_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--weights", default="default", help="'default', a .safetensors path, or 'none'")
     p.add_argument("--voxel-size", type=float, default=None, metavar="M")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--estimator", choices=("ransac", "lgr", "svd", "sc2"), default=None)
+    from riga.registration.estimators import ESTIMATORS
+
+    p.add_argument("--estimator", choices=tuple(sorted(ESTIMATORS)), default=None)
     p.add_argument("--icp", action=argparse.BooleanOptionalAction, default=None)
     p.add_argument("--workers", type=int, default=1, metavar="N",
                    help="local processes, each holding one model (with --ray: the number of actors)")

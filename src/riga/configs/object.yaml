@@ -9,7 +9,7 @@ sampling:
 network:
   descriptor_dim: 128
   pointnet_widths: [32, 64, 128]
-  num_blocks: 0          # see README 'CPU presets': attention blocks collapsed held-out matching at CPU budgets
+  num_blocks: 0          # docs/presets.md: attention blocks collapse held-out matching at CPU budgets
   pointnet_norm: layer
   pointnet_pool: max+mean
   head_widths: [64, 32]

@@ -23,7 +23,6 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from riga.data import augment
 from riga.data.pair import RegistrationPair
 from riga.errors import InputError
 from riga.geometry.cloud import PointCloud

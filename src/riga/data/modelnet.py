@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import glob
 import os
-import re
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Sequence

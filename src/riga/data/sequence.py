@@ -26,7 +26,7 @@ from riga.data.synthetic import (
 )
 from riga.errors import InputError
 from riga.geometry.cloud import PointCloud
-from riga.geometry.se3 import inverse_transform, make_transform, random_rotation
+from riga.geometry.se3 import inverse_transform, make_transform, random_rotation, transform_points
 
 
 @dataclass
@@ -106,7 +106,7 @@ def make_scan_sequence(
         M = np.eye(4)
         if move:
             M = make_transform(random_rotation(rng), rng.uniform(-max_translation, max_translation, 3))
-        clouds.append(PointCloud(frag.points @ M[:3, :3].T + M[:3, 3], sensor=M[:3, 3].copy()))
+        clouds.append(PointCloud(transform_points(M, frag.points), sensor=M[:3, 3].copy()))
         poses.append(cams[0] @ inverse_transform(M))
         motions.append(M)
         sensors.append(M[:3, 3].copy())

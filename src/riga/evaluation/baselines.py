@@ -1,38 +1,25 @@
 """The methods a user would otherwise pick, run through the same code path and metrics:
-Open3D FPFH + RANSAC (feature matching) and point-to-plane ICP from the identity."""
+Open3D FPFH + RANSAC (feature matching) and point-to-plane ICP from the identity.
+
+Both return the :class:`~riga.registration.result.RegistrationResult` RIGA returns: the
+correspondences are rows of the input clouds, ``prepared`` holds the downsampled clouds the
+method ran on, ``success`` is the presets' rule (at least ``min_inliers`` inliers).
+"""
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from riga.geometry.cloud import PointCloud
 from riga.geometry.normals import estimate_normals, orient_normals
+from riga.geometry.overlap import correspondence_inliers
 from riga.geometry.sampling import voxel_downsample
+from riga.model.frame import PreparedCloud
+from riga.registration.result import RegistrationResult, Timings
 
-
-@dataclass
-class BaselineResult:
-    """Same fields a benchmark reads from a RIGA result.
-
-    correspondences: (C, 2) rows of the (downsampled) source/target points used,
-    with the points themselves in ``source_points``/``target_points``.
-    """
-
-    transformation: np.ndarray
-    source_points: np.ndarray
-    target_points: np.ndarray
-    description_s: float
-    registration_s: float
-    extra: dict = field(default_factory=dict)
-    # the downsampled clouds it worked on: ((N, 3) points, (N, 3) normals) per side
-    prepared: tuple | None = field(default=None, repr=False, compare=False)
-
-    @property
-    def num_correspondences(self) -> int:
-        return int(len(self.source_points))
+MIN_INLIERS = 20  # the presets' success rule
 
 
 def _o3d_cloud(points: np.ndarray, normals: np.ndarray | None = None):
@@ -44,16 +31,31 @@ def _o3d_cloud(points: np.ndarray, normals: np.ndarray | None = None):
     return pc
 
 
-def _prepare(cloud: PointCloud, voxel: float, normal_radius: float):
+def _prepare(cloud: PointCloud, voxel: float, normal_radius: float) -> PreparedCloud:
     rows = voxel_downsample(cloud.points, voxel)
     pts = cloud.points[rows]
     nrm = orient_normals(pts, estimate_normals(pts, k=30, radius=normal_radius), "sensor", cloud.sensor)
-    return pts, nrm
+    return PreparedCloud(rows, pts, nrm, cloud.sensor)
+
+
+def _result(name: str, T: np.ndarray, source: PointCloud, target: PointCloud, sp: PreparedCloud,
+            tp: PreparedCloud, si: np.ndarray, ti: np.ndarray, threshold: float, fitness: float,
+            description_s: float, registration_s: float, info: dict) -> RegistrationResult:
+    """The result of a baseline whose correspondences are rows ``si``, ``ti`` of ``sp``, ``tp``."""
+    T = np.asarray(T, dtype=np.float64).copy()
+    inl = correspondence_inliers(T, sp.points[si], tp.points[ti], threshold)
+    return RegistrationResult(
+        transformation=T, correspondences=np.stack([sp.rows[si], tp.rows[ti]], 1).astype(np.int64),
+        confidence=np.ones(len(si)), inliers=inl, num_inliers=int(inl.sum()),
+        inlier_ratio=float(inl.mean()) if len(inl) else 0.0, fitness=float(fitness),
+        success=bool(inl.sum() >= MIN_INLIERS), timings=Timings(description_s, registration_s),
+        estimator=name, source=source, target=target,
+        info={"inlier_threshold": float(threshold), "fitness": float(fitness), **info}, prepared=(sp, tp))
 
 
 def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.025, seed: int = 0,
                 max_iterations: int = 100000, confidence: float = 0.999, mutual_filter: bool = True,
-                distance_factor: float = 1.5) -> BaselineResult:
+                distance_factor: float = 1.5) -> RegistrationResult:
     """Open3D FPFH (radius 5·voxel, 100 nn) + ``registration_ransac_based_on_feature_matching``.
 
     Normals with radius 2·voxel (30 nn), distance threshold ``distance_factor``·voxel,
@@ -66,9 +68,9 @@ def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.02
     t0 = time.perf_counter()
     feats, prepared = [], []
     for cloud in (source, target):
-        pts, nrm = _prepare(cloud, voxel_size, 2 * voxel_size)
-        prepared.append((pts, nrm))
-        pc = _o3d_cloud(pts, nrm)
+        prep = _prepare(cloud, voxel_size, 2 * voxel_size)
+        prepared.append(prep)
+        pc = _o3d_cloud(prep.points, prep.normals)
         f = reg.compute_fpfh_feature(pc, o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_size, max_nn=100))
         feats.append((pc, f))
     t1 = time.perf_counter()
@@ -85,10 +87,9 @@ def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.02
     # in FPFH space, what ``mutual_filter`` keeps), not on ``res.correspondence_set``: that is
     # the source points with a target point within the threshold under RANSAC's own pose
     # (spatial neighbours, not feature matches), whose "inlier ratio" is ~1 whenever it succeeds
-    sp, tp = np.asarray(feats[0][0].points), np.asarray(feats[1][0].points)
     si, ti = _mutual_matches(np.asarray(feats[0][1].data).T, np.asarray(feats[1][1].data).T)
-    return BaselineResult(np.asarray(res.transformation).copy(), sp[si], tp[ti], t1 - t0, t2 - t1,
-                          {"fitness": res.fitness}, prepared=tuple(prepared))
+    return _result("fpfh-ransac", res.transformation, source, target, prepared[0], prepared[1], si, ti, thr,
+                   res.fitness, t1 - t0, t2 - t1, {})
 
 
 def _mutual_matches(fs: np.ndarray, ft: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -108,10 +109,10 @@ def fpfh_correspondences(source: PointCloud, target: PointCloud, voxel_size: flo
     reg = o3d.pipelines.registration
     out = []
     for cloud in (source, target):
-        pts, nrm = _prepare(cloud, voxel_size, 2 * voxel_size)
-        f = reg.compute_fpfh_feature(_o3d_cloud(pts, nrm),
+        prep = _prepare(cloud, voxel_size, 2 * voxel_size)
+        f = reg.compute_fpfh_feature(_o3d_cloud(prep.points, prep.normals),
                                      o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_size, max_nn=100))
-        out.append((pts, np.asarray(f.data).T))
+        out.append((prep.points, np.asarray(f.data).T))
     (sp, sf), (tp, tf) = out
     si, ti = _mutual_matches(sf, tf)
     return sp[si], tp[ti]
@@ -119,28 +120,29 @@ def fpfh_correspondences(source: PointCloud, target: PointCloud, voxel_size: flo
 
 def icp_point_to_plane(source: PointCloud, target: PointCloud, voxel_size: float = 0.025,
                        threshold: float | None = None, init: np.ndarray | None = None,
-                       max_iterations: int = 50) -> BaselineResult:
+                       max_iterations: int = 50) -> RegistrationResult:
     """Open3D point-to-plane ICP from the identity (or ``init``): what works without features
     when the clouds are already roughly aligned, and fails under large rotations."""
     import open3d as o3d
 
     reg = o3d.pipelines.registration
     t0 = time.perf_counter()
-    sp, _ = _prepare(source, voxel_size, 2 * voxel_size)
-    tp, tn = _prepare(target, voxel_size, 2 * voxel_size)
+    sp = _prepare(source, voxel_size, 2 * voxel_size)
+    tp = _prepare(target, voxel_size, 2 * voxel_size)
     t1 = time.perf_counter()
     thr = threshold if threshold is not None else 4 * voxel_size
-    res = reg.registration_icp(_o3d_cloud(sp), _o3d_cloud(tp, tn), thr, np.eye(4) if init is None else init,
+    res = reg.registration_icp(_o3d_cloud(sp.points), _o3d_cloud(tp.points, tp.normals), thr,
+                               np.eye(4) if init is None else init,
                                reg.TransformationEstimationPointToPlane(),
                                reg.ICPConvergenceCriteria(max_iteration=max_iterations))
     t2 = time.perf_counter()
     corr = np.asarray(res.correspondence_set, dtype=np.int64).reshape(-1, 2)
-    return BaselineResult(np.asarray(res.transformation).copy(), sp[corr[:, 0]], tp[corr[:, 1]],
-                          t1 - t0, t2 - t1, {"fitness": res.fitness})
+    return _result("icp", res.transformation, source, target, sp, tp, corr[:, 0], corr[:, 1], thr, res.fitness,
+                   t1 - t0, t2 - t1, {})
 
 
 def fpfh_sc2(source: PointCloud, target: PointCloud, voxel_size: float = 0.025, seed: int = 0,
-             distance_factor: float = 4.0, **sc2_options) -> BaselineResult:
+             distance_factor: float = 4.0, **sc2_options) -> RegistrationResult:
     """Open3D FPFH (as :func:`fpfh_ransac`), mutual nearest feature matches, then the SC²
     consensus of :mod:`riga.registration.sc2` at ``distance_factor``·voxel (0.1 m at 2.5 cm,
     the SC²-PCR 3DMatch setting): the method a user would pick instead of RIGA.
@@ -153,20 +155,21 @@ def fpfh_sc2(source: PointCloud, target: PointCloud, voxel_size: float = 0.025, 
 
     reg = o3d.pipelines.registration
     t0 = time.perf_counter()
-    out, prepared = [], []
+    prepared, feats = [], []
     for cloud in (source, target):
-        pts, nrm = _prepare(cloud, voxel_size, 2 * voxel_size)
-        prepared.append((pts, nrm))
-        f = reg.compute_fpfh_feature(_o3d_cloud(pts, nrm),
+        prep = _prepare(cloud, voxel_size, 2 * voxel_size)
+        prepared.append(prep)
+        f = reg.compute_fpfh_feature(_o3d_cloud(prep.points, prep.normals),
                                      o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_size, max_nn=100))
-        out.append((pts, np.asarray(f.data).T))
-    (sp, sf), (tp, tf) = out
-    si, ti = _mutual_matches(sf, tf)
+        feats.append(np.asarray(f.data).T)
+    sp, tp = prepared
+    si, ti = _mutual_matches(*feats)
     t1 = time.perf_counter()
+    thr = distance_factor * voxel_size
     if len(si) >= 3:
-        r = sc2_consensus(sp[si], tp[ti], inlier_threshold=distance_factor * voxel_size, seed=seed, **sc2_options)
-        T, extra = r.transformation, {"num_inliers": r.num_inliers, "consensus_size": r.consensus_size}
+        r = sc2_consensus(sp.points[si], tp.points[ti], inlier_threshold=thr, seed=seed, **sc2_options)
+        T, info = r.transformation, {"consensus_size": r.consensus_size}
     else:  # too few feature matches for any pose
-        T, extra = np.eye(4), {"num_inliers": 0}
+        T, info = np.eye(4), {}
     t2 = time.perf_counter()
-    return BaselineResult(T, sp[si], tp[ti], t1 - t0, t2 - t1, extra, prepared=tuple(prepared))
+    return _result("fpfh-sc2", T, source, target, sp, tp, si, ti, thr, float("nan"), t1 - t0, t2 - t1, info)

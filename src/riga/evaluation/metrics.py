@@ -15,8 +15,7 @@ Which RMSE is which (name the one a table shows):
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from typing import Iterable, Sequence
+from typing import Sequence
 
 import numpy as np
 
@@ -35,8 +34,7 @@ __all__ = [
     "transformation_residual",
     "registration_success",
     "kitti_success",
-    "PairMetrics",
-    "aggregate_pair_metrics",
+    "ranking_auc",
 ]
 
 
@@ -281,64 +279,14 @@ def kitti_success(
     return bool(rre_deg < rre_threshold and rte_m < rte_threshold)
 
 
-# --------------------------------------------------------------------------- per-pair records
+def ranking_auc(positive: np.ndarray, negative: np.ndarray) -> float:
+    """Area under the ROC curve of a score: P(a score of ``positive`` > one of ``negative``),
+    ties counting half (the Mann-Whitney U statistic over |P|·|N|); NaN if either is empty.
 
-
-@dataclass
-class PairMetrics:
-    """Metrics of one registered pair; fields a benchmark does not compute stay None.
-
-    Attributes:
-        rre: relative rotation error, degrees.
-        rte: relative translation error, metres.
-        rmse: an RMSE in metres (say which: ``rmse_kind`` is "rms", "mean" or "info").
-        ir: inlier ratio of the pair's correspondences.
-        success: whether the pair counts as registered under the benchmark's rule.
-        scene: scene name, for per-scene aggregation.
-        pair: (i, j) or any pair id.
+    positive: (P,), negative: (N,) scores.
     """
-
-    rre: float
-    rte: float
-    success: bool
-    rmse: float | None = None
-    ir: float | None = None
-    rmse_kind: str | None = None
-    scene: str | None = None
-    pair: tuple | None = None
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-
-def aggregate_pair_metrics(pairs: Iterable[PairMetrics], *, fmr_threshold: float = 0.05,
-                           fmr_inclusive: bool = False) -> dict:
-    """Summarise a list of :class:`PairMetrics` (one pool, no per-scene averaging).
-
-    Returns a dict with ``n``, ``recall`` (fraction successful), ``rre_mean``,
-    ``rre_median``, ``rte_mean``, ``rte_median`` over *successful* pairs (NaN when none),
-    ``rre_mean_all`` / ``rte_mean_all`` over all pairs, ``rmse_mean`` over pairs that have an
-    rmse, and ``ir`` / ``fmr`` over pairs that have an ir (NaN when none).
-    """
-    pairs = list(pairs)
-    nan = float("nan")
-    out: dict = {"n": len(pairs)}
-    if not pairs:
-        out.update(recall=nan, rre_mean=nan, rre_median=nan, rte_mean=nan, rte_median=nan,
-                   rre_mean_all=nan, rte_mean_all=nan, rmse_mean=nan, ir=nan, fmr=nan)
-        return out
-    succ = np.array([p.success for p in pairs], dtype=bool)
-    rre = np.array([p.rre for p in pairs], dtype=np.float64)
-    rte = np.array([p.rte for p in pairs], dtype=np.float64)
-    out["recall"] = float(succ.mean())
-    for name, v in (("rre", rre), ("rte", rte)):
-        s = v[succ]
-        out[f"{name}_mean"] = float(s.mean()) if s.size else nan
-        out[f"{name}_median"] = float(np.median(s)) if s.size else nan
-        out[f"{name}_mean_all"] = float(v.mean())
-    rm = [p.rmse for p in pairs if p.rmse is not None]
-    out["rmse_mean"] = float(np.mean(rm)) if rm else nan
-    irs = [p.ir for p in pairs if p.ir is not None]
-    out["ir"] = float(np.mean(irs)) if irs else nan
-    out["fmr"] = feature_match_recall(irs, fmr_threshold, fmr_inclusive) if irs else nan
-    return out
+    pos = np.asarray(positive, dtype=np.float64).reshape(-1)
+    neg = np.asarray(negative, dtype=np.float64).reshape(-1)
+    if len(pos) == 0 or len(neg) == 0:
+        return float("nan")
+    return float(np.mean((pos[:, None] > neg[None]) + 0.5 * (pos[:, None] == neg[None])))

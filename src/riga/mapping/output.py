@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from riga.geometry.se3 import transform_points
 from riga.mapping.posegraph import PoseGraphResult
 
 
@@ -15,7 +16,7 @@ def merged_cloud(clouds: list[np.ndarray], poses: np.ndarray, voxel: float) -> n
     """(M, 3) all clouds (each (N_k, 3)) in the map frame, voxelised at ``voxel`` (Open3D)."""
     import open3d as o3d
 
-    pts = np.concatenate([c @ P[:3, :3].T + P[:3, 3] for c, P in zip(clouds, poses)])
+    pts = np.concatenate([transform_points(P, c) for c, P in zip(clouds, poses)])
     pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
     return np.asarray(pc.voxel_down_sample(voxel).points) if voxel > 0 else pts
 

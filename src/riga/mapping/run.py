@@ -16,6 +16,7 @@ import numpy as np
 from riga.batch.pairs import PairJob, scan_files
 from riga.batch.store import PairResult
 from riga.errors import RigaError
+from riga.geometry.se3 import transform_points
 from riga.mapping.edges import loop_pairs, odometry_pairs, parse_loops
 from riga.mapping.posegraph import Edge, PoseGraphResult, optimize_pose_graph, spanning_tree_poses
 
@@ -84,7 +85,7 @@ def build_map(paths: list[str], executor, loops: str = "auto", voxel: float = 0.
     if mode == "spatial":
         results = run(odo, "odometry", 0, len(odo))
         chain = spanning_tree_poses(n, [e for e in (_edge(r, k) for r, k in results) if e is not None])
-        cent = np.stack([c.mean(0) @ P[:3, :3].T + P[:3, 3] for c, P in zip(pts, chain)])
+        cent = np.stack([transform_points(P, c.mean(0)[None])[0] for c, P in zip(pts, chain)])
         lp = loop_pairs(n, mode, value, cent)
         results += run(lp, "loop", len(odo), len(odo) + len(lp))
     else:

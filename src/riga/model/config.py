@@ -93,7 +93,7 @@ class MatchingConfig:
 class EstimatorConfig:
     """Pose estimation from correspondences."""
 
-    method: str = "ransac"  # ransac | lgr | svd | sc2
+    method: str = "ransac"  # a name in riga.registration.estimators.ESTIMATORS: ransac | lgr | svd | sc2
     inlier_threshold: float = 0.05  # metres (RANSAC distance, inlier counting)
     ransac_iterations: int = 50000
     ransac_confidence: float = 0.999
@@ -144,6 +144,11 @@ class TrainingConfig:
     circle_margin_neg: float = 1.4
     circle_gamma: float = 24.0
     fine_weight: float = 1.0  # λ
+    # the loss definition (stored with the weights, so a checkpoint says how it was trained)
+    node_pair_weighting: str = "uniform"  # how training node pairs are drawn: uniform | overlap
+    circle_overlap_weighting: str = "linear"  # positives weighted by r (paper) | sqrt | none
+    circle_normalize: bool = False  # divide the circle loss by γ
+    fine_reduction: str = "sum"  # paper Eq. 20: sum over a pair's targets | mean over all target entries
     seed: int = 0
 
 
@@ -203,9 +208,13 @@ class RigaConfig:
         return self
 
     def _validate(self) -> None:
-        s, n, m, e = self.sampling, self.network, self.matching, self.estimator
+        s, n, m, e, t = self.sampling, self.network, self.matching, self.estimator, self.training
         fin = math.isfinite
         checks = [
+            (t.node_pair_weighting in ("uniform", "overlap"), "training.node_pair_weighting: uniform|overlap"),
+            (t.circle_overlap_weighting in ("linear", "sqrt", "none"),
+             "training.circle_overlap_weighting: linear|sqrt|none"),
+            (t.fine_reduction in ("sum", "mean"), "training.fine_reduction: sum|mean"),
             (n.num_heads >= 1, "network.num_heads must be >= 1"),
             (n.descriptor_dim >= 1, "network.descriptor_dim must be >= 1"),
             (len(n.pointnet_widths) >= 1 and all(w >= 1 for w in n.pointnet_widths),
@@ -237,7 +246,6 @@ class RigaConfig:
             (n.pointnet_pool in ("max", "max+mean"), "network.pointnet_pool: max|max+mean"),
             (n.local_input in LOCAL_INPUTS, f"network.local_input must be one of {LOCAL_INPUTS}"),
             (n.global_input in GLOBAL_INPUTS, f"network.global_input must be one of {GLOBAL_INPUTS}"),
-            (e.method in ("ransac", "lgr", "svd", "sc2"), "estimator.method: ransac|lgr|svd|sc2"),
             (e.sc2_k1 >= e.sc2_k2 >= 3 and e.sc2_seeds >= 1 and e.sc2_max_correspondences >= 3,
              "estimator.sc2_*: need sc2_k1 >= sc2_k2 >= 3, sc2_seeds >= 1, sc2_max_correspondences >= 3"),
             (m.num_node_pairs >= 1, "matching.num_node_pairs must be >= 1"),

@@ -1,7 +1,12 @@
-"""One point cloud prepared for the network: nodes, groups and interpolation weights.
+"""One point cloud prepared for the network, in one call: :func:`prepare_frame`.
 
-Everything here is geometry on the oriented cloud (NumPy, float64), done once per
-cloud and outside the network, so it can be timed, cached and tested on its own.
+    cloud (user's points) -> preprocess: checks, voxel downsampling, oriented normals
+                          -> group: FPS nodes, support areas, vicinities, partners, interpolation
+                          -> PreparedFrame (NumPy float64 geometry + the network's Frame tensors)
+
+Everything here is geometry on the cloud, done once per cloud and outside the network, so
+it can be timed, cached and tested on its own. The pipeline, the trainer and the studies
+all call :func:`prepare_frame`; the two stages stay public for tests that need one alone.
 """
 
 from __future__ import annotations
@@ -14,10 +19,12 @@ import torch
 from scipy.spatial import cKDTree
 
 from riga.errors import InputError
+from riga.geometry.cloud import PointCloud
 from riga.geometry.neighbors import knn, support_areas, vicinities
+from riga.geometry.normals import check_not_degenerate, estimate_normals, orient_normals
 from riga.geometry.ppf import global_partner_index
-from riga.geometry.sampling import farthest_point_sampling
-from riga.model.config import MatchingConfig, SamplingConfig
+from riga.geometry.sampling import farthest_point_sampling, voxel_downsample
+from riga.model.config import MatchingConfig, RigaConfig, SamplingConfig
 
 
 @dataclass
@@ -59,7 +66,7 @@ class Frame:
         return Frame(**out)
 
 
-def prepare_frame(
+def group(
     points: np.ndarray,
     normals: np.ndarray,
     sampling: SamplingConfig,
@@ -108,3 +115,99 @@ def prepare_frame(
         interp_index=torch.as_tensor(idx),
         interp_distance=torch.as_tensor(dist, dtype=dtype),
     )
+
+
+@dataclass
+class PreparedCloud:
+    """A cloud after preprocessing (for RIGA, or a baseline's own).
+
+    rows: (N,) rows of the user's input cloud that were kept; points/normals: (N, 3) float64;
+    sensor: (3,) or None.
+    """
+
+    rows: np.ndarray
+    points: np.ndarray
+    normals: np.ndarray
+    sensor: np.ndarray | None
+
+
+def check_units(points: np.ndarray, cfg: SamplingConfig, name: str) -> None:
+    """Refuse clouds whose point spacing says they are in other units than the preset.
+
+    If the median distance to the nearest neighbour exceeds half the support radius, a
+    support area holds about one point and every descriptor is meaningless; this is what
+    a cloud in millimetres with a metre preset looks like.
+    """
+    sample = points[:: max(1, len(points) // 2000)]
+    d, _ = cKDTree(points).query(sample, k=2)
+    spacing = float(np.median(d[:, 1]))
+    if spacing > 0.5 * cfg.support_radius:
+        extent = float(np.ptp(points, axis=0).max())
+        if 1.0 <= extent / cfg.support_radius <= 300.0:  # the size fits the preset's units: too few points
+            raise InputError(
+                f"{name}: too sparse for this preset: {len(points)} points over an extent of {extent:.4g} "
+                f"have a median spacing of {spacing:.4g}, more than half the support radius "
+                f"{cfg.support_radius:g}; give a denser cloud"
+            )
+        raise InputError(
+            f"{name}: median point spacing {spacing:.4g} is larger than half the support radius "
+            f"{cfg.support_radius:g} (cloud extent {extent:.4g}); the cloud is in other units than the "
+            "preset expects (metres for indoor/outdoor, unit sphere for object) or far too sparse"
+        )
+
+
+def preprocess(cloud: PointCloud, cfg: SamplingConfig, name: str = "cloud", use_file_normals: bool = False,
+               seed: int = 0) -> PreparedCloud:
+    """Voxel-downsample, check, and estimate + orient normals (see :mod:`riga.geometry.normals`).
+
+    Normals from the file (``use_file_normals``) are used as they are. The sensor defaults to the cloud's own origin (right for scanner output and 3DMatch
+    fragments) under the ``sensor`` rule; the ``centroid`` rule needs no sensor.
+    """
+    if len(cloud) == 0:
+        raise InputError(f"{name} contains no points")
+    if not np.all(np.isfinite(cloud.points)):
+        raise InputError(f"{name} has non-finite coordinates")
+    if len(cloud) < cfg.min_points:
+        raise InputError(f"{name} has only {len(cloud)} points; at least {cfg.min_points} are needed")
+    check_not_degenerate(cloud.points, name)
+    rows = voxel_downsample(cloud.points, cfg.voxel_size)
+    if cfg.max_points is not None and len(rows) > cfg.max_points:
+        rng = np.random.default_rng(seed)
+        rows = np.sort(rng.choice(rows, cfg.max_points, replace=False))
+    pts = cloud.points[rows]
+    if len(pts) < cfg.min_points:
+        raise InputError(
+            f"{name} has {len(pts)} points after voxel downsampling at {cfg.voxel_size:g}; "
+            f"at least {cfg.min_points} are needed (use a smaller --voxel-size)"
+        )
+    check_units(pts, cfg, name)
+    if use_file_normals and cloud.normals is not None:
+        normals = cloud.normals[rows]
+        norm = np.linalg.norm(normals, axis=1, keepdims=True)
+        if not np.all(np.isfinite(normals)) or np.any(norm < 1e-6):
+            raise InputError(f"{name}: the normals in the file are not all finite and non-zero")
+        normals = normals / norm  # trusted as oriented by whoever made the file
+    else:
+        normals = estimate_normals(pts, k=cfg.normal_k, radius=cfg.normal_radius)
+        normals = orient_normals(pts, normals, cfg.normal_orientation, cloud.sensor)
+    return PreparedCloud(rows=rows, points=pts, normals=normals, sensor=cloud.sensor)
+
+
+@dataclass
+class PreparedFrame(PreparedCloud):
+    """A cloud ready for the network: the :class:`PreparedCloud` (float64 geometry that pose
+    estimation and ICP use) and ``frame``, the network's :class:`Frame` of the same points
+    (float64 tensors on the CPU until ``frame.to``)."""
+
+    frame: Frame
+
+
+def prepare_frame(cloud: PointCloud, config: RigaConfig, name: str = "cloud", use_file_normals: bool = False,
+                  seed: int = 0) -> PreparedFrame:
+    """Preprocess ``cloud`` (:func:`preprocess`) and group it (:func:`group`) under ``config``'s
+    sampling and matching settings. ``seed`` chooses the random subset above ``max_points``,
+    the FPS start and the support subsets; all depend on rows only, so a moved copy of the
+    cloud gets the same choices."""
+    prep = preprocess(cloud, config.sampling, name, use_file_normals, seed)
+    frame = group(prep.points, prep.normals, config.sampling, config.matching, seed, torch.float64, name)
+    return PreparedFrame(prep.rows, prep.points, prep.normals, prep.sensor, frame)

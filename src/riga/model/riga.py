@@ -125,14 +125,15 @@ class RIGA(nn.Module):
         return out[0], out[1]
 
     # ---- matching -------------------------------------------------------------------
-    def forward(self, src: Frame, tgt: Frame, node_pairs: NodePairs | None = None) -> RigaOutput:
-        """Describe both frames and match them.
+    def match(self, src: Frame, tgt: Frame, ds: FrameDescriptors, dt: FrameDescriptors,
+              node_pairs: NodePairs | None = None) -> RigaOutput:
+        """Coarse-to-fine matching of described frames (paper Sec. 3.6).
 
         Args:
+            ds, dt: :meth:`describe` of ``src`` and ``tgt``.
             node_pairs: the node correspondence set; None at test time (top-K by
                 similarity), ground-truth pairs during training.
         """
-        ds, dt = self.describe(src, tgt)
         if node_pairs is None:
             node_pairs = top_node_pairs(ds.node_proj, dt.node_proj, self.matching_cfg.num_node_pairs)
         vx = src.vicinity_index[node_pairs.src]  # (P, V)
@@ -151,3 +152,8 @@ class RIGA(nn.Module):
             tgt_rows=vy[matches.pair, matches.col],
             confidence=matches.confidence,
         )
+
+    def forward(self, src: Frame, tgt: Frame, node_pairs: NodePairs | None = None) -> RigaOutput:
+        """:meth:`describe` both frames, then :meth:`match` them."""
+        ds, dt = self.describe(src, tgt)
+        return self.match(src, tgt, ds, dt, node_pairs)

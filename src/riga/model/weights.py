@@ -175,6 +175,12 @@ def _norm(v):
     return list(v) if isinstance(v, (list, tuple)) else v
 
 
+def parse_weights(value: str | Path | None) -> str | Path | None:
+    """A user's weights setting (``--weights``) -> what :class:`~riga.Registrator` takes:
+    ``default`` (or nothing) -> ``"default"``; ``none`` / ``untrained`` -> None; else the path."""
+    if value is None or str(value) in ("", "default"):
+        return "default"
+    return None if str(value).lower() in ("none", "untrained") else value
 def _check_meaning(stored: dict, mine: dict, preset: str | None, path) -> None:
     """WeightsError when the file was trained to read other inputs than ``mine`` gives it."""
     diff = []

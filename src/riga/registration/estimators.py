@@ -1,27 +1,57 @@
-"""Pose from correspondences: RANSAC (Open3D), weighted SVD, local-to-global (RANSAC-free);
-refinement of a pose on the clouds themselves (point-to-plane ICP, coarse to fine); and the
-choice among several refined candidates (RANSAC's pose and the best node-pair poses).
+"""Pose from correspondences: estimator objects with one interface, built from the config.
 
-All estimators take source/target correspondence points (C, 3) and return a
-:class:`PoseEstimate` with ``x_target ≈ R @ x_source + t``.
+    estimator = build_estimator(config)          # config.estimator.method (+ ICP when config says)
+    pose = estimator(PoseProblem(src, tgt, confidence, groups, source_points, target_points, target_normals))
+    pose.transformation                          # (4, 4), x_target ≈ R x_source + t
+
+The interface (:class:`Estimator`): an object with a ``name`` and
+``__call__(problem: PoseProblem, init: (4, 4) | None = None) -> PoseEstimate``.
+
+* Global estimators (:class:`GlobalEstimator`: subclasses write ``estimate(problem)``) read
+  the correspondences and ignore ``init``: :class:`Ransac` (Open3D), :class:`Sc2` (second-order
+  spatial compatibility, :mod:`riga.registration.sc2`), :class:`Svd` (weighted Procrustes),
+  :class:`Lgr` (local-to-global, RANSAC-free).
+* Refiners start from ``init`` and read the clouds: :class:`Icp` (point-to-plane, coarse to
+  fine, optionally choosing among local hypotheses).
+* :class:`Refined` chains one global estimator and one refiner; its name is ``"ransac+icp"``.
+
+Each class has ``from_config(config: RigaConfig, seed: int)``; :data:`ESTIMATORS` maps the
+names a user may give (``estimator.method``, ``--estimator``) to the global classes. To add
+one: a frozen dataclass subclassing :class:`GlobalEstimator` with ``name``,
+``from_config`` and ``estimate``, added to :data:`ESTIMATORS`; the pipeline, the trainer's
+validation, the CLI's choices and the benchmarks then offer it. A global estimator given fewer than 3 correspondences warns and
+returns the identity, so one bad pair never stops a batch.
+
+The pure functions below (``estimate_ransac``, ``estimate_svd``, ``estimate_local_to_global``,
+``local_hypotheses``, ``refine_icp``, ``select_refined``) do the work and refuse bad input
+with :class:`~riga.errors.InputError`.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 import torch
 
 from riga.errors import InputError
+from riga.geometry.overlap import correspondence_inliers
 from riga.geometry.se3 import make_transform, weighted_procrustes
+
+if TYPE_CHECKING:
+    from riga.model.config import RigaConfig
 
 
 class PoseEstimate(NamedTuple):
-    """transformation: (4, 4) float64; inliers: (C,) bool under ``inlier_threshold``."""
+    """transformation: (4, 4) float64; inliers: (C,) bool under the estimator's threshold;
+    stages: seconds per stage (``estimation_s``, ``icp_s``) for estimator objects."""
 
     transformation: np.ndarray
     inliers: np.ndarray
+    stages: dict | None = None
 
     @property
     def num_inliers(self) -> int:
@@ -38,11 +68,6 @@ def _check(src: np.ndarray, tgt: np.ndarray, need: int) -> tuple[np.ndarray, np.
     return src, tgt
 
 
-def inliers_under(T: np.ndarray, src: np.ndarray, tgt: np.ndarray, threshold: float) -> np.ndarray:
-    """(C,) bool: ‖T x − y‖ < threshold."""
-    return np.linalg.norm(src @ T[:3, :3].T + T[:3, 3] - tgt, axis=1) < threshold
-
-
 def estimate_svd(src: np.ndarray, tgt: np.ndarray, weights: np.ndarray | None = None,
                  inlier_threshold: float = 0.05) -> PoseEstimate:
     """Weighted Procrustes on all correspondences (for clean correspondences only)."""
@@ -50,7 +75,7 @@ def estimate_svd(src: np.ndarray, tgt: np.ndarray, weights: np.ndarray | None = 
     w = None if weights is None else torch.as_tensor(np.asarray(weights, dtype=np.float64))
     R, t = weighted_procrustes(torch.as_tensor(src), torch.as_tensor(tgt), w)
     T = make_transform(R.numpy(), t.numpy())
-    return PoseEstimate(T, inliers_under(T, src, tgt, inlier_threshold))
+    return PoseEstimate(T, correspondence_inliers(T, src, tgt, inlier_threshold))
 
 
 def estimate_ransac(
@@ -87,7 +112,7 @@ def estimate_ransac(
         reg.RANSACConvergenceCriteria(int(max_iterations), float(confidence)),
     )
     T = np.asarray(result.transformation, dtype=np.float64).copy()
-    return PoseEstimate(T, inliers_under(T, src, tgt, distance_threshold))
+    return PoseEstimate(T, correspondence_inliers(T, src, tgt, distance_threshold))
 
 
 def _local_hypotheses(src: np.ndarray, tgt: np.ndarray, groups: np.ndarray, w: np.ndarray,
@@ -181,7 +206,7 @@ def estimate_local_to_global(
             break
         Rb, tb = weighted_procrustes(S[inl], Tt[inl], W[inl])
     T = make_transform(Rb.numpy(), tb.numpy())
-    return PoseEstimate(T, inliers_under(T, src, tgt, inlier_threshold))
+    return PoseEstimate(T, correspondence_inliers(T, src, tgt, inlier_threshold))
 
 
 def refine_icp(source: np.ndarray, target: np.ndarray, target_normals: np.ndarray, init: np.ndarray,
@@ -220,9 +245,232 @@ def select_refined(candidates, refine, src: np.ndarray, tgt: np.ndarray, inlier_
     best, best_n, best_i = None, -1, -1
     for i, T in enumerate(candidates):
         Ti = refine(T)
-        n = int(inliers_under(Ti, src, tgt, inlier_threshold).sum())
+        n = int(correspondence_inliers(Ti, src, tgt, inlier_threshold).sum())
         if n > best_n:
             best, best_n, best_i = Ti, n, i
     if best is None:
         raise InputError("select_refined needs at least one candidate pose")
     return best, best_i
+
+
+# ------------------------------------------------------------------ estimator objects
+
+
+@dataclass(frozen=True)
+class PoseProblem:
+    """What an estimator may read. C correspondences; N source and M target cloud points.
+
+    src, tgt: (C, 3) float64 corresponding points; confidence: (C,) weights (None: uniform);
+    groups: (C,) node-pair id of each correspondence (None: one group);
+    source_points: (N, 3), target_points, target_normals: (M, 3): the prepared clouds, for
+    refiners (None where only correspondences are known).
+    """
+
+    src: np.ndarray
+    tgt: np.ndarray
+    confidence: np.ndarray | None = None
+    groups: np.ndarray | None = None
+    source_points: np.ndarray | None = None
+    target_points: np.ndarray | None = None
+    target_normals: np.ndarray | None = None
+
+    @property
+    def num_correspondences(self) -> int:
+        return int(len(self.src))
+
+    def weights(self) -> np.ndarray:
+        return np.ones(len(self.src)) if self.confidence is None else np.asarray(self.confidence, np.float64)
+
+    def group_ids(self) -> np.ndarray:
+        return np.zeros(len(self.src), dtype=np.int64) if self.groups is None else np.asarray(self.groups)
+
+
+class Estimator(Protocol):
+    """One interface for every pose estimator (see the module docstring)."""
+
+    name: str
+
+    def __call__(self, problem: PoseProblem, init: np.ndarray | None = None) -> PoseEstimate: ...
+
+
+class GlobalEstimator:
+    """Base of the estimators that read correspondences only: fewer than 3 give the identity
+    (with a warning), the rest go to ``estimate``; the seconds are reported as ``estimation_s``."""
+
+    name = "global"
+
+    def estimate(self, problem: PoseProblem) -> PoseEstimate:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def __call__(self, problem: PoseProblem, init: np.ndarray | None = None) -> PoseEstimate:
+        t = time.perf_counter()
+        if problem.num_correspondences < 3:
+            warnings.warn(f"{self.name}: only {problem.num_correspondences} correspondences: returning the identity")
+            T, inl = np.eye(4), np.zeros(problem.num_correspondences, dtype=bool)
+        else:
+            T, inl, _ = self.estimate(problem)
+        return PoseEstimate(T, inl, {"estimation_s": time.perf_counter() - t})
+
+
+@dataclass(frozen=True)
+class Ransac(GlobalEstimator):
+    """Open3D RANSAC on the correspondences (:func:`estimate_ransac`)."""
+
+    distance_threshold: float = 0.05
+    max_iterations: int = 50000
+    confidence: float = 0.999
+    ransac_n: int = 3
+    edge_length: float = 0.9
+    seed: int = 0
+    name: str = "ransac"
+
+    @classmethod
+    def from_config(cls, config: "RigaConfig", seed: int = 0) -> "Ransac":
+        e = config.estimator
+        return cls(e.inlier_threshold, e.ransac_iterations, e.ransac_confidence, e.ransac_n,
+                   e.ransac_edge_length, int(seed))
+
+    def estimate(self, problem: PoseProblem) -> PoseEstimate:
+        return estimate_ransac(problem.src, problem.tgt, self.distance_threshold, self.max_iterations,
+                               self.confidence, self.ransac_n, self.edge_length, self.seed)
+
+
+@dataclass(frozen=True)
+class Svd(GlobalEstimator):
+    """Weighted Procrustes on all correspondences (:func:`estimate_svd`)."""
+
+    inlier_threshold: float = 0.05
+    name: str = "svd"
+
+    @classmethod
+    def from_config(cls, config: "RigaConfig", seed: int = 0) -> "Svd":
+        return cls(config.estimator.inlier_threshold)
+
+    def estimate(self, problem: PoseProblem) -> PoseEstimate:
+        return estimate_svd(problem.src, problem.tgt, problem.weights(), self.inlier_threshold)
+
+
+@dataclass(frozen=True)
+class Lgr(GlobalEstimator):
+    """Local-to-global registration over node pairs (:func:`estimate_local_to_global`)."""
+
+    inlier_threshold: float = 0.1
+    min_correspondences: int = 3
+    refine_iterations: int = 5
+    name: str = "lgr"
+
+    @classmethod
+    def from_config(cls, config: "RigaConfig", seed: int = 0) -> "Lgr":
+        e = config.estimator
+        return cls(e.lgr_inlier_threshold, e.lgr_min_correspondences, e.lgr_refine_iterations)
+
+    def estimate(self, problem: PoseProblem) -> PoseEstimate:
+        return estimate_local_to_global(problem.src, problem.tgt, problem.group_ids(), problem.weights(),
+                                        self.inlier_threshold, self.min_correspondences, self.refine_iterations)
+
+
+@dataclass(frozen=True)
+class Sc2(GlobalEstimator):
+    """Second-order spatial compatibility consensus (:func:`riga.registration.sc2.estimate_sc2`)."""
+
+    inlier_threshold: float = 0.1
+    num_seeds: int = 100
+    k1: int = 30
+    k2: int = 20
+    max_correspondences: int = 2500
+    refine_iterations: int = 5
+    seed: int = 0
+    name: str = "sc2"
+
+    @classmethod
+    def from_config(cls, config: "RigaConfig", seed: int = 0) -> "Sc2":
+        e = config.estimator
+        return cls(e.sc2_threshold or e.inlier_threshold, e.sc2_seeds, e.sc2_k1, e.sc2_k2, e.sc2_max_correspondences,
+                   e.lgr_refine_iterations, int(seed))
+
+    def estimate(self, problem: PoseProblem) -> PoseEstimate:
+        from riga.registration.sc2 import estimate_sc2
+
+        return estimate_sc2(problem.src, problem.tgt, problem.confidence, self.inlier_threshold, self.num_seeds,
+                            self.k1, self.k2, self.max_correspondences, self.refine_iterations, self.seed)
+
+
+@dataclass(frozen=True)
+class Icp:
+    """Point-to-plane ICP from ``init`` over ``thresholds``, coarse to fine (:func:`refine_icp`).
+
+    With ``hypotheses > 0`` the best node-pair poses (:func:`local_hypotheses`) join ``init``
+    as candidates; each is refined on ``hypothesis_points`` random source points (ICP's cost
+    is per source point), the one with most correspondence inliers (:func:`select_refined`)
+    is then refined on the whole cloud.
+    """
+
+    thresholds: tuple[float, ...] = (0.05,)
+    max_iterations: int = 30
+    hypotheses: int = 0
+    hypothesis_points: int = 2000
+    inlier_threshold: float = 0.05
+    min_correspondences: int = 3
+    seed: int = 0
+    name: str = "icp"
+
+    @classmethod
+    def from_config(cls, config: "RigaConfig", seed: int = 0) -> "Icp":
+        e = config.estimator
+        return cls(tuple(e.icp_thresholds(config.sampling.voxel_size)), e.icp_iterations, e.icp_hypotheses,
+                   e.icp_hypothesis_points, e.inlier_threshold, e.lgr_min_correspondences, int(seed))
+
+    def __call__(self, problem: PoseProblem, init: np.ndarray | None = None) -> PoseEstimate:
+        if problem.source_points is None or problem.target_points is None or problem.target_normals is None:
+            raise InputError("ICP needs the prepared clouds (a result of Registrator.register)")
+        t = time.perf_counter()
+        T = np.eye(4) if init is None else np.asarray(init, dtype=np.float64)
+        src, tgt = problem.source_points, problem.target_points
+
+        def icp(P: np.ndarray, rows=None) -> np.ndarray:
+            return refine_icp(src if rows is None else src[rows], tgt, problem.target_normals, P,
+                              self.thresholds, self.max_iterations)
+
+        cands = [T]
+        if self.hypotheses > 0 and problem.num_correspondences >= 3:
+            cands += local_hypotheses(problem.src, problem.tgt, problem.group_ids(), problem.confidence,
+                                      self.inlier_threshold, self.hypotheses, self.min_correspondences)
+        if len(cands) > 1:
+            n = len(src)
+            sub = np.random.default_rng(self.seed).choice(n, min(n, self.hypothesis_points), replace=False)
+            T, _ = select_refined(cands, lambda P: icp(P, sub), problem.src, problem.tgt, self.inlier_threshold)
+        T = icp(T)
+        inl = correspondence_inliers(T, problem.src, problem.tgt, self.inlier_threshold)
+        return PoseEstimate(T, inl, {"icp_s": time.perf_counter() - t})
+
+
+@dataclass(frozen=True)
+class Refined:
+    """A global estimator, then a refiner from its pose; stages of both are reported."""
+
+    first: Estimator
+    then: Estimator
+    name: str = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "name", f"{self.first.name}+{self.then.name}")
+
+    def __call__(self, problem: PoseProblem, init: np.ndarray | None = None) -> PoseEstimate:
+        a = self.first(problem, init)
+        b = self.then(problem, a.transformation)
+        return PoseEstimate(b.transformation, b.inliers, {**(a.stages or {}), **(b.stages or {})})
+
+
+ESTIMATORS: dict[str, type] = {"ransac": Ransac, "lgr": Lgr, "svd": Svd, "sc2": Sc2}
+
+
+def build_estimator(config: "RigaConfig", method: str | None = None, icp: bool | None = None,
+                    seed: int = 0) -> Estimator:
+    """The estimator ``config`` asks for: ``method`` (default ``config.estimator.method``), then
+    ICP when ``icp`` (default ``config.estimator.icp``)."""
+    name = config.estimator.method if method is None else str(method)
+    if name not in ESTIMATORS:
+        raise InputError(f"unknown estimator {name!r}; choose {', '.join(sorted(ESTIMATORS))}")
+    est = ESTIMATORS[name].from_config(config, seed)
+    use_icp = config.estimator.icp if icp is None else bool(icp)
+    return Refined(est, Icp.from_config(config, seed)) if use_icp else est

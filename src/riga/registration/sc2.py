@@ -34,6 +34,7 @@ import numpy as np
 import torch
 
 from riga.errors import DegenerateGeometryError, InputError
+from riga.geometry.overlap import correspondence_inliers
 from riga.geometry.se3 import make_transform, weighted_procrustes
 
 MAX_CORRESPONDENCES = 2500  # default cap; see the module docstring for the memory it implies
@@ -231,7 +232,7 @@ def sc2_consensus(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | Non
             break
         Rb, tb = weighted_procrustes(S_all[m], T_all[m])
     T = make_transform(Rb.numpy(), tb.numpy())
-    final = np.linalg.norm(src @ T[:3, :3].T + T[:3, 3] - tgt, axis=1) < inlier_threshold
+    final = correspondence_inliers(T, src, tgt, inlier_threshold)
     return Sc2Result(T, final, used, used[seeds], counts, int(counts[best]))
 
 

@@ -106,7 +106,9 @@ class PairPool:
 
 def _fill_worker(config_path: str, split: str, indices: list[int], rank: int) -> int:
     torch.set_num_threads(1)
-    from riga.training.trainer import build_datasets, load_train_config, prepare_training_pair
+    from riga.training.config import load_train_config
+    from riga.training.datasets import build_datasets
+    from riga.training.datasets import prepare_training_pair
 
     setup = load_train_config(config_path)
     train_set, val_set = build_datasets(setup.data)
@@ -126,7 +128,7 @@ def _fill_worker(config_path: str, split: str, indices: list[int], rank: int) ->
 
 
 def open_pool(setup) -> PairPool:
-    """The pool of a :class:`~riga.training.trainer.TrainSetup` (``run.pool_dir`` must be set)."""
+    """The pool of a :class:`~riga.training.config.TrainSetup` (``run.pool_dir`` must be set)."""
     if not setup.run.pool_dir:
         raise InputError("run.pool_dir is not set in this training config")
     key = pool_key(dataclasses.asdict(setup.data), dataclasses.asdict(setup.config.sampling),
@@ -145,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--split", choices=("train", "val"), default="train")
     args = ap.parse_args(argv)
     try:
-        from riga.training.trainer import load_train_config
+        from riga.training.config import load_train_config
 
         setup = load_train_config(args.config)
         pool = open_pool(setup)
@@ -157,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     # in the order the trainer reads them (epoch 0), so the pool fills where training is
-    from riga.training.trainer import training_order
+    from riga.training.datasets import training_order
 
     order = training_order(setup.config.training.seed, total, 0) if args.split == "train" else np.arange(total)
     indices = [int(i) for i in order[args.first:last]]

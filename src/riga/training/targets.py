@@ -196,7 +196,7 @@ def fine_targets(src_frame: Frame, tgt_frame: Frame, node_pairs: NodePairs, T: n
     vy_all = torch.as_tensor(_np(tgt_frame.vicinity_index), dtype=torch.long)
     mx_all = torch.as_tensor(_np(src_frame.vicinity_mask)).bool()
     my_all = torch.as_tensor(_np(tgt_frame.vicinity_mask)).bool()
-    X = torch.as_tensor(_transform(_np(src_frame.points).astype(np.float64), T))
+    X = torch.as_tensor(transform_points(T, _np(src_frame.points)))
     Y = torch.as_tensor(_np(tgt_frame.points).astype(np.float64))
     P = len(ps)
     Vx, Vy = vx_all.shape[1], vy_all.shape[1]

@@ -32,17 +32,15 @@ from __future__ import annotations
 import contextlib
 import csv
 import json
-import threading
-import math
 import os
-import random
 import shutil
+import threading
 import time
 import warnings
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import asdict, dataclass, field, replace as dc_replace
+from dataclasses import asdict, dataclass, replace as dc_replace
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import torch
@@ -50,348 +48,36 @@ import yaml
 
 from riga.atomic import atomic_write_text
 from riga.errors import InputError, RigaError
-from riga.model.config import RigaConfig, build_dataclass, deep_merge, preset_dict
-from riga.model.frame import Frame, prepare_frame
+from riga.model.config import RigaConfig
+from riga.model.frame import Frame
 from riga.model.matching import NodePairs
 from riga.model.riga import RIGA
 from riga.model.weights import load_weights, save_weights
-from riga.registration.preprocess import preprocess
+from riga.registration.estimators import PoseProblem, build_estimator
+from riga.training.checkpoint import global_rng_state, set_global_rng_state
+from riga.training.config import DataConfig, TrainRunConfig, TrainSetup, load_train_config
+from riga.training.datasets import RotateSource, build_datasets, prepare_training_pair, training_order
+from riga.training.distributed import init_distributed
 from riga.training.losses import LossTerms, circle_loss, fine_nll
 from riga.training.targets import fine_targets, node_overlap, sample_node_pairs
 
-DATA_KINDS = ("synthetic-indoor", "synthetic-object", "modelnet", "3dmatch", "kitti")
+
 LOG_FIELDS = ("kind", "step", "epoch", "loss", "coarse", "fine", "lr", "num_pairs", "node_pairs", "time_s",
               "val_loss", "val_coarse", "val_fine", "val_ir", "val_fmr", "val_rr", "val_rmse")
-
-
-# ============================================================================ configuration
-
-
-@dataclass
-class DataConfig:
-    """The ``data:`` section of a training YAML.
-
-    kind: synthetic-indoor | synthetic-object | modelnet | 3dmatch | kitti.
-    root: data folder (modelnet, 3dmatch, kitti).
-    train_pairs / val_pairs: use the first this many pairs (None: all; synthetic: required
-        size of the generated sets).
-    seed: seed of the synthetic training pairs (validation uses ``val_seed``, default
-        seed + 1, so the two sets differ).
-    options / val_options: keyword arguments for the data-set constructor (val_options
-        default to options). For 3dmatch put ``metadata:`` (a train / val pickle) in each.
-    """
-
-    kind: str = "synthetic-indoor"
-    root: str | None = None
-    train_pairs: int | None = 200
-    val_pairs: int | None = 16
-    seed: int = 0
-    val_seed: int | None = None
-    options: dict = field(default_factory=dict)
-    val_options: dict | None = None
-
-
-@dataclass
-class TrainRunConfig:
-    """The ``run:`` section of a training YAML: everything that is not the method's config.
-
-    out_dir: output folder. checkpoint_every: optimizer steps between checkpoints (0: only
-    at epoch ends and on exit); keep_checkpoints: newest kept (0: all). val_every: epochs
-    between validations (0: never). max_steps: stop after this many optimizer steps.
-    num_workers: threads preparing the next batch's frames ahead of time (0: inline).
-    augment_rotation / rotation_max_deg: random rotation of the source frame per step
-    (Euler angles in [0, max) as 3DMatch training; the network is invariant, but the xyz
-    ablations are not). cache_frames: keep prepared frames (None: when the data set is
-    deterministic, i.e. has no ``set_epoch``). rr_threshold: RR success if the RMSE over
-    the source points is below it (0.2 m for scans; in the data's units, so scale it for
-    objects in the unit sphere); ir_threshold: inlier distance of IR (0.1 m);
-    fmr_threshold: IR above which a pair
-    counts for FMR (0.05). val_estimator: ransac | lgr | svd (None: the config's).
-    node_pair_weighting: uniform | overlap (how training node pairs are drawn).
-    circle_overlap_weighting: linear (paper) | sqrt | none; circle_normalize: divide by γ.
-    fine_reduction: sum (paper Eq. 20: over a pair's targets) | mean (over all target entries).
-    grad_clip: max gradient norm (None: no clipping, as the paper). device: auto|cpu|cuda.
-    dtype: float32 | float64. use_file_normals: take normals from the data set.
-    """
-
-    out_dir: str = "runs/riga"
-    checkpoint_every: int = 500
-    keep_checkpoints: int = 3
-    val_every: int = 1
-    max_steps: int | None = None
-    num_workers: int = 0
-    augment_rotation: bool = True
-    rotation_max_deg: float = 360.0
-    cache_frames: bool | None = None
-    rr_threshold: float = 0.2
-    ir_threshold: float = 0.1
-    fmr_threshold: float = 0.05
-    val_estimator: str | None = None
-    val_loss: bool = True
-    node_pair_weighting: str = "uniform"
-    circle_overlap_weighting: str = "linear"
-    circle_normalize: bool = False
-    fine_reduction: str = "sum"
-    grad_clip: float | None = None
-    device: str = "auto"
-    dtype: str = "float32"
-    use_file_normals: bool = False
-    quiet: bool = False
-    # persistent on-disk pool of prepared pairs (riga.training.pool), shared by runs on the
-    # same data and filled ahead by `python -m riga.training.pool`; None: no pool
-    pool_dir: str | None = None
-
-
-@dataclass
-class TrainSetup:
-    """A parsed training YAML."""
-
-    config: RigaConfig
-    data: DataConfig
-    run: TrainRunConfig
-
-    def to_dict(self) -> dict:
-        return {**self.config.to_dict(), "data": asdict(self.data), "run": asdict(self.run)}
-
-
-def load_train_config(path: str | Path) -> TrainSetup:
-    """Read a training YAML: RigaConfig sections (optionally on a ``base:`` preset), plus
-    ``data:`` (:class:`DataConfig`) and ``run:`` (:class:`TrainRunConfig`)."""
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"training config not found: {p}")
-    try:
-        raw = yaml.safe_load(p.read_text()) or {}
-    except yaml.YAMLError as e:
-        raise InputError(f"training config {p} is not valid YAML: {e}") from e
-    if not isinstance(raw, dict):
-        raise InputError(f"training config {p} must hold a mapping")
-    from riga.training.checks import check_raw_yaml
-
-    check_raw_yaml(raw, p)
-    return setup_from_dict(raw)
-
-
-def setup_from_dict(raw: dict) -> TrainSetup:
-    raw = dict(raw)
-    data = build_dataclass(DataConfig, raw.pop("data", None) or {}, "data")
-    run = build_dataclass(TrainRunConfig, raw.pop("run", None) or {}, "run")
-    base = raw.pop("base", None)
-    cfg_dict = deep_merge(preset_dict(base), raw) if base else raw
-    cfg = RigaConfig.from_dict(cfg_dict).validate()
-    if data.kind not in DATA_KINDS:
-        raise InputError(f"data.kind must be one of {', '.join(DATA_KINDS)}, got {data.kind!r}")
-    return TrainSetup(cfg, data, run)
-
-
-# ============================================================================ data sets
-
-
-class _Subset:
-    def __init__(self, base, n: int | None):
-        self.base = base
-        self.n = len(base) if n is None else min(int(n), len(base))
-
-    def __len__(self) -> int:
-        return self.n
-
-    def __getitem__(self, i: int):
-        if not 0 <= int(i) < self.n:
-            raise IndexError(i)
-        return self.base[int(i)]
-
-    def set_epoch(self, epoch: int) -> None:
-        if hasattr(self.base, "set_epoch"):
-            self.base.set_epoch(epoch)
-
-    def __getattr__(self, name):  # deterministic / other flags of the base set
-        if name in ("base", "n"):
-            raise AttributeError(name)
-        return getattr(self.base, name)
-
-
-def _lazy(module: str, name: str, kind: str):
-    import importlib
-
-    try:
-        return getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError) as e:
-        raise InputError(f"data kind {kind!r} needs {module}.{name}, which is not available in this "
-                         f"installation ({e})") from e
-
-
-def build_datasets(data: DataConfig) -> tuple[Any, Any]:
-    """(train set, validation set) for a :class:`DataConfig`; lazily imports the loaders."""
-    opts = dict(data.options or {})
-    vopts = dict(data.val_options if data.val_options is not None else opts)
-    kind = data.kind
-    if kind in ("synthetic-indoor", "synthetic-object"):
-        SyntheticPairs = _lazy("riga.data.synthetic", "SyntheticPairs", kind)
-        k = kind.split("-", 1)[1]
-        vseed = data.seed + 1 if data.val_seed is None else data.val_seed
-        train = SyntheticPairs(kind=k, n=200 if data.train_pairs is None else int(data.train_pairs), seed=data.seed, **opts)
-        val = SyntheticPairs(kind=k, n=int(data.val_pairs or 0), seed=vseed, **vopts)
-        return train, val
-    if data.root is None:
-        raise InputError(f"data kind {kind!r} needs data.root")
-    if kind == "modelnet":
-        ModelNet40Pairs = _lazy("riga.data.modelnet", "ModelNet40Pairs", kind)
-        Protocol = _lazy("riga.data.modelnet", "ModelNetProtocol", kind)
-
-        def make(split, o):
-            o = dict(o)
-            proto = o.pop("protocol", None)
-            return ModelNet40Pairs(data.root, split=split, protocol=Protocol(**proto) if proto else None, **o)
-
-        return _Subset(make("train", opts), data.train_pairs), _Subset(make("test", vopts), data.val_pairs)
-    if kind == "3dmatch":
-        Pairs = _lazy("riga.data.threedmatch", "ThreeDMatchPairs", kind)
-        return (_Subset(Pairs(data.root, **opts), data.train_pairs),
-                _Subset(Pairs(data.root, **vopts), data.val_pairs))
-    if kind == "kitti":
-        Pairs = _lazy("riga.data.kitti", "KittiPairs", kind)
-        o = {"split": "train", **opts}
-        v = {"split": "val", **vopts}
-        return _Subset(Pairs(data.root, **o), data.train_pairs), _Subset(Pairs(data.root, **v), data.val_pairs)
-    raise InputError(f"unknown data kind {kind!r}")
-
-
-# ============================================================================ augmentation
-
-
-def rotate_frame(frame: Frame, R: np.ndarray) -> Frame:
-    """The frame with points and normals rotated by R about the origin.
-
-    Every other field (nodes, groups, interpolation distances) depends only on distances
-    and row indices, so it is unchanged -- the frame of a rotated copy of the cloud.
-    """
-    Rt = torch.as_tensor(np.asarray(R).T, dtype=torch.float64)
-    pts = (frame.points.double() @ Rt).to(frame.points.dtype)
-    nrm = (frame.normals.double() @ Rt).to(frame.normals.dtype)
-    return dc_replace(frame, points=pts, normals=nrm)
-
-
-class RotateSource:
-    """Default augmentation hook: rotate the source frame by Euler angles in [0, max_deg).
-
-    Hook signature: ``hook(src_frame, tgt_frame, T, rng) -> (src_frame, tgt_frame, T)``
-    with T the (4, 4) source-to-target ground truth of the returned frames.
-    """
-
-    def __init__(self, max_deg: float = 360.0):
-        self.max_deg = float(max_deg)
-
-    def __call__(self, src: Frame, tgt: Frame, T: np.ndarray, rng: np.random.Generator):
-        from riga.data.augment import random_euler_rotation
-
-        R, _ = random_euler_rotation(rng, math.radians(self.max_deg))
-        A = np.eye(4)
-        A[:3, :3] = R
-        return rotate_frame(src, R), tgt, T @ np.linalg.inv(A)
-
-
-# ============================================================================ state (de)serialisation
-
-
-def _rng_state() -> dict:
-    np_key, np_keys, np_pos, np_has_gauss, np_gauss = np.random.get_state()
-    py_version, py_internal, py_gauss = random.getstate()
-    out = {
-        "torch": torch.get_rng_state(),
-        "numpy": {"key": str(np_key), "keys": torch.as_tensor(np.asarray(np_keys, dtype=np.int64)),
-                  "pos": int(np_pos), "has_gauss": int(np_has_gauss), "cached_gaussian": float(np_gauss)},
-        "python": {"version": int(py_version), "internal": torch.as_tensor(list(py_internal), dtype=torch.int64),
-                   "gauss_next": py_gauss},
-    }
-    if torch.cuda.is_available() and torch.cuda.is_initialized():
-        out["cuda"] = torch.cuda.get_rng_state_all()
-    return out
-
-
-def _set_rng_state(s: dict) -> None:
-    torch.set_rng_state(s["torch"])
-    n = s["numpy"]
-    np.random.set_state((n["key"], n["keys"].numpy().astype(np.uint32), n["pos"], n["has_gauss"],
-                         n["cached_gaussian"]))
-    p = s["python"]
-    random.setstate((p["version"], tuple(int(x) for x in p["internal"].tolist()), p["gauss_next"]))
-    if "cuda" in s and torch.cuda.is_available():
-        torch.cuda.set_rng_state_all(s["cuda"])
-
-
-def generator_state(rng: np.random.Generator) -> str:
-    """A NumPy Generator's state as a JSON string (its big integers survive exactly)."""
-    return json.dumps(rng.bit_generator.state)
-
-
-def generator_from_state(state: str) -> np.random.Generator:
-    st = json.loads(state)
-    bg = getattr(np.random, st["bit_generator"])()
-    bg.state = st
-    return np.random.Generator(bg)
-
-
-# ============================================================================ distributed
-
-
-@dataclass
-class _Dist:
-    rank: int = 0
-    world: int = 1
-    local_rank: int = 0
-    initialized_here: bool = False
-
-    @property
-    def enabled(self) -> bool:
-        return self.world > 1
-
-    @property
-    def main(self) -> bool:
-        return self.rank == 0
-
-
-def _init_distributed(device_kind: str) -> _Dist:
-    import torch.distributed as dist
-
-    if "RANK" not in os.environ or "WORLD_SIZE" not in os.environ:
-        return _Dist()
-    world = int(os.environ["WORLD_SIZE"])
-    rank = int(os.environ["RANK"])
-    local = int(os.environ.get("LOCAL_RANK", rank))
-    if world <= 1:
-        return _Dist(rank, world, local)
-    here = False
-    if not dist.is_initialized():
-        dist.init_process_group(backend="nccl" if device_kind == "cuda" else "gloo")
-        here = True
-    return _Dist(dist.get_rank(), dist.get_world_size(), local, here)
 
 
 # ============================================================================ trainer
 
 
 @dataclass
-class _Prepared:
+class PreparedPair:
+    """Frames of one pair ready for the network (dtype of the run, on the CPU); ``T`` maps
+    source into target; ``index``: the data-set row it came from."""
+
     src: Frame
     tgt: Frame
     T: np.ndarray
     index: int
-
-
-def training_order(seed: int, n: int, epoch: int) -> np.ndarray:
-    """(n,) the order in which the trainer visits the pairs in ``epoch`` (before sharding)."""
-    return np.random.default_rng([int(seed), int(epoch), 0xE90C]).permutation(n)
-
-
-def prepare_training_pair(pair, index: int, config: RigaConfig, run: TrainRunConfig) -> tuple[Frame, Frame, np.ndarray]:
-    """(source frame, target frame, T) of one data-set pair, float64 (what the pool stores)."""
-    s = config.sampling
-    seed = int(config.training.seed)
-    out = []
-    for cloud, name in ((pair.source, "source"), (pair.target, "target")):
-        prep = preprocess(cloud, s, f"{pair.name or index} {name}", run.use_file_normals, seed)
-        out.append(prepare_frame(prep.points, prep.normals, s, config.matching, seed, torch.float64, name))
-    return out[0], out[1], np.asarray(pair.transform, dtype=np.float64)
 
 
 class Trainer:
@@ -430,7 +116,7 @@ class Trainer:
         dev = self.run.device
         if dev == "auto":
             dev = "cuda" if torch.cuda.is_available() else "cpu"
-        self.dist = _init_distributed("cuda" if str(dev).startswith("cuda") else "cpu")
+        self.dist = init_distributed("cuda" if str(dev).startswith("cuda") else "cpu")
         if str(dev) == "cuda" and self.dist.enabled:
             dev = f"cuda:{self.dist.local_rank}"
         self.device = torch.device(dev)
@@ -442,10 +128,14 @@ class Trainer:
 
         # bit-identical runs where PyTorch allows (ops without a deterministic kernel warn)
         torch.use_deterministic_algorithms(True, warn_only=True)
-        torch.manual_seed(self.seed)
-        np.random.seed(self.seed % 2**32)
-        random.seed(self.seed)
-        self.model = model if model is not None else RIGA.from_config(self.config)
+        # every random draw of training comes from generators seeded per pair and step; the
+        # model's initial weights from training.seed, leaving the caller's generators alone
+        if model is None:
+            with torch.random.fork_rng(devices=[]):
+                torch.manual_seed(self.seed)
+                model = RIGA.from_config(self.config)
+        self.model = model
+        self.val_estimator = build_estimator(self.config, self.run.val_estimator, icp=False, seed=self.seed)
         if init_weights is not None:
             # a K = 0 checkpoint may start a model with attention blocks when these begin as
             # the identity (zero-initialised residuals): the grown model is the loaded one at step 0
@@ -468,7 +158,7 @@ class Trainer:
         if cache is None:
             cache = not hasattr(train_set, "set_epoch") and getattr(train_set, "deterministic", True)
         self.cache_train = bool(cache)
-        self._cache: dict[tuple[str, int], _Prepared] = {}
+        self._cache: dict[tuple[str, int], PreparedPair] = {}
         self._futures: dict[tuple[str, int, int], Future] = {}
         self._pool = ThreadPoolExecutor(self.run.num_workers) if self.run.num_workers > 0 else None
         self._bad: set[int] = set()
@@ -488,24 +178,24 @@ class Trainer:
         self._last_ckpt_step = -1
 
     # ------------------------------------------------------------------ preparation
-    def _prepare_pair(self, pair, index: int) -> _Prepared:
+    def _prepare_pair(self, pair, index: int) -> PreparedPair:
         src, tgt, T = prepare_training_pair(pair, index, self.config, self.run)
-        return _Prepared(src.to(dtype=self.dtype), tgt.to(dtype=self.dtype), T, index)
+        return PreparedPair(src.to(dtype=self.dtype), tgt.to(dtype=self.dtype), T, index)
 
-    def _pooled_or_prepared(self, split: str, index: int) -> _Prepared:
+    def _pooled_or_prepared(self, split: str, index: int) -> PreparedPair:
         """Pair ``index`` from the on-disk pool when it holds it, else prepared (and stored)."""
         if self.pool is not None:
             hit = self.pool.get(split, index)
             if hit is not None:
-                return _Prepared(hit.src.to(dtype=self.dtype), hit.tgt.to(dtype=self.dtype), hit.T, index)
+                return PreparedPair(hit.src.to(dtype=self.dtype), hit.tgt.to(dtype=self.dtype), hit.T, index)
         ds = self.train_set if split == "train" else self.val_set
         pair = ds[index]
         src, tgt, T = prepare_training_pair(pair, index, self.config, self.run)
         if self.pool is not None:
             self.pool.put(split, index, src, tgt, T)
-        return _Prepared(src.to(dtype=self.dtype), tgt.to(dtype=self.dtype), T, index)
+        return PreparedPair(src.to(dtype=self.dtype), tgt.to(dtype=self.dtype), T, index)
 
-    def _load(self, split: str, index: int, epoch: int) -> _Prepared:
+    def prepared_pair(self, split: str, index: int, epoch: int = 0) -> PreparedPair:
         """Prepared (unaugmented) frames of pair ``index``; unusable pairs are replaced by
         the next usable one (deterministically), with a warning."""
         ds = self.train_set if split == "train" else self.val_set
@@ -530,6 +220,10 @@ class Trainer:
                     raise
                 i = (i + 1) % len(ds)
 
+    def preload(self, split: str, index: int, prepared: PreparedPair) -> None:
+        """Use ``prepared`` (e.g. from a study's own cache on disk) as pair ``index`` of ``split``."""
+        self._cache[(split, int(index))] = prepared
+
     def _prefetch(self, indices: Sequence[int], epoch: int) -> None:
         if self._pool is None:
             return
@@ -539,7 +233,7 @@ class Trainer:
                 continue
             self._futures[key] = self._pool.submit(self._prepare_index, int(i))
 
-    def _prepare_index(self, index: int) -> _Prepared:
+    def _prepare_index(self, index: int) -> PreparedPair:
         """Worker-thread job: read pair ``index`` and prepare its frames (the data set's
         ``__getitem__`` must tolerate being called from a second thread)."""
         return self._pooled_or_prepared("train", index)
@@ -555,7 +249,7 @@ class Trainer:
         net = net or self.net
         rng = rng if rng is not None else np.random.default_rng(0)
         ov = node_overlap(src, tgt, T, tc.overlap_threshold, tc.positive_overlap)
-        pairs = sample_node_pairs(ov, tc.train_node_pairs, rng, self.run.node_pair_weighting)
+        pairs = sample_node_pairs(ov, tc.train_node_pairs, rng, tc.node_pair_weighting)
         P = len(pairs.src)
         if P == 0:  # nothing overlaps: one dummy pair keeps every parameter in the graph
             pairs = NodePairs(torch.zeros(1, dtype=torch.long), torch.zeros(1, dtype=torch.long), torch.zeros(1))
@@ -563,16 +257,16 @@ class Trainer:
         pairs_dev = NodePairs(pairs.src.to(dev), pairs.tgt.to(dev), pairs.score.to(dev))
         out = net(src, tgt, pairs_dev)
         ft = fine_targets(src, tgt, pairs, T, tc.overlap_threshold)
-        fine = fine_nll(out.log_z, ft.assignment.to(dev), self.run.fine_reduction)
+        fine = fine_nll(out.log_z, ft.assignment.to(dev), tc.fine_reduction)
         if P == 0:
             fine = fine * 0.0
         coarse = circle_loss(out.src.node_proj, out.tgt.node_proj, torch.as_tensor(ov.ratio, device=dev),
                              tc.positive_overlap, tc.circle_margin_pos, tc.circle_margin_neg, tc.circle_gamma,
-                             self.run.circle_overlap_weighting, self.run.circle_normalize)
+                             tc.circle_overlap_weighting, tc.circle_normalize)
         return LossTerms(coarse + tc.fine_weight * fine, coarse, fine), P
 
     def _train_frames(self, index: int, epoch: int) -> tuple[Frame, Frame, np.ndarray, np.random.Generator]:
-        p = self._load("train", index, epoch)
+        p = self.prepared_pair("train", index, epoch)
         rng = self._pair_rng(epoch, index)
         src, tgt, T = p.src, p.tgt, p.T
         if self.augment is not None:
@@ -718,12 +412,11 @@ class Trainer:
         model = self.model
         was_training = model.training
         model.eval()
-        method = self.run.val_estimator or self.config.estimator.method
         irs, rr, rmses, losses = [], [], [], []
         try:
             for i in range(len(self.val_set)):
                 try:
-                    p = self._load("val", i, 0)
+                    p = self.prepared_pair("val", i, 0)
                 except RigaError as e:
                     warnings.warn(f"validation pair {i} skipped: {e}")
                     continue
@@ -736,8 +429,8 @@ class Trainer:
                 tp = tgt.points.double().cpu().numpy()
                 xs, ys = sp[out.src_rows.cpu().numpy()], tp[out.tgt_rows.cpu().numpy()]
                 irs.append(inlier_ratio(xs, ys, p.T, self.run.ir_threshold) if len(xs) else 0.0)
-                T_est = self._estimate(xs, ys, out.confidence.double().cpu().numpy(),
-                                       out.matches.pair.cpu().numpy(), method)
+                T_est = self.val_estimator(PoseProblem(xs, ys, out.confidence.double().cpu().numpy(),
+                                                       out.matches.pair.cpu().numpy())).transformation
                 e = rmse_rms(sp, p.T, T_est)
                 rmses.append(e)
                 rr.append(e < self.run.rr_threshold)
@@ -751,31 +444,6 @@ class Trainer:
             m = np.mean(np.asarray(losses), 0)
             res.update(val_loss=float(m[0]), val_coarse=float(m[1]), val_fine=float(m[2]))
         return res
-
-    def _estimate(self, xs, ys, conf, groups, method) -> np.ndarray:
-        from riga.registration.estimators import estimate_local_to_global, estimate_ransac, estimate_svd
-
-        e = self.config.estimator
-        if len(xs) < 3:
-            return np.eye(4)
-        try:
-            if method == "ransac":
-                return estimate_ransac(xs, ys, e.inlier_threshold, e.ransac_iterations, e.ransac_confidence,
-                                       e.ransac_n, e.ransac_edge_length, self.seed).transformation
-            if method == "lgr":
-                return estimate_local_to_global(xs, ys, groups, conf, e.lgr_inlier_threshold,
-                                                e.lgr_min_correspondences, e.lgr_refine_iterations).transformation
-            if method == "svd":
-                return estimate_svd(xs, ys, conf, e.inlier_threshold).transformation
-            if method == "sc2":
-                from riga.registration.sc2 import estimate_sc2
-
-                return estimate_sc2(xs, ys, conf, e.sc2_threshold or e.inlier_threshold, e.sc2_seeds, e.sc2_k1,
-                                    e.sc2_k2, e.sc2_max_correspondences, e.lgr_refine_iterations,
-                                    self.seed).transformation
-        except RigaError:
-            return np.eye(4)
-        raise InputError(f"unknown estimator {method!r}; choose ransac, lgr, svd or sc2")
 
     # ------------------------------------------------------------------ logging
     def _log(self, row: dict) -> None:
@@ -825,7 +493,7 @@ class Trainer:
             "batch_in_epoch": int(self.batch_in_epoch),
             "optimizer": self.optimizer.state_dict(),
             "scheduler": self.scheduler.state_dict(),
-            "rng": _rng_state(),
+            "rng": global_rng_state(),
             "world_size": int(self.dist.world),
             "config": json.dumps(self.config.to_dict()),
         }
@@ -890,7 +558,7 @@ class Trainer:
         if int(state.get("world_size", 1)) != self.dist.world:
             warnings.warn(f"checkpoint was written by {state.get('world_size')} processes, resuming with "
                           f"{self.dist.world}: the epoch shards differ from an uninterrupted run")
-        _set_rng_state(state["rng"])
+        set_global_rng_state(state["rng"])
         self._last_ckpt_step = self.step
         self._truncate_log()
         return d

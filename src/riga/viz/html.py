@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from riga.errors import InputError
+from riga.geometry.se3 import transform_points
 from riga.viz.render import (
     INLIER_COLOR,
     MAX_LINES,
@@ -45,8 +46,8 @@ from riga.viz.render import (
     as_transform,
     correspondence_inliers,
     pca_frame,
+    moved,
     subsample,
-    transform_points,
 )
 
 VIEW_POINTS = 30_000  # per cloud in the pair view (a 3DMatch fragment has ~20k: all kept)
@@ -225,7 +226,7 @@ def pair_figure(src_points, tgt_points, transform=None, *, title: str | None = N
     voxel = view_voxel_size([src, tgt], max_points)
     si, ti = _view_rows(src, voxel), _view_rows(tgt, voxel)
     s0, t0 = src[si], tgt[ti]
-    s1 = transform_points(T, s0)
+    s1 = moved(T, s0)
     note = _view_note(voxel, [("source", len(src), len(si)), ("target", len(tgt), len(ti))])
 
     # modes: (name, source xyz, target xyz, source colour, target colour, how the source is placed)
@@ -243,7 +244,7 @@ def pair_figure(src_points, tgt_points, transform=None, *, title: str | None = N
         ks, kt = _view_rows(sp, voxel), _view_rows(tp, voxel)
         # side by side along the target's first principal axis (source first), as the PNG
         _, frame = pca_frame(t0)
-        sa, tq = transform_points(T, sp[ks]), tp[kt]
+        sa, tq = moved(T, sp[ks]), tp[kt]
         ext = lambda p: np.ptp(p @ frame[0])  # noqa: E731
         off = -(1.15 * max(ext(sa), ext(tq))) * frame[0]
         modes.append(("t-SNE", sa + off, tq, _hex_array(cs[ks]), _hex_array(ct[kt]), (T, off)))

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from riga.errors import InputError
+from riga.geometry.se3 import transform_points
 from riga.viz.html import (
     _camera,
     _layout,
@@ -33,7 +34,7 @@ from riga.viz.html import (
     view_voxel_size,
     write_figure_html,
 )
-from riga.viz.render import as_points, as_transform, transform_points
+from riga.viz.render import as_points, as_transform
 
 MAP_POINTS = 200_000  # points in all scans together
 EDGE_KINDS = ("odometry", "loop", "pruned")

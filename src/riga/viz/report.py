@@ -268,10 +268,11 @@ def run_visualize(args: argparse.Namespace) -> int:
             gt = None if args.gt is None else load_transform(args.gt)
             paths["html"] = save_pair_html(src, tgt, T, html_out, gt_transform=gt, max_points=view_points)
     else:
+        from riga.model.weights import parse_weights
         from riga.registration.pipeline import register
 
         gt = None if args.gt is None else load_transform(args.gt)
-        weights = None if str(args.weights).lower() in ("none", "untrained") else args.weights
+        weights = parse_weights(args.weights)
         result = register(args.source, args.target, preset=args.preset, weights=weights, voxel_size=args.voxel_size,
                           seed=args.seed, source_sensor=args.source_sensor, target_sensor=args.target_sensor,
                           keep_descriptors=True)

@@ -1,0 +1,137 @@
+"""The training and validation sets a :class:`DataConfig` names, and the source rotation
+that augments each step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace as dc_replace
+from typing import Any
+
+import numpy as np
+import torch
+
+from riga.errors import InputError
+from riga.model.config import RigaConfig
+from riga.model.frame import Frame, prepare_frame
+from riga.training.config import DataConfig, TrainRunConfig
+
+
+# ============================================================================ data sets
+
+
+class _Subset:
+    def __init__(self, base, n: int | None):
+        self.base = base
+        self.n = len(base) if n is None else min(int(n), len(base))
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __getitem__(self, i: int):
+        if not 0 <= int(i) < self.n:
+            raise IndexError(i)
+        return self.base[int(i)]
+
+    def set_epoch(self, epoch: int) -> None:
+        if hasattr(self.base, "set_epoch"):
+            self.base.set_epoch(epoch)
+
+    def __getattr__(self, name):  # deterministic / other flags of the base set
+        if name in ("base", "n"):
+            raise AttributeError(name)
+        return getattr(self.base, name)
+
+
+def _lazy(module: str, name: str, kind: str):
+    import importlib
+
+    try:
+        return getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as e:
+        raise InputError(f"data kind {kind!r} needs {module}.{name}, which is not available in this "
+                         f"installation ({e})") from e
+
+
+def build_datasets(data: DataConfig) -> tuple[Any, Any]:
+    """(train set, validation set) for a :class:`DataConfig`; lazily imports the loaders."""
+    opts = dict(data.options or {})
+    vopts = dict(data.val_options if data.val_options is not None else opts)
+    kind = data.kind
+    if kind in ("synthetic-indoor", "synthetic-object"):
+        SyntheticPairs = _lazy("riga.data.synthetic", "SyntheticPairs", kind)
+        k = kind.split("-", 1)[1]
+        vseed = data.seed + 1 if data.val_seed is None else data.val_seed
+        train = SyntheticPairs(kind=k, n=200 if data.train_pairs is None else int(data.train_pairs), seed=data.seed,
+                               **opts)
+        val = SyntheticPairs(kind=k, n=int(data.val_pairs or 0), seed=vseed, **vopts)
+        return train, val
+    if data.root is None:
+        raise InputError(f"data kind {kind!r} needs data.root")
+    if kind == "modelnet":
+        ModelNet40Pairs = _lazy("riga.data.modelnet", "ModelNet40Pairs", kind)
+        Protocol = _lazy("riga.data.modelnet", "ModelNetProtocol", kind)
+
+        def make(split, o):
+            o = dict(o)
+            proto = o.pop("protocol", None)
+            return ModelNet40Pairs(data.root, split=split, protocol=Protocol(**proto) if proto else None, **o)
+
+        return _Subset(make("train", opts), data.train_pairs), _Subset(make("test", vopts), data.val_pairs)
+    if kind == "3dmatch":
+        Pairs = _lazy("riga.data.threedmatch", "ThreeDMatchPairs", kind)
+        return (_Subset(Pairs(data.root, **opts), data.train_pairs),
+                _Subset(Pairs(data.root, **vopts), data.val_pairs))
+    if kind == "kitti":
+        Pairs = _lazy("riga.data.kitti", "KittiPairs", kind)
+        o = {"split": "train", **opts}
+        v = {"split": "val", **vopts}
+        return _Subset(Pairs(data.root, **o), data.train_pairs), _Subset(Pairs(data.root, **v), data.val_pairs)
+    raise InputError(f"unknown data kind {kind!r}")
+
+
+# ============================================================================ augmentation
+
+
+def rotate_frame(frame: Frame, R: np.ndarray) -> Frame:
+    """The frame with points and normals rotated by R about the origin.
+
+    Every other field (nodes, groups, interpolation distances) depends only on distances
+    and row indices, so it is unchanged -- the frame of a rotated copy of the cloud.
+    """
+    Rt = torch.as_tensor(np.asarray(R).T, dtype=torch.float64)
+    pts = (frame.points.double() @ Rt).to(frame.points.dtype)
+    nrm = (frame.normals.double() @ Rt).to(frame.normals.dtype)
+    return dc_replace(frame, points=pts, normals=nrm)
+
+
+class RotateSource:
+    """Default augmentation hook: rotate the source frame by Euler angles in [0, max_deg).
+
+    Hook signature: ``hook(src_frame, tgt_frame, T, rng) -> (src_frame, tgt_frame, T)``
+    with T the (4, 4) source-to-target ground truth of the returned frames.
+    """
+
+    def __init__(self, max_deg: float = 360.0):
+        self.max_deg = float(max_deg)
+
+    def __call__(self, src: Frame, tgt: Frame, T: np.ndarray, rng: np.random.Generator):
+        from riga.data.augment import random_euler_rotation
+
+        R, _ = random_euler_rotation(rng, math.radians(self.max_deg))
+        A = np.eye(4)
+        A[:3, :3] = R
+        return rotate_frame(src, R), tgt, T @ np.linalg.inv(A)
+
+
+def training_order(seed: int, n: int, epoch: int) -> np.ndarray:
+    """(n,) the order in which the trainer visits the pairs in ``epoch`` (before sharding)."""
+    return np.random.default_rng([int(seed), int(epoch), 0xE90C]).permutation(n)
+
+
+def prepare_training_pair(pair, index: int, config: RigaConfig, run: TrainRunConfig) -> tuple[Frame, Frame, np.ndarray]:
+    """(source frame, target frame, T) of one data-set pair, float64 (what the pool stores)."""
+    seed = int(config.training.seed)
+    src, tgt = (prepare_frame(cloud, config, f"{pair.name or index} {name}", run.use_file_normals, seed).frame
+                for cloud, name in ((pair.source, "source"), (pair.target, "target")))
+    return src, tgt, np.asarray(pair.transform, dtype=np.float64)

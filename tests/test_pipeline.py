@@ -1,0 +1,121 @@
+"""The whole path on virtual-scanner pairs (no real data needed): shipped weights, `riga demo`,
+rotation invariance of the descriptors and equivariance of the registration.
+
+Tolerances: descriptors of a rotated pair agree to 1e-4 relative in float64 (observed
+~1e-12) with identical correspondences; the estimated pose of a moved source is the
+original estimate composed with the motion, to 1e-6 in rotation and translation.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+import riga
+from riga.cli import main
+from riga.data import synthetic as S
+from riga.evaluation.metrics import relative_rotation_error, relative_translation_error
+from riga.geometry.se3 import axis_angle_to_matrix, inverse_transform, make_transform, random_rotation
+from riga.model.config import RigaConfig
+from riga.model.frame import prepare_frame
+from riga.model.riga import RIGA
+from riga.model.weights import shipped_weights, weights_config
+
+SHIPPED = [p for p in ("indoor", "object") if shipped_weights(p) is not None]
+
+
+@pytest.fixture(scope="module")
+def indoor_pair():
+    return S.make_indoor_pair(3, overlap_range=(0.5, 1.0), n_views=4, max_points=6000)
+
+
+@pytest.fixture(scope="module")
+def object_pair():
+    return S.make_object_pair(4)
+
+
+@pytest.mark.parametrize("preset", SHIPPED)
+def test_shipped_weights_load_and_register_a_builtin_pair(preset, capsys):
+    """`riga demo` with each shipped weight file: a large rotation, recovered."""
+    cfg = weights_config(shipped_weights(preset))
+    assert cfg is not None and cfg.name == preset  # the file carries its configuration
+    assert main(["demo", "--preset", preset, "--json", "--quiet"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["rotation_deg"] > 120
+    if preset == "indoor":  # measured: RRE 0.32°, RTE 6.6 mm, 23 inliers
+        assert rep["result"]["success"] and rep["rre_deg"] < 2.0 and rep["rte"] < 0.05
+    else:  # measured: RRE 2.1°, RTE 0.031 (unit sphere); few correspondences within the 0.02 threshold
+        assert rep["rre_deg"] < 5.0 and rep["rte"] < 0.06
+
+
+def test_registrator_leaves_the_callers_generators_alone():
+    torch.manual_seed(123)
+    expected = torch.rand(3)
+    torch.manual_seed(123)
+    a = riga.Registrator("indoor", weights=None, seed=7)
+    assert torch.equal(torch.rand(3), expected)
+    b = riga.Registrator("indoor", weights=None, seed=7)  # the same seed: the same untrained weights
+    for (k, va), vb in zip(a.model.state_dict().items(), b.model.state_dict().values()):
+        assert torch.equal(va, vb), k
+
+
+def _descriptors(model, cfg, src, tgt):
+    frames = [prepare_frame(c, cfg, n).frame for c, n in ((src, "source"), (tgt, "target"))]
+    with torch.no_grad():
+        return model(*frames)
+
+
+@pytest.mark.parametrize("kind", ["indoor", "object"])
+def test_descriptors_are_rotation_invariant_on_virtual_scans(kind, indoor_pair, object_pair):
+    pair = indoor_pair if kind == "indoor" else object_pair
+    cfg = RigaConfig.preset(kind).replace(sampling={"voxel_size": 0.0, "num_nodes": 128},
+                                          network={"zero_init_residual": False, "num_blocks": 2})
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(0)
+        model = RIGA.from_config(cfg).double().eval()
+    base = _descriptors(model, cfg, pair.source, pair.target)
+    rng = np.random.default_rng(1)
+    A = make_transform(axis_angle_to_matrix(rng.normal(size=3), np.pi - 1e-3), rng.normal(size=3))
+    B = make_transform(random_rotation(rng), rng.normal(size=3))
+    out = _descriptors(model, cfg, pair.source.transformed(A), pair.target.transformed(B))
+    for a, b in ((base.src, out.src), (base.tgt, out.tgt)):
+        for name in ("local", "node", "point", "point_proj"):
+            x, y = getattr(a, name), getattr(b, name)
+            assert float((x - y).abs().max() / x.abs().max()) < 1e-4, name
+    assert set(zip(base.src_rows.tolist(), base.tgt_rows.tolist())) == \
+        set(zip(out.src_rows.tolist(), out.tgt_rows.tolist()))
+
+
+@pytest.mark.parametrize("estimator", ["ransac", "lgr"])
+def test_registration_is_equivariant_and_recovers_the_pose(estimator, indoor_pair):
+    """Moving the source by A moves the estimate by A⁻¹; with the shipped indoor weights the
+    estimate is the ground truth."""
+    reg = riga.Registrator("indoor", weights="default", dtype=torch.float64, voxel_size=0.0)
+    res = reg.register(indoor_pair.source, indoor_pair.target, estimator=estimator, icp=False)
+    rng = np.random.default_rng(2)
+    A = make_transform(random_rotation(rng), rng.normal(size=3))
+    moved = reg.register(indoor_pair.source.transformed(A), indoor_pair.target, estimator=estimator, icp=False)
+    expected = res.transformation @ inverse_transform(A)
+    assert relative_rotation_error(expected[:3, :3], moved.transformation[:3, :3]) < 1e-6
+    assert relative_translation_error(expected[:3, 3], moved.transformation[:3, 3]) < 1e-6
+    np.testing.assert_array_equal(res.correspondences, moved.correspondences)
+    if reg.weights_path is not None and estimator == "ransac":  # LGR alone is off by ~25° on this pair
+        G = indoor_pair.transform
+        assert res.success and relative_rotation_error(G[:3, :3], res.transformation[:3, :3]) < 5.0
+        assert relative_translation_error(G[:3, 3], res.transformation[:3, 3]) < 0.2
+
+
+def test_reestimate_and_icp_on_the_kept_clouds(indoor_pair):
+    reg = riga.Registrator("indoor", weights="default")
+    res = reg.register(indoor_pair.source, indoor_pair.target, icp=False)
+    assert res.estimator == reg.config.estimator.method and {"estimation_s", "matching_s"} <= set(res.timings.stages)
+    refined = reg.reestimate(res, "lgr", icp=True)
+    assert refined.estimator == "lgr+icp" and "icp_s" in refined.timings.stages
+    np.testing.assert_array_equal(refined.correspondences, res.correspondences)
+    assert 0.0 <= refined.fitness <= 1.0 and refined.info["inlier_threshold"] == reg.config.estimator.inlier_threshold
+    if reg.weights_path is not None:  # ICP on the clouds tightens a trained estimate
+        G = indoor_pair.transform
+        assert relative_rotation_error(G[:3, :3], refined.transformation[:3, :3]) < 2.0
