@@ -518,6 +518,8 @@ def run_suite(options: BenchmarkOptions) -> tuple[str, dict]:
         payload.setdefault(key, None)
     md_path, js_path = out / f"{args.suite}.md", out / f"{args.suite}.json"
     text = res.markdown + f"\n_Wall time {wall:.1f} s; JSON: `{js_path}`._\n"
-    md_path.write_text(text)
-    js_path.write_text(json.dumps(jsonable(payload), indent=2, allow_nan=False) + "\n")
+    from riga.atomic import atomic_write_text
+
+    atomic_write_text(md_path, text)
+    atomic_write_text(js_path, json.dumps(jsonable(payload), indent=2, allow_nan=False) + "\n")
     return text, payload

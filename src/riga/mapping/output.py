@@ -83,16 +83,19 @@ def write_map_outputs(out: str | Path, names: list[str], clouds: list[np.ndarray
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     n = len(result.poses)
-    with open(out / "poses.txt", "w") as f:
+    from riga.atomic import atomic_open, atomic_write_text
+
+    with atomic_open(out / "poses.txt", "w") as f:
         for name, P in zip(names, result.poses):
             f.write(f"# {name}\n")
             np.savetxt(f, P, fmt="%.10f")
-    np.save(out / "poses.npy", result.poses)
+    with atomic_open(out / "poses.npy", "wb") as f:
+        np.save(f, result.poses)
     write_log(out / "trajectory.log", [LogRecord(k, k, n, P) for k, P in enumerate(result.poses)])
     edges = [{"source": e.source, "target": e.target, "kind": e.kind, "success": bool(e.success),
               "fitness": float(e.fitness), "support": float(e.information[5, 5]), "kept": bool(k),
               "transformation": np.asarray(e.transformation).tolist()} for e, k in zip(result.edges, result.kept)]
-    (out / "edges.json").write_text(json.dumps({"scans": names, "edges": edges}, indent=1))
+    atomic_write_text(out / "edges.json", json.dumps({"scans": names, "edges": edges}, indent=1))
     merged = merged_cloud(clouds, result.poses, voxel)
     save_cloud(out / "map.ply", PointCloud(merged))
     save_top_down_png(out / "map.png", merged, result, centres)
