@@ -88,10 +88,13 @@ def run_batch(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     store = ResultStore(out / "results.sqlite")
     todo = pending(jobs, store, args.redo_failed)
-    if args.limit is not None:
+    stored = len(jobs) - len(todo)
+    later = ""
+    if args.limit is not None and len(todo) > max(0, args.limit):
+        later = f" ({len(todo) - max(0, args.limit)} left for a later run by --limit)"
         todo = todo[: max(0, args.limit)]
     say = (lambda m: None) if args.quiet else (lambda m: print(f"riga: {m}", file=sys.stderr, flush=True))
-    say(f"{len(jobs)} pairs, {len(jobs) - len(todo)} already stored, {len(todo)} to register")
+    say(f"{len(jobs)} pairs, {stored} already stored, {len(todo)} to register{later}")
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     executor = None
     try:
