@@ -53,6 +53,18 @@ def _result(name: str, T: np.ndarray, source: PointCloud, target: PointCloud, sp
         info={"inlier_threshold": float(threshold), "fitness": float(fitness), **info}, prepared=(sp, tp))
 
 
+def _fpfh(cloud: PointCloud, voxel_size: float):
+    """(prepared cloud, its Open3D cloud, Open3D FPFH feature): radius 5·voxel, 100 nn, on
+    normals of radius 2·voxel, as Open3D's global registration tutorial."""
+    import open3d as o3d
+
+    prep = _prepare(cloud, voxel_size, 2 * voxel_size)
+    pc = _o3d_cloud(prep.points, prep.normals)
+    f = o3d.pipelines.registration.compute_fpfh_feature(
+        pc, o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_size, max_nn=100))
+    return prep, pc, f
+
+
 def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.025, seed: int = 0,
                 max_iterations: int = 100000, confidence: float = 0.999, mutual_filter: bool = True,
                 distance_factor: float = 1.5) -> RegistrationResult:
@@ -66,18 +78,12 @@ def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.02
 
     reg = o3d.pipelines.registration
     t0 = time.perf_counter()
-    feats, prepared = [], []
-    for cloud in (source, target):
-        prep = _prepare(cloud, voxel_size, 2 * voxel_size)
-        prepared.append(prep)
-        pc = _o3d_cloud(prep.points, prep.normals)
-        f = reg.compute_fpfh_feature(pc, o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_size, max_nn=100))
-        feats.append((pc, f))
+    (sp, spc, sf), (tp, tpc, tf) = _fpfh(source, voxel_size), _fpfh(target, voxel_size)
     t1 = time.perf_counter()
     o3d.utility.random.seed(int(seed))
     thr = distance_factor * voxel_size
     res = reg.registration_ransac_based_on_feature_matching(
-        feats[0][0], feats[1][0], feats[0][1], feats[1][1], mutual_filter, thr,
+        spc, tpc, sf, tf, mutual_filter, thr,
         reg.TransformationEstimationPointToPoint(False), 3,
         [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9), reg.CorrespondenceCheckerBasedOnDistance(thr)],
         reg.RANSACConvergenceCriteria(int(max_iterations), float(confidence)),
@@ -87,8 +93,8 @@ def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.02
     # in FPFH space, what ``mutual_filter`` keeps), not on ``res.correspondence_set``: that is
     # the source points with a target point within the threshold under RANSAC's own pose
     # (spatial neighbours, not feature matches), whose "inlier ratio" is ~1 whenever it succeeds
-    si, ti = _mutual_matches(np.asarray(feats[0][1].data).T, np.asarray(feats[1][1].data).T)
-    return _result("fpfh-ransac", res.transformation, source, target, prepared[0], prepared[1], si, ti, thr,
+    si, ti = _mutual_matches(np.asarray(sf.data).T, np.asarray(tf.data).T)
+    return _result("fpfh-ransac", res.transformation, source, target, sp, tp, si, ti, thr,
                    res.fitness, t1 - t0, t2 - t1, {})
 
 
@@ -104,18 +110,9 @@ def _mutual_matches(fs: np.ndarray, ft: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 def fpfh_correspondences(source: PointCloud, target: PointCloud, voxel_size: float = 0.025):
     """Mutual nearest neighbours in FPFH space: (src_points, tgt_points) (C, 3) each, for IR/FMR."""
-    import open3d as o3d
-
-    reg = o3d.pipelines.registration
-    out = []
-    for cloud in (source, target):
-        prep = _prepare(cloud, voxel_size, 2 * voxel_size)
-        f = reg.compute_fpfh_feature(_o3d_cloud(prep.points, prep.normals),
-                                     o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_size, max_nn=100))
-        out.append((prep.points, np.asarray(f.data).T))
-    (sp, sf), (tp, tf) = out
-    si, ti = _mutual_matches(sf, tf)
-    return sp[si], tp[ti]
+    (sp, _, sf), (tp, _, tf) = _fpfh(source, voxel_size), _fpfh(target, voxel_size)
+    si, ti = _mutual_matches(np.asarray(sf.data).T, np.asarray(tf.data).T)
+    return sp.points[si], tp.points[ti]
 
 
 def icp_point_to_plane(source: PointCloud, target: PointCloud, voxel_size: float = 0.025,
@@ -149,21 +146,11 @@ def fpfh_sc2(source: PointCloud, target: PointCloud, voxel_size: float = 0.025, 
 
     ``sc2_options``: keyword arguments of :func:`~riga.registration.sc2.sc2_consensus`.
     """
-    import open3d as o3d
-
     from riga.registration.sc2 import sc2_consensus
 
-    reg = o3d.pipelines.registration
     t0 = time.perf_counter()
-    prepared, feats = [], []
-    for cloud in (source, target):
-        prep = _prepare(cloud, voxel_size, 2 * voxel_size)
-        prepared.append(prep)
-        f = reg.compute_fpfh_feature(_o3d_cloud(prep.points, prep.normals),
-                                     o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_size, max_nn=100))
-        feats.append(np.asarray(f.data).T)
-    sp, tp = prepared
-    si, ti = _mutual_matches(*feats)
+    (sp, _, sf), (tp, _, tf) = _fpfh(source, voxel_size), _fpfh(target, voxel_size)
+    si, ti = _mutual_matches(np.asarray(sf.data).T, np.asarray(tf.data).T)
     t1 = time.perf_counter()
     thr = distance_factor * voxel_size
     if len(si) >= 3:
