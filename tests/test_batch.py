@@ -183,3 +183,13 @@ def test_riga_evaluate_scores_the_est_log(scans, reference, tmp_path, capsys):
     assert ok >= 1  # a 60-degree pair of this small arc registers
     assert doc["scenes"][scene]["n"] == 3
     assert doc["scenes"][scene]["recall"] == pytest.approx(ok / 3)
+
+
+def test_limit_below_one_is_refused_before_any_work(tmp_path):
+    lst = tmp_path / "pairs.txt"
+    lst.write_text("a.ply b.ply\n")
+    out = tmp_path / "out"
+    r = riga_cli("batch", str(lst), "--out", str(out), "--limit", "0")
+    assert r.returncode == 2
+    assert "--limit must be at least 1" in r.stderr and "Traceback" not in r.stderr
+    assert not out.exists()

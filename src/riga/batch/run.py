@@ -83,6 +83,10 @@ def _on_sigterm(signum, frame):
 
 
 def run_batch(args) -> int:
+    if args.limit is not None and args.limit < 1:
+        from riga.errors import InputError
+
+        raise InputError(f"--limit must be at least 1, got {args.limit}")
     jobs = jobs_from_input(args.pairs, args.mode, args.scans)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -90,9 +94,9 @@ def run_batch(args) -> int:
     todo = pending(jobs, store, args.redo_failed)
     stored = len(jobs) - len(todo)
     later = ""
-    if args.limit is not None and len(todo) > max(0, args.limit):
-        later = f" ({len(todo) - max(0, args.limit)} left for a later run by --limit)"
-        todo = todo[: max(0, args.limit)]
+    if args.limit is not None and len(todo) > args.limit:
+        later = f" ({len(todo) - args.limit} left for a later run by --limit)"
+        todo = todo[: args.limit]
     say = (lambda m: None) if args.quiet else (lambda m: print(f"riga: {m}", file=sys.stderr, flush=True))
     say(f"{len(jobs)} pairs, {stored} already stored, {len(todo)} to register{later}")
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
