@@ -21,6 +21,7 @@ PRESET_DIR = Path(__file__).resolve().parents[1] / "configs"
 
 LOCAL_INPUTS = ("ppf", "xyz", "relative-xyz", "xyz+ppf", "relative-xyz+ppf")
 GLOBAL_INPUTS = ("ppf", "none", "xyz", "relative-xyz", "sinusoidal")
+POINT_FEATURES = ("interpolated", "interpolated+ppf")
 
 
 @dataclass
@@ -38,6 +39,9 @@ class SamplingConfig:
     normal_orientation: str = "sensor"  # "sensor" (default origin) or "centroid"
     min_points: int = 16  # below this a cloud is refused
     max_points: int | None = None  # random subset above this (None: keep all)
+    # k nearest other points of every point, which network.point_features "interpolated+ppf"
+    # reads (0: not computed; the paper's fine level does not need them)
+    point_neighbors: int = 0
 
 
 @dataclass
@@ -70,6 +74,15 @@ class NetworkConfig:
     # without matching (held-out node hit rate falls below the untrained model's). Not in the
     # paper; off reproduces Eq. 10-11 exactly.
     attention_centering: bool = False
+    # Dense point descriptors (paper Eq. 12): "interpolated" (the paper: 3-NN inverse-distance
+    # interpolation of the node descriptors, then MLP_f) or "interpolated+ppf": plus Ψf, a small
+    # PointNet over the PPFs of each point's sampling.point_neighbors nearest points, added before
+    # MLP_f. Interpolated descriptors of one vicinity are nearly equal, so the paper's path
+    # gives about one correspondence per node pair; Ψf lets the points of a vicinity differ.
+    # Its last layer starts at zero, so a model grown from "interpolated" weights starts equal.
+    point_features: str = "interpolated"
+    point_widths: tuple[int, ...] = (32, 64)  # Ψf's per-point layers
+    point_distance_scale: float = 0.1  # Ψf's PPF distances divided by this (metres at indoor scale)
 
 
 @dataclass
@@ -149,6 +162,9 @@ class TrainingConfig:
     circle_overlap_weighting: str = "linear"  # positives weighted by r (paper) | sqrt | none
     circle_normalize: bool = False  # divide the circle loss by γ
     fine_reduction: str = "sum"  # paper Eq. 20: sum over a pair's targets | mean over all target entries
+    # which parameters learn: "all" (end to end, the paper) or "fine": only the fine level (Ψf,
+    # MLP_f and the slack), the node descriptors stay as loaded (--init-weights)
+    trainable: str = "all"
     seed: int = 0
 
 
@@ -215,6 +231,14 @@ class RigaConfig:
             (t.circle_overlap_weighting in ("linear", "sqrt", "none"),
              "training.circle_overlap_weighting: linear|sqrt|none"),
             (t.fine_reduction in ("sum", "mean"), "training.fine_reduction: sum|mean"),
+            (t.trainable in ("all", "fine"), "training.trainable: all|fine"),
+            (n.point_features in POINT_FEATURES, f"network.point_features must be one of {POINT_FEATURES}"),
+            (n.point_features == "interpolated" or s.point_neighbors >= 3,
+             "network.point_features 'interpolated+ppf' needs sampling.point_neighbors >= 3"),
+            (s.point_neighbors >= 0, "sampling.point_neighbors must be >= 0"),
+            (all(w >= 1 for w in n.point_widths) and len(n.point_widths) >= 1,
+             "network.point_widths must be a non-empty list of positive integers"),
+            (fin(n.point_distance_scale) and n.point_distance_scale > 0, "network.point_distance_scale must be > 0"),
             (n.num_heads >= 1, "network.num_heads must be >= 1"),
             (n.descriptor_dim >= 1, "network.descriptor_dim must be >= 1"),
             (len(n.pointnet_widths) >= 1 and all(w >= 1 for w in n.pointnet_widths),

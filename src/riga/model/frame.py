@@ -11,6 +11,7 @@ all call :func:`prepare_frame`; the two stages stay public for tests that need o
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from dataclasses import dataclass, fields
 
@@ -33,7 +34,9 @@ class Frame:
 
     points, normals: (N, 3); node_index: (N',); support_index/support_mask: (N', K);
     partner_index: (N', M); vicinity_index/vicinity_mask: (N', V);
-    interp_index/interp_distance: (N, k) nearest nodes of every point.
+    interp_index/interp_distance: (N, k) nearest nodes of every point;
+    point_neighbor_index: (N, kf) nearest other points of every point, or None
+    (``sampling.point_neighbors``: only the per-point PPF features read it).
     """
 
     points: torch.Tensor
@@ -46,6 +49,7 @@ class Frame:
     vicinity_mask: torch.Tensor
     interp_index: torch.Tensor
     interp_distance: torch.Tensor
+    point_neighbor_index: torch.Tensor | None = None
 
     @property
     def num_nodes(self) -> int:
@@ -59,11 +63,43 @@ class Frame:
         out = {}
         for f in fields(self):
             t = getattr(self, f.name)
-            if t.is_floating_point():
+            if t is None:
+                out[f.name] = None
+            elif t.is_floating_point():
                 out[f.name] = t.to(device=device, dtype=dtype)
             else:
                 out[f.name] = t.to(device=device)
         return Frame(**out)
+
+
+def point_neighbors(points: np.ndarray, k: int, tree: cKDTree | None = None) -> np.ndarray:
+    """(N, k) rows of the k nearest *other* points of every point, ties broken by row (so a
+    moved copy gets the same rows; :func:`~riga.geometry.neighbors.knn`). Clouds with k or
+    fewer points repeat their last neighbour."""
+    pts = np.asarray(points, dtype=np.float64)
+    n = len(pts)
+    kk = min(k + 1, n)
+    _, idx = knn(pts, pts, kk, tree)
+    rows = np.arange(n)[:, None]
+    # drop the point itself; when duplicates of it push it out of the k + 1, drop the last
+    order = np.argsort(idx == rows, axis=1, kind="stable")  # self to the end, others in order
+    idx = np.take_along_axis(idx, order, 1)[:, : kk - 1]
+    if idx.shape[1] == 0:
+        idx = rows.copy()
+    if idx.shape[1] < k:
+        idx = np.concatenate([idx, np.repeat(idx[:, -1:], k - idx.shape[1], 1)], 1)
+    return idx.astype(np.int64)
+
+
+def with_point_neighbors(frame: Frame, k: int) -> Frame:
+    """``frame`` with :attr:`Frame.point_neighbor_index` for ``k`` neighbours (k = 0: none).
+    The pair pool stores frames without it; it is recomputed on load (tens of ms)."""
+    if k <= 0:
+        return dataclasses.replace(frame, point_neighbor_index=None)
+    if frame.point_neighbor_index is not None and frame.point_neighbor_index.shape[1] == k:
+        return frame
+    idx = point_neighbors(frame.points.detach().cpu().double().numpy(), k)
+    return dataclasses.replace(frame, point_neighbor_index=torch.as_tensor(idx, device=frame.points.device))
 
 
 def group(
@@ -103,6 +139,7 @@ def group(
     vic = vicinities(pts, pts[node_index], sampling.vicinity_points)
     dist, idx = knn(pts, pts[node_index], matching.interpolation_k)
     partners = global_partner_index(num_nodes, sampling.global_partners)
+    neighbors = point_neighbors(pts, sampling.point_neighbors, tree) if sampling.point_neighbors > 0 else None
     return Frame(
         points=torch.as_tensor(pts, dtype=dtype),
         normals=torch.as_tensor(nrm, dtype=dtype),
@@ -114,6 +151,7 @@ def group(
         vicinity_mask=torch.as_tensor(vic.mask),
         interp_index=torch.as_tensor(idx),
         interp_distance=torch.as_tensor(dist, dtype=dtype),
+        point_neighbor_index=None if neighbors is None else torch.as_tensor(neighbors),
     )
 
 

@@ -2,17 +2,20 @@
 
 Pipeline (paper Fig. 3): Ψg(local PPF signature) = g, Ψs(global PPF signature) = s,
 d0 = g + s, K attention blocks -> d~ (nodes), 3-NN interpolation -> d~ (points),
-MLP_c / MLP_f projections -> d̂, top-K node pairs, slack Sinkhorn per pair, mutual max.
+(optionally + Ψf(per-point PPFs), network.point_features), MLP_c / MLP_f projections -> d̂, top-K node pairs, slack Sinkhorn per pair, mutual max.
 The network never sees a pose: training passes ground-truth node pairs in from outside.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
 from torch import nn
 
+from riga.errors import InputError
+from riga.geometry.ppf import local_ppf_signature
 from riga.model.attention import GlobalContext
 from riga.model.config import MatchingConfig, NetworkConfig, RigaConfig
 from riga.model.frame import Frame
@@ -90,6 +93,12 @@ class RIGA(nn.Module):
         )  # Ψs
         self.context = GlobalContext(c, network.num_blocks, network.num_heads, network.sequential_cross,
                                      network.zero_init_residual, network.attention_centering)
+        self.point_net = None  # Ψf (network.point_features "interpolated+ppf")
+        if network.point_features == "interpolated+ppf":
+            self.point_net = PointNet(4, network.point_widths, c, network.pointnet_norm, l2_normalize=False,
+                                      pool=network.pointnet_pool)
+            nn.init.zeros_(self.point_net.out.weight)  # starts as the paper's path: d~_u unchanged
+            nn.init.zeros_(self.point_net.out.bias)
         self.node_head = ProjectionHead(c, network.head_widths)  # MLP_c
         self.point_head = ProjectionHead(c, network.head_widths)  # MLP_f
         self.matcher = SlackMatcher(matching.slack_init, matching.sinkhorn_iterations, matching.sinkhorn_mode)
@@ -108,6 +117,19 @@ class RIGA(nn.Module):
         x = global_inputs(frame, self.network_cfg)
         return None if x is None else self.structural_net(x)
 
+    def point_features(self, frame: Frame) -> torch.Tensor | None:
+        """Ψf over the PPFs of each point's nearest points: (N, c), or None (the paper's path)."""
+        if self.point_net is None:
+            return None
+        if frame.point_neighbor_index is None:
+            raise InputError("network.point_features 'interpolated+ppf' needs frames grouped with "
+                             "sampling.point_neighbors > 0")
+        idx = frame.point_neighbor_index
+        rows = torch.arange(len(frame.points), device=idx.device)
+        sig = local_ppf_signature(frame.points, frame.normals, rows, idx)  # (N, kf, 4)
+        x = torch.cat([sig[..., :1] / self.network_cfg.point_distance_scale, sig[..., 1:] / math.pi], -1)
+        return self.point_net(x)
+
     def describe(self, src: Frame, tgt: Frame) -> tuple[FrameDescriptors, FrameDescriptors]:
         enc = []
         for f in (src, tgt):
@@ -120,6 +142,9 @@ class RIGA(nn.Module):
         for f, g, s, d in ((src, gx, sx, dx), (tgt, gy, sy, dy)):
             w = inverse_distance_weights(f.interp_distance)
             point = interpolate_descriptors(d, f.interp_index, w)
+            extra = self.point_features(f)
+            if extra is not None:
+                point = point + extra
             node_proj = nn.functional.normalize(self.node_head(d), dim=-1)
             out.append(FrameDescriptors(g, s, d, point, node_proj, self.point_head(point)))
         return out[0], out[1]

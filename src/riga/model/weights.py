@@ -26,13 +26,15 @@ SHIPPED_WEIGHTS = {"indoor": "riga-indoor", "outdoor": "riga-indoor", "object": 
 # Network fields that define tensor shapes or what the tensors mean. The distance scales
 # are input units, not architecture: a model may be run at a rescaled resolution.
 ARCHITECTURE_KEYS = ("descriptor_dim", "pointnet_widths", "pointnet_norm", "pointnet_pool", "num_blocks", "num_heads",
-                     "head_widths", "local_input", "global_input", "sequential_cross", "attention_centering")
+                     "head_widths", "local_input", "global_input", "sequential_cross", "attention_centering",
+                     "point_features", "point_widths")
 
 
 # Settings a model's tensors were trained to read, beside the architecture: how normals are
 # oriented, how many points a vicinity holds, and the ratio of the two PPF distance scales (a
 # uniform rescale, as outdoor = 12 x indoor, keeps it). Weights trained under other values load
 # (the shapes fit) but describe nonsense, so they are refused.
+# (and, for weights with Ψf, sampling.point_neighbors and the point/local distance-scale ratio)
 MEANING_KEYS = (("sampling", "normal_orientation"), ("sampling", "vicinity_points"))
 
 _CARD_SHA = re.compile(r"sha256 `([0-9a-f]{64})`")
@@ -126,25 +128,32 @@ def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | 
                  allow_new_blocks: bool = False) -> dict[str, str]:
     """Load ``path`` into ``model``; WeightsError when it does not fit.
 
-    ``allow_new_blocks``: the model may have more attention blocks than the file (training
-    only: a K = 0 checkpoint grown to K >= 1). Only tensors of the extra blocks
-    (``context.blocks.<i>.``, i >= the file's K) may be missing; they keep their
-    initialisation, which with ``zero_init_residual`` makes the grown model compute
+    ``allow_new_blocks``: the model may have more parts than the file (training only): more
+    attention blocks (a K = 0 checkpoint grown to K >= 1), and Ψf when the file has none
+    (``network.point_features``). Only tensors of the extra blocks (``context.blocks.<i>.``,
+    i >= the file's K) and of Ψf (``point_net.``) may be missing; they keep their
+    initialisation, which (zero-initialised last layers) makes the grown model compute
     exactly what the file's model did.
 
     Returns the file's metadata.
     """
     state, meta = read_weights(path)
     grown: list[str] = []
+    grown_blocks, grown_point = False, []
     if allow_new_blocks:
         stored_blocks = {int(k.split(".")[2]) for k in state if k.startswith("context.blocks.")}
         first_new = max(stored_blocks) + 1 if stored_blocks else 0
         grown = [k for k in model.state_dict() if k.startswith("context.blocks.") and k not in state
                  and int(k.split(".")[2]) >= first_new]
+        new_point_net = not any(k.startswith("point_net.") for k in state)
+        grown_point = [k for k in model.state_dict() if k.startswith("point_net.")] if new_point_net else []
+        grown_blocks, grown = bool(grown), grown + grown_point
     if config is not None and "riga_config" in meta:
         stored = json.loads(meta["riga_config"]).get("network", {})
         mine = config.to_dict()["network"]
-        keys = [k for k in ARCHITECTURE_KEYS if not (grown and k in ("num_blocks", "attention_centering"))]
+        grown_keys = (("num_blocks", "attention_centering") if grown_blocks else ()) + (
+            ("point_features", "point_widths") if grown_point else ())
+        keys = [k for k in ARCHITECTURE_KEYS if k not in grown_keys]
         diff = [k for k in keys if k in stored and k in mine and _norm(stored[k]) != _norm(mine[k])]
         if diff:
             details = ", ".join(f"{k}: file {stored[k]!r} vs config {mine[k]!r}" for k in diff[:4])
@@ -196,6 +205,14 @@ def _check_meaning(stored: dict, mine: dict, preset: str | None, path) -> None:
             diff.append(f"global/local distance scale: file {ra:g} vs config {rb:g}")
     except (KeyError, TypeError, ZeroDivisionError):
         pass
+    if sn.get("point_features", "interpolated") != "interpolated" and "point_distance_scale" in mn:
+        a, b = stored.get("sampling", {}).get("point_neighbors"), mine.get("sampling", {}).get("point_neighbors")
+        if a != b:
+            diff.append(f"point_neighbors: file {a!r} vs config {b!r}")
+        ra = sn["point_distance_scale"] / sn["local_distance_scale"]
+        rb = mn["point_distance_scale"] / mn["local_distance_scale"]
+        if abs(ra - rb) > 1e-6 * max(abs(ra), abs(rb)):
+            diff.append(f"point/local distance scale: file {ra:g} vs config {rb:g}")
     if diff:
         who = f" (preset {preset or stored.get('name')!r})" if (preset or stored.get("name")) else ""
         raise WeightsError(f"weights {path}{who} do not fit configuration {mine.get('name')!r}: "

@@ -32,14 +32,17 @@ import numpy as np
 import torch
 
 from riga.errors import InputError, RigaError
-from riga.model.frame import Frame
+from riga.model.frame import Frame, with_point_neighbors
 
-_FRAME_FIELDS = tuple(f.name for f in dataclasses.fields(Frame))
+# what a pool entry stores: every Frame tensor but the point neighbourhoods, which are cheap to
+# recompute and depend on sampling.point_neighbors alone (so runs with and without Ψf share a pool)
+_FRAME_FIELDS = tuple(f.name for f in dataclasses.fields(Frame) if f.name != "point_neighbor_index")
 
 
 def pool_key(data: dict, sampling: dict, seed: int, use_file_normals: bool) -> str:
     """12 hex digits naming what decides a prepared pair (not the set sizes)."""
     d = {k: v for k, v in data.items() if k not in ("train_pairs", "val_pairs")}
+    sampling = {k: v for k, v in sampling.items() if k != "point_neighbors"}  # not stored (see _FRAME_FIELDS)
     blob = json.dumps({"data": d, "sampling": sampling, "seed": int(seed), "file_normals": bool(use_file_normals),
                        "format": 1}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:12]
@@ -58,8 +61,9 @@ class PooledPair:
 class PairPool:
     """``root/<key>/<split>_<index>.safetensors``; :meth:`get` returns None when absent."""
 
-    def __init__(self, root: str | Path, key: str):
+    def __init__(self, root: str | Path, key: str, point_neighbors: int = 0):
         self.dir = Path(root) / key
+        self.point_neighbors = int(point_neighbors)  # recomputed on load (with_point_neighbors)
         try:
             self.dir.mkdir(parents=True, exist_ok=True)
         except OSError as e:
@@ -83,7 +87,8 @@ class PairPool:
         except Exception:  # a corrupt entry is regenerated, never trusted
             p.unlink(missing_ok=True)
             return None
-        frames = [Frame(**{n: t[f"{side}.{n}"] for n in _FRAME_FIELDS}) for side in ("src", "tgt")]
+        frames = [with_point_neighbors(Frame(**{n: t[f"{side}.{n}"] for n in _FRAME_FIELDS}), self.point_neighbors)
+                  for side in ("src", "tgt")]
         return PooledPair(frames[0], frames[1], t["T"].numpy().astype(np.float64), int(index))
 
     def put(self, split: str, index: int, src: Frame, tgt: Frame, T: np.ndarray) -> None:
@@ -133,7 +138,7 @@ def open_pool(setup) -> PairPool:
         raise InputError("run.pool_dir is not set in this training config")
     key = pool_key(dataclasses.asdict(setup.data), dataclasses.asdict(setup.config.sampling),
                    setup.config.training.seed, setup.run.use_file_normals)
-    return PairPool(setup.run.pool_dir, key)
+    return PairPool(setup.run.pool_dir, key, setup.config.sampling.point_neighbors)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -80,6 +80,10 @@ class PreparedPair:
     index: int
 
 
+# parameters of the fine level (training.trainable "fine"): Ψf, MLP_f and the slack score
+FINE_LEVEL_PARTS = ("point_net.", "point_head.", "matcher.")
+
+
 class Trainer:
     """Trains RIGA on any indexable data set of :class:`~riga.data.pair.RegistrationPair`.
 
@@ -142,13 +146,17 @@ class Trainer:
             load_weights(self.model, init_weights, self.config,
                          allow_new_blocks=self.config.network.zero_init_residual)
         self.model.to(device=self.device, dtype=self.dtype)
+        if tc.trainable == "fine":  # only the fine level learns; the node descriptors stay as loaded
+            for name, p in self.model.named_parameters():
+                p.requires_grad_(name.startswith(FINE_LEVEL_PARTS))
         self.net = self.model
         if self.dist.enabled:
             from torch.nn.parallel import DistributedDataParallel as DDP
 
             ids = [self.device.index] if self.device.type == "cuda" else None
             self.net = DDP(self.model, device_ids=ids, find_unused_parameters=True)
-        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=tc.learning_rate)
+        params = [p for p in self.model.parameters() if p.requires_grad]
+        self.optimizer = torch.optim.Adam(params, lr=tc.learning_rate)
         self.scheduler = torch.optim.lr_scheduler.ExponentialLR(self.optimizer, gamma=tc.lr_decay)
 
         if augment is None:
