@@ -37,6 +37,9 @@ def test_pool_round_trip_is_exact(tmp_path):
     back = pool.get("train", 0)
     for f in dataclasses.fields(src):
         a, b = getattr(src, f.name), getattr(back.src, f.name)
+        if a is None:  # point neighbourhoods (sampling.point_neighbors 0): not computed, not stored
+            assert b is None and getattr(back.tgt, f.name) is None, f.name
+            continue
         assert a.dtype == b.dtype and torch.equal(a, b), f.name
         assert torch.equal(getattr(tgt, f.name), getattr(back.tgt, f.name)), f.name
     assert np.array_equal(back.T, T)
@@ -82,3 +85,18 @@ def test_fill_refuses_a_config_without_pool(tmp_path, capsys):
     p.write_text(yaml.safe_dump(raw))
     assert pool_main(["--config", str(p)]) == 2
     assert "pool_dir" in capsys.readouterr().err
+
+
+def test_pool_recomputes_point_neighbourhoods_on_load(tmp_path):
+    """Entries store no point neighbourhoods; a run with sampling.point_neighbors reads the same
+    pool (same key) and gets exactly the neighbourhoods it would have computed itself."""
+    setup = load_train_config(_config(tmp_path))
+    train, _ = build_datasets(setup.data)
+    src, tgt, T = prepare_training_pair(train[0], 0, setup.config, setup.run)
+    open_pool(setup).put("train", 0, src, tgt, T)
+    setup.config = setup.config.replace(sampling={"point_neighbors": 6})
+    assert open_pool(setup).dir == open_pool(load_train_config(_config(tmp_path))).dir
+    own, _, _ = prepare_training_pair(train[0], 0, setup.config, setup.run)
+    back = open_pool(setup).get("train", 0)
+    assert own.point_neighbor_index is not None
+    assert torch.equal(back.src.point_neighbor_index, own.point_neighbor_index)

@@ -21,6 +21,28 @@ def vector_angle(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return torch.atan2(torch.linalg.vector_norm(cross, dim=-1), (a * b).sum(-1))
 
 
+def sign_free_features(ppf: torch.Tensor) -> torch.Tensor:
+    """PPFs that no normal's sign can change: (‖d‖, θ1, θ2, θ12) -> (‖d‖, θ1', θ2', θ12', c).
+
+    Flipping n_i turns θ1 and θ12 into π − θ; flipping n_u turns θ2 and θ12. Each angle is
+    folded to θ' = min(θ, π − θ) ∈ [0, π/2], and c = cos θ1 · cos θ2 · cos θ12 keeps what the
+    folding drops and no flip changes: how the two normals twist relative to each other about
+    d (two pairs with equal folded angles can differ there). Together they are complete:
+    where no cosine is 0, two PPFs with equal features differ only by the signs of their
+    normals. (A ridge and a valley are one surface seen from its two sides, so no sign-free
+    feature can tell them apart.)
+
+    Args:
+        ppf: (..., 4) from :func:`point_pair_features`.
+    Returns:
+        (..., 5).
+    """
+    ang = ppf[..., 1:]
+    folded = torch.minimum(ang, torch.pi - ang)
+    c = torch.cos(ang).prod(-1, keepdim=True)
+    return torch.cat([ppf[..., :1], folded, c], dim=-1)
+
+
 def point_pair_features(
     ref_points: torch.Tensor, ref_normals: torch.Tensor, points: torch.Tensor, normals: torch.Tensor
 ) -> torch.Tensor:

@@ -22,6 +22,7 @@ PRESET_DIR = Path(__file__).resolve().parents[1] / "configs"
 LOCAL_INPUTS = ("ppf", "xyz", "relative-xyz", "xyz+ppf", "relative-xyz+ppf")
 GLOBAL_INPUTS = ("ppf", "none", "xyz", "relative-xyz", "sinusoidal")
 POINT_FEATURES = ("interpolated", "interpolated+ppf")
+PPF_ENCODINGS = ("signed", "sign-free")
 
 
 @dataclass
@@ -81,6 +82,12 @@ class NetworkConfig:
     # gives about one correspondence per node pair; Ψf lets the points of a vicinity differ.
     # Its last layer starts at zero, so a model grown from "interpolated" weights starts equal.
     point_features: str = "interpolated"
+    # How the PointNets read a PPF: "signed" (the paper: distance + three angles in [0, π]) or
+    # "sign-free" (riga.geometry.ppf.sign_free_features: each angle folded to [0, π/2] plus the
+    # product of the three cosines), which no normal's sign changes. The paper needs
+    # consistently oriented normals; sign-free descriptors do not, so they stay invariant under
+    # any rigid motion of a cloud given without its sensor position.
+    ppf_encoding: str = "signed"
     point_widths: tuple[int, ...] = (32, 64)  # Ψf's per-point layers
     point_distance_scale: float = 0.1  # Ψf's PPF distances divided by this (metres at indoor scale)
 
@@ -232,6 +239,7 @@ class RigaConfig:
              "training.circle_overlap_weighting: linear|sqrt|none"),
             (t.fine_reduction in ("sum", "mean"), "training.fine_reduction: sum|mean"),
             (t.trainable in ("all", "fine"), "training.trainable: all|fine"),
+            (n.ppf_encoding in PPF_ENCODINGS, f"network.ppf_encoding must be one of {PPF_ENCODINGS}"),
             (n.point_features in POINT_FEATURES, f"network.point_features must be one of {POINT_FEATURES}"),
             (n.point_features == "interpolated" or s.point_neighbors >= 3,
              "network.point_features 'interpolated+ppf' needs sampling.point_neighbors >= 3"),

@@ -79,7 +79,9 @@ def point_neighbors(points: np.ndarray, k: int, tree: cKDTree | None = None) -> 
     pts = np.asarray(points, dtype=np.float64)
     n = len(pts)
     kk = min(k + 1, n)
-    _, idx = knn(pts, pts, kk, tree)
+    # a voxel grid has whole shells of equidistant points at the cut (18 within √2 spacings on a
+    # cubic grid): fetch enough beyond k that the shell is complete and ties go by row
+    _, idx = knn(pts, pts, kk, tree, extra=k + 8)
     rows = np.arange(n)[:, None]
     # drop the point itself; when duplicates of it push it out of the k + 1, drop the last
     order = np.argsort(idx == rows, axis=1, kind="stable")  # self to the end, others in order

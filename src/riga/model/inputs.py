@@ -6,23 +6,35 @@ import math
 
 import torch
 
-from riga.geometry.ppf import global_ppf_signature, local_ppf_signature
+from riga.geometry.ppf import global_ppf_signature, local_ppf_signature, sign_free_features
 from riga.model.config import NetworkConfig
 from riga.model.frame import Frame
 
 SINUSOIDAL_FREQUENCIES = 8
 
 
-def local_input_dim(kind: str) -> int:
-    return {"ppf": 4, "xyz": 3, "relative-xyz": 3, "xyz+ppf": 7, "relative-xyz+ppf": 7}[kind]
+def ppf_dim(encoding: str = "signed") -> int:
+    """Width of one encoded PPF: 4 (the paper's distance + three angles) or 5 (sign-free)."""
+    return 5 if encoding == "sign-free" else 4
 
 
-def global_input_dim(kind: str) -> int:
-    return {"ppf": 4, "none": 0, "xyz": 3, "relative-xyz": 3, "sinusoidal": 6 * SINUSOIDAL_FREQUENCIES}[kind]
+def local_input_dim(kind: str, encoding: str = "signed") -> int:
+    p = ppf_dim(encoding)
+    return {"ppf": p, "xyz": 3, "relative-xyz": 3, "xyz+ppf": 3 + p, "relative-xyz+ppf": 3 + p}[kind]
 
 
-def _scaled_ppf(ppf: torch.Tensor, distance_scale: float) -> torch.Tensor:
-    # distance in units of the configured scale, angles in [0, 1]
+def global_input_dim(kind: str, encoding: str = "signed") -> int:
+    return {"ppf": ppf_dim(encoding), "none": 0, "xyz": 3, "relative-xyz": 3,
+            "sinusoidal": 6 * SINUSOIDAL_FREQUENCIES}[kind]
+
+
+def encode_ppf(ppf: torch.Tensor, distance_scale: float, encoding: str = "signed") -> torch.Tensor:
+    """What a PointNet reads of (..., 4) PPFs: the distance in units of ``distance_scale``,
+    angles / π; ``encoding`` "sign-free" first makes them blind to the normals' signs
+    (:func:`~riga.geometry.ppf.sign_free_features`, 5 wide)."""
+    if encoding == "sign-free":
+        f = sign_free_features(ppf)
+        return torch.cat([f[..., :1] / distance_scale, f[..., 1:4] / math.pi, f[..., 4:]], dim=-1)
     return torch.cat([ppf[..., :1] / distance_scale, ppf[..., 1:] / math.pi], dim=-1)
 
 
@@ -37,7 +49,7 @@ def local_inputs(frame: Frame, cfg: NetworkConfig) -> torch.Tensor:
         parts.append(sup - frame.node_points.unsqueeze(1))
     if kind.endswith("ppf"):
         sig = local_ppf_signature(frame.points, frame.normals, frame.node_index, frame.support_index)
-        parts.append(_scaled_ppf(sig, cfg.local_distance_scale))
+        parts.append(encode_ppf(sig, cfg.local_distance_scale, cfg.ppf_encoding))
     return torch.cat(parts, dim=-1)
 
 
@@ -49,7 +61,7 @@ def global_inputs(frame: Frame, cfg: NetworkConfig) -> torch.Tensor | None:
         return None
     if kind == "ppf":
         sig = global_ppf_signature(nodes, frame.normals[frame.node_index], frame.partner_index)
-        return _scaled_ppf(sig, cfg.global_distance_scale)
+        return encode_ppf(sig, cfg.global_distance_scale, cfg.ppf_encoding)
     if kind == "xyz":
         return nodes.unsqueeze(1)
     if kind == "relative-xyz":

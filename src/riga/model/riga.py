@@ -8,7 +8,6 @@ The network never sees a pose: training passes ground-truth node pairs in from o
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import torch
@@ -19,7 +18,7 @@ from riga.geometry.ppf import local_ppf_signature
 from riga.model.attention import GlobalContext
 from riga.model.config import MatchingConfig, NetworkConfig, RigaConfig
 from riga.model.frame import Frame
-from riga.model.inputs import global_input_dim, global_inputs, local_input_dim, local_inputs
+from riga.model.inputs import encode_ppf, global_input_dim, global_inputs, local_input_dim, local_inputs, ppf_dim
 from riga.model.interpolation import interpolate_descriptors, inverse_distance_weights
 from riga.model.matching import Matches, NodePairs, SlackMatcher, fine_matches, top_node_pairs
 from riga.model.pointnet import PointNet
@@ -84,9 +83,9 @@ class RIGA(nn.Module):
         self.network_cfg = network
         self.matching_cfg = matching
         c = network.descriptor_dim
-        self.local_net = PointNet(local_input_dim(network.local_input), network.pointnet_widths, c,
+        self.local_net = PointNet(local_input_dim(network.local_input, network.ppf_encoding), network.pointnet_widths, c,
                                   network.pointnet_norm, pool=network.pointnet_pool)  # Ψg
-        gdim = global_input_dim(network.global_input)
+        gdim = global_input_dim(network.global_input, network.ppf_encoding)
         self.structural_net = (
             PointNet(gdim, network.pointnet_widths, c, network.pointnet_norm, pool=network.pointnet_pool)
             if gdim else None
@@ -95,7 +94,7 @@ class RIGA(nn.Module):
                                      network.zero_init_residual, network.attention_centering)
         self.point_net = None  # Ψf (network.point_features "interpolated+ppf")
         if network.point_features == "interpolated+ppf":
-            self.point_net = PointNet(4, network.point_widths, c, network.pointnet_norm, l2_normalize=False,
+            self.point_net = PointNet(ppf_dim(network.ppf_encoding), network.point_widths, c, network.pointnet_norm, l2_normalize=False,
                                       pool=network.pointnet_pool)
             nn.init.zeros_(self.point_net.out.weight)  # starts as the paper's path: d~_u unchanged
             nn.init.zeros_(self.point_net.out.bias)
@@ -127,8 +126,8 @@ class RIGA(nn.Module):
         idx = frame.point_neighbor_index
         rows = torch.arange(len(frame.points), device=idx.device)
         sig = local_ppf_signature(frame.points, frame.normals, rows, idx)  # (N, kf, 4)
-        x = torch.cat([sig[..., :1] / self.network_cfg.point_distance_scale, sig[..., 1:] / math.pi], -1)
-        return self.point_net(x)
+        cfg = self.network_cfg
+        return self.point_net(encode_ppf(sig, cfg.point_distance_scale, cfg.ppf_encoding))
 
     def describe(self, src: Frame, tgt: Frame) -> tuple[FrameDescriptors, FrameDescriptors]:
         enc = []

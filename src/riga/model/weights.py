@@ -27,7 +27,7 @@ SHIPPED_WEIGHTS = {"indoor": "riga-indoor", "outdoor": "riga-indoor", "object": 
 # are input units, not architecture: a model may be run at a rescaled resolution.
 ARCHITECTURE_KEYS = ("descriptor_dim", "pointnet_widths", "pointnet_norm", "pointnet_pool", "num_blocks", "num_heads",
                      "head_widths", "local_input", "global_input", "sequential_cross", "attention_centering",
-                     "point_features", "point_widths")
+                     "point_features", "point_widths", "ppf_encoding")
 
 
 # Settings a model's tensors were trained to read, beside the architecture: how normals are
