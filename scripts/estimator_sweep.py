@@ -57,8 +57,9 @@ def main(argv: list[str] | None = None) -> int:
                          "(default: the preset's)")
     ap.add_argument("--icp-hypotheses", type=int, nargs="+", default=None,
                     help="node-pair poses also refined by ICP, best kept (default: the preset's)")
-    ap.add_argument("--estimators", nargs="+", default=["ransac"], choices=["ransac", "lgr", "svd", "sc2"],
-                    help="pose estimators before ICP (default: ransac)")
+    ap.add_argument("--estimators", nargs="+", default=["ransac"], choices=["ransac", "lgr", "svd", "sc2", "sc2-groups"],
+                    help="pose estimators before ICP (default: ransac); sc2-groups: sc2 with "
+                         "estimator.sc2_distinct_groups")
     ap.add_argument("--matches-per-row", type=int, nargs="+", default=None,
                     help="matching.matches_per_row settings (0: mutual maxima; default: the preset's)")
     ap.add_argument("--first", type=int, default=0,
@@ -93,15 +94,15 @@ def main(argv: list[str] | None = None) -> int:
     counts = {}
     for nn, k, mpr in itertools.product(nodes, node_pairs, mprs):
         c = cfg.replace(matching={"num_node_pairs": k, "matches_per_row": mpr}, sampling={"num_nodes": nn})
-        regs = {(thr, it, sc): Registrator(c.replace(estimator={
+        regs = {(thr, it, sc, g): Registrator(c.replace(estimator={
                     "inlier_threshold": thr, "ransac_iterations": it, "icp_scales": list(sc[0] if sc else (1.0,)),
-                    "icp_hypotheses": sc[1] if sc else 0}), weights=args.weights)
-                for thr in thresholds for it in iters for sc in icps}
+                    "icp_hypotheses": sc[1] if sc else 0, "sc2_distinct_groups": g}), weights=args.weights)
+                for thr in thresholds for it in iters for sc in icps for g in (False, True)}
         for i in range(args.first, args.first + args.pairs):
             pair = val[i]
             described = None  # one description per pair; every setting re-estimates from it
             for est, thr, it, sc in itertools.product(args.estimators, thresholds, iters, icps):
-                reg = regs[(thr, it, sc)]
+                reg = regs[(thr, it, sc, est == "sc2-groups")]
                 reg.seed = i  # seeds FPS, support subsets and RANSAC per pair
                 if described is None:
                     described = reg.register(pair.source, pair.target, icp=False)
@@ -109,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
                     gt_in = np.linalg.norm(described.source_points @ pair.transform[:3, :3].T + pair.transform[:3, 3]
                                            - described.target_points, axis=1) < 0.1
                     counts.setdefault((nn, k, mpr), []).append((len(gt_in), float(gt_in.mean()) if len(gt_in) else 0.0))
-                res = reg.reestimate(described, est, icp=sc is not None)
+                res = reg.reestimate(described, "sc2" if est == "sc2-groups" else est, icp=sc is not None)
                 err = rmse_rms(pair.source.points, pair.transform, res.transformation)
                 rows.setdefault((est, nn, k, mpr, thr, it, sc), []).append((err, res.num_inliers))
             print(f"nodes {nn}, node pairs {k}: pair {i + 1 - args.first}/{args.pairs} done", file=sys.stderr,

@@ -98,6 +98,24 @@ def test_refine_icp_coarse_to_fine_widens_the_basin():
         refine_icp(src, tgt, nrm, np.eye(4), [0.1, -0.05])
 
 
+def test_refine_icp_coarse_passes_on_fewer_points_reach_the_same_pose():
+    """estimator.icp_coarse_points: the wide passes on 1500 of the 9000 source points, the last
+    on all of them, end where all-point ICP ends (within 0.01° and 1 mm)."""
+    from scipy.spatial.transform import Rotation
+
+    from riga.registration.estimators import refine_icp
+
+    tgt, nrm = _wavy_room()
+    T = make_transform(Rotation.from_euler("z", 12, degrees=True).as_matrix(), np.array([0.25, -0.2, 0.06]))
+    src = (tgt - T[:3, 3]) @ T[:3, :3]
+    full = refine_icp(src, tgt, nrm, np.eye(4), [0.2, 0.1, 0.05])
+    sub = refine_icp(src, tgt, nrm, np.eye(4), [0.2, 0.1, 0.05], coarse_points=1500)
+    r, t = _errors(full, sub)
+    assert r < np.radians(0.01) and t < 1e-3, (r, t)
+    r, t = _errors(T, sub)
+    assert r < 1e-4 and t < 1e-4
+
+
 def test_icp_schedule_from_the_config():
     from riga.model.config import RigaConfig
     from riga.registration.pipeline import Registrator

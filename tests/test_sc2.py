@@ -133,3 +133,31 @@ def test_config_accepts_sc2_and_refuses_bad_sizes():
         RigaConfig.preset("indoor").replace(estimator={"sc2_k2": 2}).validate()
     with pytest.raises(RigaError, match="matches_per_row"):
         RigaConfig.preset("indoor").replace(matching={"matches_per_row": -1}).validate()
+
+
+def test_node_pairs_as_groups_outvote_a_dense_wrong_cluster():
+    """30 right correspondences from 10 node pairs, against 60 from 5 node pairs that agree on
+    one wrong pose (a wrong node pair yields several mutually consistent correspondences).
+    Counted by correspondences the wrong pose wins; counted by node pairs the right one does."""
+    rng = np.random.default_rng(7)
+    T = make_transform(random_rotation(rng), rng.uniform(-1, 1, 3))
+    W = make_transform(random_rotation(rng), rng.uniform(-1, 1, 3))
+    centres = rng.uniform(-2, 2, (15, 3)) * [1.0, 1.0, 0.6]
+    src, tgt, groups = [], [], []
+    for g, c in enumerate(centres):
+        k, pose = (3, T) if g < 10 else (12, W)
+        p = c + rng.normal(0, 0.05, (k, 3))
+        src.append(p)
+        tgt.append(p @ pose[:3, :3].T + pose[:3, 3] + rng.normal(0, 0.003, (k, 3)))
+        groups += [g] * k
+    out = rng.uniform(-2, 2, (200, 3))
+    src = np.vstack(src + [out])
+    tgt = np.vstack(tgt + [rng.uniform(-2, 2, (200, 3))])
+    groups = np.asarray(groups + list(range(100, 300)))
+    plain = sc2_consensus(src, tgt, inlier_threshold=0.05, k1=12, k2=6)
+    grouped = sc2_consensus(src, tgt, inlier_threshold=0.05, k1=12, k2=6, groups=groups)
+    assert _errors(W, plain.transformation)[0] < 1.0  # the dense wrong cluster wins by count
+    rre, rte = _errors(T, grouped.transformation)
+    assert rre < 1.0 and rte < 0.02, (rre, rte)
+    with pytest.raises(RigaError, match="groups"):
+        sc2_consensus(src, tgt, groups=groups[:-1])

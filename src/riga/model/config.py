@@ -130,9 +130,16 @@ class EstimatorConfig:
     sc2_k1: int = 30
     sc2_k2: int = 20
     sc2_max_correspondences: int = 2500
+    # node pairs as groups (riga.registration.sc2): correspondences of one node pair do not
+    # vouch for each other, and hypotheses rank by node pairs with an inlier first
+    sc2_distinct_groups: bool = False
     icp: bool = False
     icp_threshold: float | None = None  # default: 2 x voxel size (or inlier threshold)
     icp_iterations: int = 30  # per scale
+    # source points of every ICP pass but the last (0: all). Measured on the redkitchen runtime
+    # pair (19k points): 4000 takes ICP from 0.31 s to 0.12 s, and the pose moves by 0.005° and
+    # 0.2 mm; the last pass always uses every point
+    icp_coarse_points: int = 4000
     # coarse to fine: ICP runs once per entry, at icp_threshold x entry, in order ([4, 2, 1]:
     # 4x, then 2x, then 1x the threshold), which widens ICP's basin beyond one fixed radius
     icp_scales: tuple[float, ...] = (1.0,)
@@ -285,6 +292,8 @@ class RigaConfig:
             (isinstance(e.icp_scales, (list, tuple)) and len(e.icp_scales) >= 1
              and all(isinstance(x, (int, float)) and x > 0 for x in e.icp_scales),
              "estimator.icp_scales must be a non-empty list of positive numbers"),
+            (isinstance(e.icp_coarse_points, int) and e.icp_coarse_points >= 0,
+             "estimator.icp_coarse_points must be an integer >= 0"),
             (isinstance(e.icp_hypotheses, int) and e.icp_hypotheses >= 0,
              "estimator.icp_hypotheses must be an integer >= 0"),
             (isinstance(e.icp_hypothesis_points, int) and e.icp_hypothesis_points >= 3,

@@ -210,12 +210,14 @@ def estimate_local_to_global(
 
 
 def refine_icp(source: np.ndarray, target: np.ndarray, target_normals: np.ndarray, init: np.ndarray,
-               thresholds, max_iterations: int = 30) -> np.ndarray:
+               thresholds, max_iterations: int = 30, coarse_points: int = 0) -> np.ndarray:
     """Open3D point-to-plane ICP from ``init``, once per distance threshold, in the order given.
 
     source: (N, 3); target, target_normals: (M, 3); init: (4, 4). Decreasing thresholds
     (e.g. 0.2, 0.1, 0.05 m) run coarse to fine: the first, wide pass pulls in a rough
-    estimate that one narrow pass would leave where it is. Returns the (4, 4) float64 pose.
+    estimate that one narrow pass would leave where it is. ``coarse_points`` > 0: every pass
+    but the last uses that many source points (evenly spaced rows, so a moved copy gets the
+    same ones); the last uses all. Returns the (4, 4) float64 pose.
     """
     import open3d as o3d
 
@@ -223,12 +225,18 @@ def refine_icp(source: np.ndarray, target: np.ndarray, target_normals: np.ndarra
     if not thresholds or min(thresholds) <= 0:
         raise InputError(f"ICP thresholds must be positive, got {thresholds}")
     reg = o3d.pipelines.registration
-    s = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(source, dtype=np.float64)))
+    source = np.asarray(source, dtype=np.float64)
+    s = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(source))
+    s_coarse = s
+    if 0 < coarse_points < len(source) and len(thresholds) > 1:
+        rows = np.unique(np.linspace(0, len(source) - 1, int(coarse_points)).round().astype(np.int64))
+        s_coarse = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(source[rows]))
     t = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(target, dtype=np.float64)))
     t.normals = o3d.utility.Vector3dVector(np.asarray(target_normals, dtype=np.float64))
     T = np.asarray(init, dtype=np.float64)
-    for thr in thresholds:
-        res = reg.registration_icp(s, t, thr, T, reg.TransformationEstimationPointToPlane(),
+    for i, thr in enumerate(thresholds):
+        res = reg.registration_icp(s if i == len(thresholds) - 1 else s_coarse, t, thr, T,
+                                   reg.TransformationEstimationPointToPlane(),
                                    reg.ICPConvergenceCriteria(max_iteration=int(max_iterations)))
         T = np.asarray(res.transformation, dtype=np.float64).copy()
     return T
@@ -380,19 +388,22 @@ class Sc2(GlobalEstimator):
     max_correspondences: int = 2500
     refine_iterations: int = 5
     seed: int = 0
+    distinct_groups: bool = False
     name: str = "sc2"
 
     @classmethod
     def from_config(cls, config: "RigaConfig", seed: int = 0) -> "Sc2":
         e = config.estimator
         return cls(e.sc2_threshold or e.inlier_threshold, e.sc2_seeds, e.sc2_k1, e.sc2_k2, e.sc2_max_correspondences,
-                   e.lgr_refine_iterations, int(seed))
+                   e.lgr_refine_iterations, int(seed), e.sc2_distinct_groups)
 
     def estimate(self, problem: PoseProblem) -> PoseEstimate:
         from riga.registration.sc2 import estimate_sc2
 
+        groups = problem.groups if self.distinct_groups else None
         return estimate_sc2(problem.src, problem.tgt, problem.confidence, self.inlier_threshold, self.num_seeds,
-                            self.k1, self.k2, self.max_correspondences, self.refine_iterations, self.seed)
+                            self.k1, self.k2, self.max_correspondences, self.refine_iterations, self.seed,
+                            groups=None if groups is None else np.asarray(groups))
 
 
 @dataclass(frozen=True)
@@ -412,13 +423,15 @@ class Icp:
     inlier_threshold: float = 0.05
     min_correspondences: int = 3
     seed: int = 0
+    coarse_points: int = 0
     name: str = "icp"
 
     @classmethod
     def from_config(cls, config: "RigaConfig", seed: int = 0) -> "Icp":
         e = config.estimator
         return cls(tuple(e.icp_thresholds(config.sampling.voxel_size)), e.icp_iterations, e.icp_hypotheses,
-                   e.icp_hypothesis_points, e.inlier_threshold, e.lgr_min_correspondences, int(seed))
+                   e.icp_hypothesis_points, e.inlier_threshold, e.lgr_min_correspondences, int(seed),
+                   e.icp_coarse_points)
 
     def __call__(self, problem: PoseProblem, init: np.ndarray | None = None) -> PoseEstimate:
         if problem.source_points is None or problem.target_points is None or problem.target_normals is None:
@@ -429,7 +442,7 @@ class Icp:
 
         def icp(P: np.ndarray, rows=None) -> np.ndarray:
             return refine_icp(src if rows is None else src[rows], tgt, problem.target_normals, P,
-                              self.thresholds, self.max_iterations)
+                              self.thresholds, self.max_iterations, self.coarse_points)
 
         cands = [T]
         if self.hypotheses > 0 and problem.num_correspondences >= 3:

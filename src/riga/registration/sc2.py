@@ -24,6 +24,12 @@ float32 matrices (the soft and the hard compatibility, 8 C² bytes: 50 MB at the
 C = 2500, 200 MB at 5000) plus O(num_seeds · C) rows; the pairwise distances are made in
 row blocks of 1024 (torch temporaries of 1024 × C floats).
 Written from the published description, in NumPy; every step is deterministic for a seed.
+
+``groups`` (RIGA's node pair of each correspondence; not in SC²-PCR): correspondences of one
+node pair lie within one vicinity, so a wrong node pair gives several that agree with each
+other as well as right ones do. With groups, two correspondences of the same node pair are
+not compatible (step 1), and hypotheses rank by how many node pairs have an inlier, then by
+inliers (step 5), so a node pair counts once however many correspondences it gives.
 """
 
 from __future__ import annotations
@@ -189,7 +195,7 @@ def _residuals(R: np.ndarray, t: np.ndarray, src: np.ndarray, tgt: np.ndarray) -
 def sc2_consensus(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | None = None, *,
                   inlier_threshold: float = 0.1, num_seeds: int = 100, k1: int = 30, k2: int = 20,
                   max_correspondences: int = MAX_CORRESPONDENCES, refine_iterations: int = 5,
-                  seed: int = 0) -> Sc2Result:
+                  seed: int = 0, groups: np.ndarray | None = None) -> Sc2Result:
     """SC² consensus pose of correspondences (see the module docstring).
 
     Args:
@@ -200,6 +206,7 @@ def sc2_consensus(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | Non
         max_correspondences: the cap C on what the consensus runs on (memory 8 C² bytes).
         refine_iterations: rounds of Procrustes on the winner's inliers.
         seed: seeds the draw above the cap; nothing else is random.
+        groups: (C,) node-pair id of each correspondence, or None (module docstring).
     Raises:
         InputError / DegenerateGeometryError (RigaError) for unusable correspondences.
     """
@@ -210,9 +217,17 @@ def sc2_consensus(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | Non
                          f"{max_correspondences}")
     if confidence is not None and np.shape(confidence) != (len(src),):
         raise InputError(f"confidence must have shape ({len(src)},), got {np.shape(confidence)}")
+    if groups is not None and np.shape(groups) != (len(src),):
+        raise InputError(f"groups must have shape ({len(src)},), got {np.shape(groups)}")
     used = subsample(confidence, len(src), int(max_correspondences), seed)
     s, q = src[used], tgt[used]
     soft, hard = compatibility(s, q, inlier_threshold)
+    if groups is not None:
+        g = np.asarray(groups)[used]
+        same = g[:, None] == g[None, :]
+        soft[same] = 0.0
+        hard[same] = 0.0
+        del same
     score = leading_eigenvector(soft)
     del soft
     seeds = select_seeds(score, s, inlier_threshold, num_seeds)
@@ -223,7 +238,14 @@ def sc2_consensus(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | Non
     counts = inl.sum(1)
     # most inliers; ties by the smaller truncated residual sum, then by seed rank
     trunc = np.where(inl, res, inlier_threshold).sum(1)
-    best = int(np.lexsort((np.arange(len(seeds)), trunc, -counts))[0])
+    keys = [np.arange(len(seeds)), trunc, -counts]
+    if groups is not None:  # first: most node pairs with an inlier
+        _, gi = np.unique(g, return_inverse=True)
+        hit = np.zeros((len(seeds), int(gi.max()) + 1), dtype=bool)
+        rows, cols = np.nonzero(inl)
+        hit[rows, gi[cols]] = True
+        keys.append(-hit.sum(1))
+    best = int(np.lexsort(tuple(keys))[0])
     Rb, tb = torch.as_tensor(R[best]), torch.as_tensor(t[best])
     S_all, T_all = torch.as_tensor(src), torch.as_tensor(tgt)
     for _ in range(int(refine_iterations)):
@@ -239,11 +261,12 @@ def sc2_consensus(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | Non
 def estimate_sc2(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | None = None,
                  inlier_threshold: float = 0.1, num_seeds: int = 100, k1: int = 30, k2: int = 20,
                  max_correspondences: int = MAX_CORRESPONDENCES, refine_iterations: int = 5,
-                 seed: int = 0):
+                 seed: int = 0, groups: np.ndarray | None = None):
     """:func:`sc2_consensus` as a :class:`~riga.registration.estimators.PoseEstimate`
     (transformation (4, 4), inliers (C,) bool), like the other estimators."""
     from riga.registration.estimators import PoseEstimate
 
     r = sc2_consensus(src, tgt, confidence, inlier_threshold=inlier_threshold, num_seeds=num_seeds, k1=k1, k2=k2,
-                      max_correspondences=max_correspondences, refine_iterations=refine_iterations, seed=seed)
+                      max_correspondences=max_correspondences, refine_iterations=refine_iterations, seed=seed,
+                      groups=groups)
     return PoseEstimate(r.transformation, r.inliers)

@@ -66,6 +66,25 @@ def build_datasets(data: DataConfig) -> tuple[Any, Any]:
                                **opts)
         val = SyntheticPairs(kind=k, n=int(data.val_pairs or 0), seed=vseed, **vopts)
         return train, val
+    if kind == "real-crops":
+        Pairs = _lazy("riga.data.real_crops", "RealCropPairs", kind)
+        from riga.data.real_crops import VALIDATION_VIEWS
+
+        if data.val_options is None:  # validation on views training never reads
+            vopts = {**opts, "views": list(VALIDATION_VIEWS)}
+        vseed = data.seed + 1 if data.val_seed is None else data.val_seed
+        train = Pairs(root=data.root, n=200 if data.train_pairs is None else int(data.train_pairs), seed=data.seed,
+                      **opts)
+        return train, Pairs(root=data.root, n=int(data.val_pairs or 0), seed=vseed, **vopts)
+    if kind == "mixed":
+        MixedPairs = _lazy("riga.data.real_crops", "MixedPairs", kind)
+        parts = mixed_parts(data)
+        built = [build_datasets(p) for p, _ in parts]
+        shares = [w for _, w in parts]
+        vseed = data.seed + 1 if data.val_seed is None else data.val_seed
+        train = MixedPairs([b[0] for b in built], shares, len(built[0][0]), data.seed)
+        val = MixedPairs([b[1] for b in built], shares, int(data.val_pairs or 0), vseed)
+        return train, val
     if data.root is None:
         raise InputError(f"data kind {kind!r} needs data.root")
     if kind == "modelnet":
@@ -88,6 +107,27 @@ def build_datasets(data: DataConfig) -> tuple[Any, Any]:
         v = {"split": "val", **vopts}
         return _Subset(Pairs(data.root, **o), data.train_pairs), _Subset(Pairs(data.root, **v), data.val_pairs)
     raise InputError(f"unknown data kind {kind!r}")
+
+
+def mixed_parts(data: DataConfig) -> list[tuple[DataConfig, float]]:
+    """(part DataConfig, share) of a ``mixed`` data config. Its ``options.parts`` is a list of
+    ``{kind, share, root?, options?, val_options?}``; every part gets the mixed set's sizes and
+    seeds, so a part is exactly the data set its own config would name (and shares its pool)."""
+    parts = (data.options or {}).get("parts")
+    if not isinstance(parts, list) or not parts:
+        raise InputError("data kind 'mixed' needs options.parts: a list of {kind, share, options}")
+    out = []
+    for k, spec in enumerate(parts):
+        if not isinstance(spec, dict) or "kind" not in spec or spec.get("kind") == "mixed":
+            raise InputError(f"data.options.parts[{k}] must be a mapping with a kind other than 'mixed'")
+        unknown = set(spec) - {"kind", "share", "root", "options", "val_options"}
+        if unknown:
+            raise InputError(f"data.options.parts[{k}]: unknown keys {', '.join(sorted(unknown))}")
+        sub = DataConfig(kind=spec["kind"], root=spec.get("root"), train_pairs=data.train_pairs,
+                         val_pairs=data.val_pairs, seed=data.seed, val_seed=data.val_seed,
+                         options=dict(spec.get("options") or {}), val_options=spec.get("val_options"))
+        out.append((sub, float(spec.get("share", 1.0))))
+    return out
 
 
 # ============================================================================ augmentation

@@ -132,13 +132,51 @@ def _fill_worker(config_path: str, split: str, indices: list[int], rank: int) ->
     return done
 
 
-def open_pool(setup) -> PairPool:
+class MixedPool:
+    """The pool of a ``mixed`` data set: pair i lives in the pool of the part it comes from
+    (:meth:`riga.data.real_crops.MixedPairs.part_of`), so a mixed run reuses every pair its
+    parts' own runs prepared, and the other way round."""
+
+    def __init__(self, pools: list[PairPool], train_set, val_set):
+        self.pools, self.sets = pools, {"train": train_set, "val": val_set}
+        self.dir = pools[0].dir.parent
+
+    def _pool(self, split: str, index: int) -> PairPool:
+        return self.pools[self.sets[split].part_of(index)]
+
+    def __contains__(self, item: tuple[str, int]) -> bool:
+        return item in self._pool(*item)
+
+    def path(self, split: str, index: int) -> Path:
+        return self._pool(split, index).path(split, index)
+
+    def get(self, split: str, index: int) -> PooledPair | None:
+        return self._pool(split, index).get(split, index)
+
+    def put(self, split: str, index: int, src: Frame, tgt: Frame, T: np.ndarray) -> None:
+        self._pool(split, index).put(split, index, src, tgt, T)
+
+    def count(self, split: str = "train") -> int:
+        s = self.sets[split]
+        return sum(1 for i in range(len(s)) if (split, i) in self)
+
+
+def open_pool(setup) -> PairPool | MixedPool:
     """The pool of a :class:`~riga.training.config.TrainSetup` (``run.pool_dir`` must be set)."""
     if not setup.run.pool_dir:
         raise InputError("run.pool_dir is not set in this training config")
-    key = pool_key(dataclasses.asdict(setup.data), dataclasses.asdict(setup.config.sampling),
-                   setup.config.training.seed, setup.run.use_file_normals)
-    return PairPool(setup.run.pool_dir, key, setup.config.sampling.point_neighbors)
+    sampling = dataclasses.asdict(setup.config.sampling)
+
+    def one(data) -> PairPool:
+        key = pool_key(dataclasses.asdict(data), sampling, setup.config.training.seed, setup.run.use_file_normals)
+        return PairPool(setup.run.pool_dir, key, setup.config.sampling.point_neighbors)
+
+    if setup.data.kind == "mixed":
+        from riga.training.datasets import build_datasets, mixed_parts
+
+        train_set, val_set = build_datasets(setup.data)
+        return MixedPool([one(p) for p, _ in mixed_parts(setup.data)], train_set, val_set)
+    return one(setup.data)
 
 
 def main(argv: list[str] | None = None) -> int:
