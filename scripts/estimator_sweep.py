@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from riga.errors import RigaError
 from riga.evaluation.metrics import rmse_rms
 from riga.registration.pipeline import Registrator
 from riga.training.config import load_train_config
@@ -99,7 +100,11 @@ def main(argv: list[str] | None = None) -> int:
                     "icp_hypotheses": sc[1] if sc else 0, "sc2_distinct_groups": g}), weights=args.weights)
                 for thr in thresholds for it in iters for sc in icps for g in (False, True)}
         for i in range(args.first, args.first + args.pairs):
-            pair = val[i]
+            try:
+                pair = val[i]
+            except RigaError as e:  # the generator could not make this pair: skipped, as training does
+                print(f"pair {i} skipped: {e}", file=sys.stderr, flush=True)
+                continue
             described = None  # one description per pair; every setting re-estimates from it
             for est, thr, it, sc in itertools.product(args.estimators, thresholds, iters, icps):
                 reg = regs[(thr, it, sc, est == "sc2-groups")]

@@ -37,3 +37,8 @@ estimator:
   # 21 of 25 right poses and none of the 7 wrong ones (AUC of num_inliers 0.97 / 0.96 at 30-100 /
   # 10-30 % overlap; the size of SC²'s consensus before ICP separates worse, 0.67 / 0.75)
   min_inliers: 20
+  # node pairs as SC² groups (riga.registration.sc2): a node pair's correspondences do not vouch
+  # for each other, and the pose with most node pairs agreeing wins. Held-out synthetic pairs
+  # 88-103, SC² + this ICP: RR 13/16 either way at 30-100 % overlap, 8/14 against 6/14 at
+  # 10-30 % (scripts/estimator_sweep.py --estimators sc2 sc2-groups; docs/presets.md)
+  sc2_distinct_groups: true
