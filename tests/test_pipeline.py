@@ -47,7 +47,7 @@ def test_shipped_weights_load_and_register_a_builtin_pair(preset, capsys):
     assert rep["rotation_deg"] > 120
     if preset == "indoor":  # measured: RRE 0.32°, RTE 6.6 mm, 23 inliers
         assert rep["result"]["success"] and rep["rre_deg"] < 2.0 and rep["rte"] < 0.05
-    else:  # measured: RRE 2.1°, RTE 0.031 (unit sphere); few correspondences within the 0.02 threshold
+    else:  # measured (SC² at 0.03): RRE 1.2°, RTE 0.014 (unit sphere); 2 correspondences within 0.03
         assert rep["rre_deg"] < 5.0 and rep["rte"] < 0.06
 
 

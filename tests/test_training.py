@@ -400,3 +400,45 @@ def test_two_identical_runs_are_bit_identical_and_resume_is_exact(tmp_path):
     for k in sa:
         assert torch.equal(sa[k], sb[k]), k
         assert torch.equal(sa[k], sc[k]), k
+
+
+def test_max_minutes_ends_a_time_boxed_run_with_weights(tmp_path, monkeypatch):
+    """run.max_minutes stops fit() after that much wall time (a clock that moves 30 s per
+    reading, so a 1-minute box ends after a step or two of the 4) and the weights are written."""
+    import riga.training.trainer as trainer_mod
+    from riga.training.trainer import Trainer
+
+    s = tiny_setup()
+    s.run.max_minutes = 1.0
+    s.run.val_every = 0
+    tr = Trainer(s.config, Toy(4), None, out_dir=tmp_path / "boxed", run=s.run, augment=False, quiet=True)
+    assert tr.total_steps() == 4
+    clock = iter(range(0, 10_000, 30))
+    monkeypatch.setattr(trainer_mod.time, "perf_counter", lambda: float(next(clock)))
+    tr.fit()
+    monkeypatch.undo()
+    assert 1 <= tr.step < 4, tr.step
+    assert tr.export_weights().is_file()
+    tr.close()
+
+
+def test_gpu_script_dry_run_on_cpu(tmp_path):
+    """scripts/gpu_train.py, the prepared GPU run: pool fill by worker processes, a time-boxed
+    training, weights in --out. Run here on the CPU with the tiny config."""
+    import yaml
+
+    raw = yaml.safe_load(TINY.read_text())
+    raw["data"].update(train_pairs=4, val_pairs=0)
+    raw["run"].update(val_every=0, checkpoint_every=0)
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "gpu_train.py"), "--config", str(cfg),
+                        "--fill-minutes", "1", "--train-minutes", "0.05", "--out", str(out), "--device", "cpu",
+                        "--workers", "2"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "pool: 4 of 4 training pairs" in r.stdout
+    from riga.model.weights import read_weights
+
+    state, meta = read_weights(out / "riga-final.safetensors")
+    assert state and "riga_config" in meta

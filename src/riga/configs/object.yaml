@@ -19,6 +19,13 @@ matching:
 # synthetic object pairs RR (RMSE < 0.1) 22.9 % with RANSAC on 128 node pairs, 37.5 % on 256,
 # 64.6 % on 256 with this ICP (scripts/estimator_sweep.py; chosen without touching real meshes)
 estimator:
+  # SC² at 0.03 with node pairs as groups, then the same ICP: on 48 held-out synthetic pairs
+  # (144-191) RR 35/48; at 0.02 SC² 30/48 and RANSAC 25/48, RANSAC at 0.03 / 0.04 32 / 35 of 48
+  # (scripts/estimator_sweep.py --first 144 --pairs 48 --thresholds 0.02 0.03 0.04 --estimators
+  # ransac sc2-groups; docs/presets.md)
+  method: sc2
+  sc2_distinct_groups: true
+  inlier_threshold: 0.03
   icp: true
   icp_scales: [4, 2, 1]
   # no node-pair hypotheses for ICP (icp_hypotheses 5 gave 26/48 against 27/48 without, on held-out

@@ -41,6 +41,8 @@ def check_setup(setup, resume=None) -> None:
         validate.integer(d.train_pairs, "data.train_pairs", minimum=1, allow_none=True)
     validate.integer(d.val_pairs, "data.val_pairs", minimum=0, allow_none=True)
     validate.integer(r.max_steps, "max_steps (--max-steps / run.max_steps)", minimum=1, allow_none=True)
+    validate.real(r.max_minutes, "max_minutes (--max-minutes / run.max_minutes)", minimum=0.0, strict=True,
+                  allow_none=True)
     validate.integer(r.num_workers, "run.num_workers", minimum=0)
     validate.integer(r.checkpoint_every, "run.checkpoint_every", minimum=0)
     validate.integer(r.keep_checkpoints, "run.keep_checkpoints", minimum=0)

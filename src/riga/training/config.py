@@ -60,7 +60,8 @@ class TrainRunConfig:
 
     out_dir: output folder. checkpoint_every: optimizer steps between checkpoints (0: only
     at epoch ends and on exit); keep_checkpoints: newest kept (0: all). val_every: epochs
-    between validations (0: never). max_steps: stop after this many optimizer steps.
+    between validations (0: never). max_steps: stop after this many optimizer steps;
+    max_minutes: after this many minutes of training wall time (both: whichever comes first).
     num_workers: threads preparing the next batch's frames ahead of time (0: inline).
     augment_rotation / rotation_max_deg: random rotation of the source frame per step
     (Euler angles in [0, max) as 3DMatch training; the network is invariant, but the xyz
@@ -79,6 +80,7 @@ class TrainRunConfig:
     keep_checkpoints: int = 3
     val_every: int = 1
     max_steps: int | None = None
+    max_minutes: float | None = None  # stop after this much wall time of fit() (a time-boxed run)
     num_workers: int = 0
     augment_rotation: bool = True
     rotation_max_deg: float = 360.0

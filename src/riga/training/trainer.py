@@ -332,7 +332,18 @@ class Trainer:
         return total
 
     def _done(self) -> bool:
-        return self.run.max_steps is not None and self.step >= int(self.run.max_steps)
+        if self.run.max_steps is not None and self.step >= int(self.run.max_steps):
+            return True
+        if self.run.max_minutes is None or getattr(self, "_fit_start", None) is None:
+            return False
+        over = time.perf_counter() - self._fit_start > 60.0 * float(self.run.max_minutes)
+        if self.dist.enabled:  # every rank stops at the same step
+            import torch.distributed as dist
+
+            flag = torch.tensor([1.0 if over else 0.0], device=self.device if self.device.type == "cuda" else "cpu")
+            dist.all_reduce(flag, op=dist.ReduceOp.MAX)
+            over = bool(flag.item() > 0)
+        return over
 
     def fit(self) -> list[dict]:
         """Train until ``training.epochs`` or ``run.max_steps``; checkpoint on exit (also on
@@ -343,6 +354,7 @@ class Trainer:
             self.out_dir.mkdir(parents=True, exist_ok=True)
             atomic_write_text(self.out_dir / "config.yaml", yaml.safe_dump(_plain(self._setup_dict()), sort_keys=False))
         quiet = self.run.quiet or not self.dist.main
+        self._fit_start = time.perf_counter()
         bar = tqdm(total=self.total_steps(), initial=min(self.step, self.total_steps()), disable=quiet,
                    desc="train", dynamic_ncols=True)
         try:
@@ -612,6 +624,8 @@ def add_train_arguments(parser) -> None:
     parser.add_argument("--out", metavar="DIR", default=None, help="output folder (overrides run.out_dir)")
     parser.add_argument("--max-steps", type=int, default=None, metavar="N",
                         help="stop after N optimizer steps in total (overrides run.max_steps)")
+    parser.add_argument("--max-minutes", type=float, default=None, metavar="M",
+                        help="stop after M minutes of training (overrides run.max_minutes); weights are written")
     parser.add_argument("--quiet", action="store_true", help="no progress bar or validation printout")
     parser.add_argument("--device", default=None, help="auto | cpu | cuda (overrides run.device)")
     parser.add_argument("--init-weights", default=None, metavar="FILE",
@@ -633,6 +647,8 @@ def run_train(args) -> int:
         run.out_dir = str(args.out)
     if getattr(args, "max_steps", None) is not None:
         run.max_steps = args.max_steps
+    if getattr(args, "max_minutes", None) is not None:
+        run.max_minutes = args.max_minutes
     if getattr(args, "quiet", False):
         run.quiet = True
     if getattr(args, "device", None):
