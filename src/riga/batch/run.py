@@ -78,8 +78,14 @@ def add_batch_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     return p
 
 
+_STOP = {"requested": False}
+
+
 def _on_sigterm(signum, frame):
-    raise Terminated()
+    # only note it; the loop raises Terminated after the pair in hand is stored. Raising here
+    # unwound the main thread while SciPy's KD-tree worker threads (cKDTree.query(workers=-1))
+    # still read its arrays, and the process segfaulted about one time in six.
+    _STOP["requested"] = True
 
 
 def run_batch(args) -> int:
@@ -99,6 +105,7 @@ def run_batch(args) -> int:
         todo = todo[: args.limit]
     say = (lambda m: None) if args.quiet else (lambda m: print(f"riga: {m}", file=sys.stderr, flush=True))
     say(f"{len(jobs)} pairs, {stored} already stored, {len(todo)} to register{later}")
+    _STOP["requested"] = False
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     executor = None
     try:
@@ -116,6 +123,8 @@ def run_batch(args) -> int:
                     bar.write(f"riga: failed {r.job.key}: {r.error}", file=sys.stderr)
                 bar.set_postfix(failed=failed, refresh=False)
                 bar.update(1)
+                if _STOP["requested"]:
+                    raise Terminated()
             bar.close()
     except Terminated:
         say(f"terminated: {store.count()} pairs stored in {out / 'results.sqlite'}; rerun to finish")
