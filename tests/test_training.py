@@ -442,3 +442,30 @@ def test_gpu_script_dry_run_on_cpu(tmp_path):
 
     state, meta = read_weights(out / "riga-final.safetensors")
     assert state and "riga_config" in meta
+
+
+def test_sigterm_stops_riga_train_at_a_step_with_a_checkpoint(tmp_path):
+    """`kill PID` on `riga train`: the handler only notes it, the step in hand finishes, a
+    checkpoint is written and the exit code is 130."""
+    import signal
+    import time
+
+    import yaml
+
+    raw = yaml.safe_load(TINY.read_text())
+    raw["training"]["epochs"] = 100
+    raw["run"].update(val_every=0, checkpoint_every=0, out_dir=str(tmp_path / "run"))
+    cfg = tmp_path / "long.yaml"
+    cfg.write_text(yaml.safe_dump(raw))
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), RIGA_THREADS="1")
+    p = subprocess.Popen([sys.executable, "-m", "riga.cli", "train", "--config", str(cfg), "--quiet"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    log = tmp_path / "run" / "train_log.csv"
+    t0 = time.time()
+    while time.time() - t0 < 240 and not (log.is_file() and len(log.read_text().splitlines()) >= 3):
+        assert p.poll() is None, p.communicate()
+        time.sleep(0.2)
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(120) == 130, p.communicate()
+    cks = sorted((tmp_path / "run" / "checkpoints").glob("step-*"))
+    assert cks and (cks[-1] / "model.safetensors").is_file()

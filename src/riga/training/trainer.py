@@ -80,6 +80,9 @@ class PreparedPair:
     index: int
 
 
+# set by riga train's SIGTERM handler; fit() stops at the next step boundary
+STOP_REQUESTED = {"sigterm": False}
+
 # parameters of the fine level (training.trainable "fine"): Ψf, MLP_f and the slack score
 FINE_LEVEL_PARTS = ("point_net.", "point_head.", "matcher.")
 
@@ -382,6 +385,8 @@ class Trainer:
                                     f=f"{stats['fine']:.3f}", lr=f"{lr:.2e}", ep=epoch)
                     if self.run.checkpoint_every and self.step % self.run.checkpoint_every == 0:
                         self.save_checkpoint()
+                    if STOP_REQUESTED["sigterm"]:  # SIGTERM (run_train): stop as Ctrl-C does
+                        raise KeyboardInterrupt
                 if self.batch_in_epoch >= len(batches):  # epoch complete
                     self.scheduler.step()
                     self.epoch = epoch + 1
@@ -637,8 +642,12 @@ def run_train(args) -> int:
     import signal
 
     def _stop(signum, frame):  # background jobs ignore SIGINT: make `kill PID` stop cleanly
-        raise KeyboardInterrupt
+        # only note it: fit() raises KeyboardInterrupt after the step in hand. Raising here could
+        # unwind the main thread while SciPy's KD-tree worker threads (pair preparation) still
+        # read its arrays, which crashed `riga batch` the same way (riga.batch.run)
+        STOP_REQUESTED["sigterm"] = True
 
+    STOP_REQUESTED["sigterm"] = False
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _stop)
     setup = load_train_config(args.config)
