@@ -26,11 +26,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from riga.errors import RigaError
+from riga.errors import InputError, RigaError
 from riga.evaluation.metrics import rmse_rms
 from riga.registration.pipeline import Registrator
 from riga.training.config import load_train_config
-from riga.training.datasets import build_datasets
+from riga.training.datasets import held_out_sets
 
 
 def _auc(pos: np.ndarray, neg: np.ndarray) -> float:
@@ -74,10 +74,10 @@ def main(argv: list[str] | None = None) -> int:
     warnings.simplefilter("ignore")
     torch.set_num_threads(1)
     setup = load_train_config(args.config)
-    setup.data.val_pairs = max(int(setup.data.val_pairs or 0), args.first + args.pairs)
-    if args.val_overlap is not None:
-        setup.data.with_val_overlap(args.val_overlap)
-    _, val = build_datasets(setup.data)
+    try:
+        _, val = held_out_sets(setup.data, args.first + args.pairs, args.val_overlap)
+    except InputError as e:
+        raise SystemExit(str(e)) from None
     cfg = setup.config
     if args.sc2_max_correspondences is not None:
         cfg = cfg.replace(estimator={"sc2_max_correspondences": args.sc2_max_correspondences})
@@ -93,12 +93,13 @@ def main(argv: list[str] | None = None) -> int:
     nodes = args.num_nodes or [cfg.sampling.num_nodes]
     mprs = args.matches_per_row if args.matches_per_row is not None else [cfg.matching.matches_per_row]
     counts = {}
+    groupings = (False, True) if "sc2-groups" in args.estimators else (False,)
     for nn, k, mpr in itertools.product(nodes, node_pairs, mprs):
         c = cfg.replace(matching={"num_node_pairs": k, "matches_per_row": mpr}, sampling={"num_nodes": nn})
         regs = {(thr, it, sc, g): Registrator(c.replace(estimator={
                     "inlier_threshold": thr, "ransac_iterations": it, "icp_scales": list(sc[0] if sc else (1.0,)),
                     "icp_hypotheses": sc[1] if sc else 0, "sc2_distinct_groups": g}), weights=args.weights)
-                for thr in thresholds for it in iters for sc in icps for g in (False, True)}
+                for thr in thresholds for it in iters for sc in icps for g in groupings}
         for i in range(args.first, args.first + args.pairs):
             try:
                 pair = val[i]

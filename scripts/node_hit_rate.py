@@ -21,7 +21,8 @@ import warnings
 from riga.evaluation.node_matching import NodeHitRate, mean_node_hit_rate
 from riga.model.weights import load_weights
 from riga.training.config import load_train_config
-from riga.training.datasets import build_datasets
+from riga.errors import InputError
+from riga.training.datasets import held_out_sets
 from riga.training.trainer import Trainer
 
 
@@ -43,12 +44,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     setup = load_train_config(args.config)
-    if args.val_overlap is not None:
-        setup.data.with_val_overlap(args.val_overlap)
-    setup.data.val_pairs = max(int(setup.data.val_pairs or 0), args.pairs)
-    train_set, val_set = build_datasets(setup.data)
-    if val_set is None or len(val_set) < args.pairs:
-        raise SystemExit(f"the config has fewer than {args.pairs} validation pairs")
+    try:
+        train_set, val_set = held_out_sets(setup.data, args.pairs, args.val_overlap)
+    except InputError as e:
+        raise SystemExit(str(e)) from None
     with tempfile.TemporaryDirectory() as tmp:
         trainer = Trainer(setup.config, train_set, val_set, out_dir=tmp, run=setup.run, data=setup.data)
         initial = {k: v.clone() for k, v in trainer.model.state_dict().items()}

@@ -154,6 +154,19 @@ class RealCropPairs:
                                 name=f"real-crop-{i}:{name}")
 
 
+def mixed_part(seed: int, index: int, shares: np.ndarray) -> int:
+    """Which part pair ``index`` of a mixed set comes from: drawn by ``default_rng([seed, index,
+    0x313])`` with the normalised ``shares`` as probabilities (pure, so the pool can ask too)."""
+    return int(np.random.default_rng([int(seed), int(index), 0x313]).choice(len(shares), p=shares))
+
+
+def normalised_shares(shares) -> np.ndarray:
+    w = np.asarray(shares, dtype=np.float64)
+    if w.ndim != 1 or not len(w) or not np.all(np.isfinite(w)) or np.any(w < 0) or w.sum() <= 0:
+        raise InputError(f"mixed data shares must be non-negative with a positive sum, got {list(np.ravel(w))}")
+    return w / w.sum()
+
+
 class MixedPairs:
     """Pair i of part k, where k is drawn by ``default_rng([seed, i, 0x313])`` with the parts'
     shares as probabilities. Every part must hold at least ``n`` pairs."""
@@ -161,10 +174,7 @@ class MixedPairs:
     def __init__(self, parts, shares, n: int, seed: int = 0):
         if len(parts) != len(shares) or not parts:
             raise InputError("mixed data needs as many shares as parts, and at least one part")
-        w = np.asarray(shares, dtype=np.float64)
-        if not np.all(np.isfinite(w)) or np.any(w < 0) or w.sum() <= 0:
-            raise InputError(f"mixed data shares must be non-negative with a positive sum, got {list(shares)}")
-        self.parts, self.p, self.n, self.seed = list(parts), w / w.sum(), int(n), int(seed)
+        self.parts, self.p, self.n, self.seed = list(parts), normalised_shares(shares), int(n), int(seed)
         short = [k for k, part in enumerate(self.parts) if len(part) < self.n]
         if short:
             raise InputError(f"mixed data: part {short[0]} has fewer than {self.n} pairs")
@@ -174,7 +184,7 @@ class MixedPairs:
         return self.n
 
     def part_of(self, i: int) -> int:
-        return int(np.random.default_rng([self.seed, int(i), 0x313]).choice(len(self.parts), p=self.p))
+        return mixed_part(self.seed, i, self.p)
 
     def __getitem__(self, i: int):
         if not 0 <= int(i) < self.n:
@@ -182,4 +192,5 @@ class MixedPairs:
         return self.parts[self.part_of(i)][int(i)]
 
 
-__all__ = ["DEFAULT_VIEWS", "VALIDATION_VIEWS", "crop_pair", "RealCropPairs", "MixedPairs"]
+__all__ = ["DEFAULT_VIEWS", "VALIDATION_VIEWS", "crop_pair", "RealCropPairs", "MixedPairs", "mixed_part",
+           "normalised_shares"]

@@ -46,6 +46,11 @@ class DataConfig:
     options: dict = field(default_factory=dict)
     val_options: dict | None = None
 
+    @property
+    def validation_seed(self) -> int:
+        """The seed of the validation pairs: ``val_seed``, else ``seed + 1``."""
+        return self.seed + 1 if self.val_seed is None else int(self.val_seed)
+
     def with_val_overlap(self, overlap: tuple[float, float]) -> "DataConfig":
         """Draw the validation pairs in the overlap range (lo, hi) instead (e.g. 3DLoMatch's 0.1-0.3)."""
         vopts = dict(self.val_options if self.val_options is not None else self.options or {})

@@ -61,7 +61,7 @@ def build_datasets(data: DataConfig) -> tuple[Any, Any]:
     if kind in ("synthetic-indoor", "synthetic-object"):
         SyntheticPairs = _lazy("riga.data.synthetic", "SyntheticPairs", kind)
         k = kind.split("-", 1)[1]
-        vseed = data.seed + 1 if data.val_seed is None else data.val_seed
+        vseed = data.validation_seed
         train = SyntheticPairs(kind=k, n=200 if data.train_pairs is None else int(data.train_pairs), seed=data.seed,
                                **opts)
         val = SyntheticPairs(kind=k, n=int(data.val_pairs or 0), seed=vseed, **vopts)
@@ -72,7 +72,7 @@ def build_datasets(data: DataConfig) -> tuple[Any, Any]:
 
         if data.val_options is None:  # validation on views training never reads
             vopts = {**opts, "views": list(VALIDATION_VIEWS)}
-        vseed = data.seed + 1 if data.val_seed is None else data.val_seed
+        vseed = data.validation_seed
         train = Pairs(root=data.root, n=200 if data.train_pairs is None else int(data.train_pairs), seed=data.seed,
                       **opts)
         return train, Pairs(root=data.root, n=int(data.val_pairs or 0), seed=vseed, **vopts)
@@ -81,7 +81,7 @@ def build_datasets(data: DataConfig) -> tuple[Any, Any]:
         parts = mixed_parts(data)
         built = [build_datasets(p) for p, _ in parts]
         shares = [w for _, w in parts]
-        vseed = data.seed + 1 if data.val_seed is None else data.val_seed
+        vseed = data.validation_seed
         train = MixedPairs([b[0] for b in built], shares, len(built[0][0]), data.seed)
         val = MixedPairs([b[1] for b in built], shares, int(data.val_pairs or 0), vseed)
         return train, val
@@ -107,6 +107,19 @@ def build_datasets(data: DataConfig) -> tuple[Any, Any]:
         v = {"split": "val", **vopts}
         return _Subset(Pairs(data.root, **o), data.train_pairs), _Subset(Pairs(data.root, **v), data.val_pairs)
     raise InputError(f"unknown data kind {kind!r}")
+
+
+def held_out_sets(data: DataConfig, n: int, val_overlap: tuple[float, float] | None = None) -> tuple[Any, Any]:
+    """(train set, validation set) of ``data`` with at least ``n`` validation pairs, drawn in
+    the overlap range ``val_overlap`` when given (``data`` is updated to say so, so pools key
+    them right). For the measuring scripts (``scripts/node_hit_rate.py`` and its siblings)."""
+    if val_overlap is not None:
+        data.with_val_overlap(val_overlap)
+    data.val_pairs = max(int(data.val_pairs or 0), int(n))
+    train_set, val_set = build_datasets(data)
+    if val_set is None or len(val_set) < n:
+        raise InputError(f"the config has fewer than {n} validation pairs")
+    return train_set, val_set
 
 
 def mixed_parts(data: DataConfig) -> list[tuple[DataConfig, float]]:

@@ -134,15 +134,19 @@ def _fill_worker(config_path: str, split: str, indices: list[int], rank: int) ->
 
 class MixedPool:
     """The pool of a ``mixed`` data set: pair i lives in the pool of the part it comes from
-    (:meth:`riga.data.real_crops.MixedPairs.part_of`), so a mixed run reuses every pair its
-    parts' own runs prepared, and the other way round."""
+    (:func:`riga.data.real_crops.mixed_part`), so a mixed run reuses every pair its parts' own
+    runs prepared, and the other way round."""
 
-    def __init__(self, pools: list[PairPool], train_set, val_set):
-        self.pools, self.sets = pools, {"train": train_set, "val": val_set}
+    def __init__(self, pools: list[PairPool], shares, seeds: dict[str, int], sizes: dict[str, int]):
+        from riga.data.real_crops import normalised_shares
+
+        self.pools, self.p, self.seeds, self.sizes = pools, normalised_shares(shares), seeds, sizes
         self.dir = pools[0].dir.parent
 
     def _pool(self, split: str, index: int) -> PairPool:
-        return self.pools[self.sets[split].part_of(index)]
+        from riga.data.real_crops import mixed_part
+
+        return self.pools[mixed_part(self.seeds[split], index, self.p)]
 
     def __contains__(self, item: tuple[str, int]) -> bool:
         return item in self._pool(*item)
@@ -157,8 +161,7 @@ class MixedPool:
         self._pool(split, index).put(split, index, src, tgt, T)
 
     def count(self, split: str = "train") -> int:
-        s = self.sets[split]
-        return sum(1 for i in range(len(s)) if (split, i) in self)
+        return sum(1 for i in range(self.sizes[split]) if (split, i) in self)
 
 
 def open_pool(setup) -> PairPool | MixedPool:
@@ -172,10 +175,13 @@ def open_pool(setup) -> PairPool | MixedPool:
         return PairPool(setup.run.pool_dir, key, setup.config.sampling.point_neighbors)
 
     if setup.data.kind == "mixed":
-        from riga.training.datasets import build_datasets, mixed_parts
+        from riga.training.datasets import mixed_parts
 
-        train_set, val_set = build_datasets(setup.data)
-        return MixedPool([one(p) for p, _ in mixed_parts(setup.data)], train_set, val_set)
+        d = setup.data
+        parts = mixed_parts(d)
+        return MixedPool([one(p) for p, _ in parts], [w for _, w in parts],
+                         {"train": d.seed, "val": d.validation_seed},
+                         {"train": int(d.train_pairs or 0), "val": int(d.val_pairs or 0)})
     return one(setup.data)
 
 
