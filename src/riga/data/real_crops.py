@@ -163,7 +163,7 @@ def mixed_part(seed: int, index: int, shares: np.ndarray) -> int:
 def normalised_shares(shares) -> np.ndarray:
     w = np.asarray(shares, dtype=np.float64)
     if w.ndim != 1 or not len(w) or not np.all(np.isfinite(w)) or np.any(w < 0) or w.sum() <= 0:
-        raise InputError(f"mixed data shares must be non-negative with a positive sum, got {list(np.ravel(w))}")
+        raise InputError(f"mixed data shares must be non-negative with a positive sum, got {[float(x) for x in np.ravel(w)]}")
     return w / w.sum()
 
 
