@@ -1,4 +1,5 @@
-"""What the two PointNets read: the PPF signatures (RIGA) or an ablation variant (Table 6)."""
+"""What the PointNets read: the PPF signatures (RIGA) or an ablation variant (Table 6), and
+Ψf's per-point PPFs (``network.point_features``)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import math
 
 import torch
 
+from riga.errors import InputError
 from riga.geometry.ppf import global_ppf_signature, local_ppf_signature, sign_free_features
 from riga.model.config import NetworkConfig
 from riga.model.frame import Frame
@@ -69,3 +71,15 @@ def global_inputs(frame: Frame, cfg: NetworkConfig) -> torch.Tensor | None:
     freqs = 2.0 ** torch.arange(SINUSOIDAL_FREQUENCIES, dtype=nodes.dtype, device=nodes.device)
     ang = nodes.unsqueeze(-1) * freqs  # (N', 3, F)
     return torch.cat([ang.sin(), ang.cos()], -1).reshape(len(nodes), 1, -1)
+
+
+def point_inputs(frame: Frame, cfg: NetworkConfig) -> torch.Tensor:
+    """(N, kf, D) PPFs of every point w.r.t. its ``sampling.point_neighbors`` nearest points,
+    what Ψf reads (``network.point_features`` "interpolated+ppf")."""
+    idx = frame.point_neighbor_index
+    if idx is None:
+        raise InputError("network.point_features 'interpolated+ppf' needs frames grouped with "
+                         "sampling.point_neighbors > 0")
+    rows = torch.arange(len(frame.points), device=idx.device)
+    sig = local_ppf_signature(frame.points, frame.normals, rows, idx)
+    return encode_ppf(sig, cfg.point_distance_scale, cfg.ppf_encoding)

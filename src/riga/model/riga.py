@@ -13,12 +13,10 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from riga.errors import InputError
-from riga.geometry.ppf import local_ppf_signature
 from riga.model.attention import GlobalContext
 from riga.model.config import MatchingConfig, NetworkConfig, RigaConfig
 from riga.model.frame import Frame
-from riga.model.inputs import encode_ppf, global_input_dim, global_inputs, local_input_dim, local_inputs, ppf_dim
+from riga.model.inputs import global_input_dim, global_inputs, local_input_dim, local_inputs, point_inputs, ppf_dim
 from riga.model.interpolation import interpolate_descriptors, inverse_distance_weights
 from riga.model.matching import Matches, NodePairs, SlackMatcher, fine_matches, top_node_pairs
 from riga.model.pointnet import PointNet
@@ -120,14 +118,7 @@ class RIGA(nn.Module):
         """Ψf over the PPFs of each point's nearest points: (N, c), or None (the paper's path)."""
         if self.point_net is None:
             return None
-        if frame.point_neighbor_index is None:
-            raise InputError("network.point_features 'interpolated+ppf' needs frames grouped with "
-                             "sampling.point_neighbors > 0")
-        idx = frame.point_neighbor_index
-        rows = torch.arange(len(frame.points), device=idx.device)
-        sig = local_ppf_signature(frame.points, frame.normals, rows, idx)  # (N, kf, 4)
-        cfg = self.network_cfg
-        return self.point_net(encode_ppf(sig, cfg.point_distance_scale, cfg.ppf_encoding))
+        return self.point_net(point_inputs(frame, self.network_cfg))
 
     def describe(self, src: Frame, tgt: Frame) -> tuple[FrameDescriptors, FrameDescriptors]:
         enc = []
