@@ -49,6 +49,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--train-eval", type=int, default=0, metavar="N",
                     help="also report the hit rate on the first N training pairs (seen ones)")
     ap.add_argument("--cache", type=Path, default=None, help="folder for the prepared frames (reused if present)")
+    ap.add_argument("--val-overlap", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+                    help="draw the validation pairs in this overlap range (e.g. 0.1 0.3, 3DLoMatch's)")
     ap.add_argument("--save", type=Path, default=None, help="write the trained model here (safetensors)")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
@@ -57,6 +59,8 @@ def main(argv: list[str] | None = None) -> int:
         set_option(raw, item)
     raw.setdefault("data", {}).update(train_pairs=args.train_pairs, val_pairs=args.val_pairs, seed=args.data_seed)
     setup = setup_from_dict(raw)
+    if args.val_overlap is not None:
+        setup.data.with_val_overlap(tuple(args.val_overlap))
     setup.run.cache_frames = True
     setup.run.num_workers = 0
     train_set, val_set = build_datasets(setup.data)
