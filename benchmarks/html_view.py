@@ -65,7 +65,8 @@ def main(argv=None) -> int:
     from riga.paths import data_root
     from riga.registration.pipeline import register
     from riga.viz.html import registration_figure, save_html
-    from riga.viz.report import result_tsne_colors, save_registration_figures
+    from riga.viz.report import save_registration_figures
+    from riga.viz.summary import result_tsne_colors
 
     torch.set_num_threads(min(2, torch.get_num_threads()))
     out = Path(args.out or tempfile.mkdtemp(prefix="riga-html-view-"))

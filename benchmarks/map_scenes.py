@@ -40,7 +40,7 @@ def synthetic_scene(args, folder: Path):
 def real_scene(args, folder: Path):
     from riga import PointCloud, load_cloud, save_cloud
     from riga.geometry.sampling import voxel_downsample
-    from riga.evaluation.logio import read_log
+    from riga.data.logio import read_log
     from riga.geometry.se3 import make_transform, orthonormalize, random_rotation
 
     root = Path(args.data) / "3dmatch"

@@ -29,7 +29,7 @@ from riga.evaluation.metrics import ranking_auc
 from riga.model.matching import NodePairs
 from riga.model.weights import load_weights
 from riga.training.losses import circle_loss
-from riga.training.targets import node_overlap
+from riga.model.targets import node_overlap
 from riga.training.config import set_option, setup_from_dict
 from riga.training.datasets import build_datasets
 from riga.training.trainer import Trainer

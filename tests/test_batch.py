@@ -16,7 +16,7 @@ from _scans import popen_cli, riga_cli, scan_folder, sequence
 from riga.batch.pairs import PairJob, jobs_from_folder, jobs_from_gt_log, jobs_from_list
 from riga.batch.store import PairResult, ResultStore, pending
 from riga.cli import main
-from riga.evaluation.logio import InfoRecord, LogRecord, read_log, write_info, write_log
+from riga.data.logio import InfoRecord, LogRecord, read_log, write_info, write_log
 
 
 @pytest.fixture(scope="module")

@@ -22,7 +22,7 @@ from riga.evaluation.scoring import (
     summarize,
     summarize_samples,
 )
-from riga.evaluation.logio import InfoRecord, LogRecord, write_info, write_log
+from riga.data.logio import InfoRecord, LogRecord, write_info, write_log
 from riga.geometry.cloud import PointCloud
 from riga.geometry.se3 import inverse_transform, make_transform, transform_points
 

@@ -54,7 +54,7 @@ def test_data_root_setting_wins(tmp_path, monkeypatch):
 
 
 def test_picture_threshold_follows_the_result_then_the_indoor_preset():
-    from riga.viz.report import _threshold
+    from riga.viz.summary import inlier_threshold as _threshold
 
     indoor = RigaConfig.preset("indoor").estimator.inlier_threshold
     assert _threshold(SimpleNamespace(info={"config": "custom"}), None) == indoor

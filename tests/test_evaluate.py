@@ -18,7 +18,7 @@ from riga.evaluation.evaluate import (
     evaluate_registration_recall,
     run_evaluate,
 )
-from riga.evaluation.logio import InfoRecord, LogRecord, read_log, write_info, write_log
+from riga.data.logio import InfoRecord, LogRecord, read_log, write_info, write_log
 from riga.geometry.se3 import axis_angle_to_matrix, make_transform
 
 SHORT = ["Kitchen", "Home 1", "Home 2", "Hotel 1", "Hotel 2", "Hotel 3", "Study", "MIT Lab"]

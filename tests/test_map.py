@@ -12,7 +12,7 @@ from _scans import scan_folder, sequence
 
 from riga.cli import main
 from riga.geometry.overlap import overlap_ratio
-from riga.evaluation.logio import read_log
+from riga.data.logio import read_log
 from riga.geometry.se3 import inverse_transform, make_transform, random_rotation
 from riga.mapping import Edge, absolute_trajectory_error, optimize_pose_graph
 from riga.mapping.edges import loop_pairs, parse_loops

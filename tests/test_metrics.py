@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from riga.errors import InputError
-from riga.evaluation.logio import (
+from riga.data.logio import (
     InfoRecord,
     LogRecord,
     detect_format,

@@ -20,7 +20,7 @@ from riga.geometry.se3 import random_rotation
 from riga.model.frame import group
 from riga.model.matching import NodePairs
 from riga.training.losses import circle_loss, fine_nll, total_loss
-from riga.training.targets import fine_targets, node_overlap, sample_node_pairs
+from riga.model.targets import fine_targets, node_overlap, sample_node_pairs
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "configs" / "train-tiny.yaml"

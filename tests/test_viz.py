@@ -13,7 +13,8 @@ from riga.errors import InputError
 from riga.geometry.io import load_cloud, save_cloud
 from riga.geometry.se3 import random_rotation
 from riga.viz.render import SOURCE_COLOR, TARGET_COLOR
-from riga.viz.report import add_visualize_arguments, load_transform, run_visualize, save_registration_figures
+from riga.viz.command import add_visualize_arguments, load_transform, run_visualize
+from riga.viz.report import save_registration_figures
 from riga.viz.tsne import tsne_colors
 
 SCENE = "3dmatch/fragments/7-scenes-redkitchen"

@@ -152,7 +152,7 @@ def test_view_voxel_size():
 
 
 def _parse(argv):
-    from riga.viz.report import add_visualize_arguments
+    from riga.viz.command import add_visualize_arguments
 
     return add_visualize_arguments(argparse.ArgumentParser(prog="riga visualize")).parse_args(argv)
 
@@ -160,7 +160,7 @@ def _parse(argv):
 def test_cli_html(demo, tmp_path, capsys):
     from riga import cli
     from riga.geometry.io import save_cloud
-    from riga.viz.report import run_visualize
+    from riga.viz.command import run_visualize
 
     pair, r = demo
     src = save_cloud(tmp_path / "s.npy", pair.source.select(np.arange(3000)))

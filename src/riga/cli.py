@@ -43,7 +43,7 @@ _PLUGINS = {
               "register many pairs (crash-safe results store, est.log per scene, --workers, --ray)"),
     "map": ("riga.mapping.run", "add_map_arguments", "run_map",
             "a scene map from many scans: pairwise edges + Open3D pose graph with line processes"),
-    "visualize": ("riga.viz.report", "add_visualize_arguments", "run_visualize",
+    "visualize": ("riga.viz.command", "add_visualize_arguments", "run_visualize",
                   "PNG pictures (--out) or a 3-D HTML page (--html) of a pair: before/after, "
                   "correspondences, t-SNE"),
 }

@@ -103,7 +103,7 @@ def _find_scan(folder: Path, k: int) -> str:
 def jobs_from_gt_log(path: str | Path, scans: str | Path | None = None) -> list[PairJob]:
     """The pairs of a 3DMatch ``gt.log``; fragments ``cloud_bin_N.*`` from ``scans``
     (default: the gt.log's folder). Record ``i j n`` registers ``j`` into ``i``."""
-    from riga.evaluation.logio import read_log
+    from riga.data.logio import read_log
 
     path = Path(path)
     folder = Path(scans) if scans else path.parent

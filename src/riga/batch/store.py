@@ -113,7 +113,7 @@ def pending(jobs: list[PairJob], store: ResultStore, redo_failed: bool = False) 
 def write_est_logs(results: list[PairResult], out_dir: str | Path) -> list[Path]:
     """``<out_dir>/<scene>/est.log`` (3DMatch format) of every registered pair; failed pairs
     are left out (the evaluation counts them as misses). Returns the files written."""
-    from riga.evaluation.logio import LogRecord, write_log
+    from riga.data.logio import LogRecord, write_log
 
     by_scene: dict[str, list[LogRecord]] = {}
     for r in results:

@@ -57,7 +57,7 @@ class ScanSequence:
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         paths = [save_cloud(folder / f"cloud_bin_{k}.ply", PointCloud(c.points)) for k, c in enumerate(self.clouds)]
-        from riga.evaluation.logio import LogRecord, write_log
+        from riga.data.logio import LogRecord, write_log
 
         n = len(self.poses)
         write_log(folder / "gt_poses.log", [LogRecord(k, k, n, P) for k, P in enumerate(self.poses)])

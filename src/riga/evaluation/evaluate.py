@@ -41,7 +41,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from riga.errors import InputError
-from riga.evaluation.logio import LogRecord, read_info, read_log
+from riga.data.logio import LogRecord, read_info, read_log
 from riga.evaluation.metrics import (
     feature_match_recall,
     registration_success,

@@ -21,7 +21,7 @@ import torch
 
 from riga.model.frame import Frame, with_point_neighbors
 from riga.model.matching import NodePairs
-from riga.training.targets import node_overlap
+from riga.model.targets import node_overlap
 
 
 class FineLevelStats(NamedTuple):

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from riga.model.frame import Frame
-from riga.training.targets import node_overlap
+from riga.model.targets import node_overlap
 
 
 class NodeHitRate(NamedTuple):

@@ -72,7 +72,7 @@ def baseline_voxel(args: BenchmarkOptions, registrator, fallback: float) -> floa
 
 def gt_table(bench_dir: Path | None) -> dict[tuple[str, int, int], GtInfo]:
     """(scene, i, j) -> GtInfo for every scene folder of a benchmark folder (empty when absent)."""
-    from riga.evaluation.logio import read_info, read_log
+    from riga.data.logio import read_info, read_log
 
     table: dict[tuple[str, int, int], GtInfo] = {}
     if bench_dir is None or not Path(bench_dir).is_dir():

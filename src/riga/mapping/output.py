@@ -76,7 +76,7 @@ def write_map_outputs(out: str | Path, names: list[str], clouds: list[np.ndarray
     ``poses.npy`` (n, 4, 4), ``trajectory.log`` (3DMatch format: record ``k k n`` then the
     pose of scan k in the map frame), ``edges.json`` (every edge and whether it was kept),
     ``map.ply`` (merged, voxelised) and ``map.png`` (from above)."""
-    from riga.evaluation.logio import LogRecord, write_log
+    from riga.data.logio import LogRecord, write_log
     from riga.geometry.cloud import PointCloud
     from riga.geometry.io import save_cloud
 

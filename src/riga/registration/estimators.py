@@ -40,6 +40,7 @@ import torch
 from riga.errors import InputError
 from riga.geometry.overlap import correspondence_inliers
 from riga.geometry.se3 import make_transform, weighted_procrustes
+from riga.registration.sc2 import MAX_CORRESPONDENCES, sc2_consensus
 
 if TYPE_CHECKING:
     from riga.model.config import RigaConfig
@@ -207,6 +208,18 @@ def estimate_local_to_global(
         Rb, tb = weighted_procrustes(S[inl], Tt[inl], W[inl])
     T = make_transform(Rb.numpy(), tb.numpy())
     return PoseEstimate(T, correspondence_inliers(T, src, tgt, inlier_threshold))
+
+
+def estimate_sc2(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | None = None,
+                 inlier_threshold: float = 0.1, num_seeds: int = 100, k1: int = 30, k2: int = 20,
+                 max_correspondences: int = MAX_CORRESPONDENCES, refine_iterations: int = 5,
+                 seed: int = 0, groups: np.ndarray | None = None) -> PoseEstimate:
+    """:func:`riga.registration.sc2.sc2_consensus` as a :class:`PoseEstimate`
+    (transformation (4, 4), inliers (C,) bool), like the other estimators."""
+    r = sc2_consensus(src, tgt, confidence, inlier_threshold=inlier_threshold, num_seeds=num_seeds, k1=k1, k2=k2,
+                      max_correspondences=max_correspondences, refine_iterations=refine_iterations, seed=seed,
+                      groups=groups)
+    return PoseEstimate(r.transformation, r.inliers)
 
 
 def refine_icp(source: np.ndarray, target: np.ndarray, target_normals: np.ndarray, init: np.ndarray,
@@ -379,7 +392,7 @@ class Lgr(GlobalEstimator):
 
 @dataclass(frozen=True)
 class Sc2(GlobalEstimator):
-    """Second-order spatial compatibility consensus (:func:`riga.registration.sc2.estimate_sc2`)."""
+    """Second-order spatial compatibility consensus (:func:`estimate_sc2`)."""
 
     inlier_threshold: float = 0.1
     num_seeds: int = 100
@@ -398,8 +411,6 @@ class Sc2(GlobalEstimator):
                    e.lgr_refine_iterations, int(seed), e.sc2_distinct_groups)
 
     def estimate(self, problem: PoseProblem) -> PoseEstimate:
-        from riga.registration.sc2 import estimate_sc2
-
         groups = problem.groups if self.distinct_groups else None
         return estimate_sc2(problem.src, problem.tgt, problem.confidence, self.inlier_threshold, self.num_seeds,
                             self.k1, self.k2, self.max_correspondences, self.refine_iterations, self.seed,

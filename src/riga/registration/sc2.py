@@ -256,17 +256,3 @@ def sc2_consensus(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | Non
     T = make_transform(Rb.numpy(), tb.numpy())
     final = correspondence_inliers(T, src, tgt, inlier_threshold)
     return Sc2Result(T, final, used, used[seeds], counts, int(counts[best]))
-
-
-def estimate_sc2(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | None = None,
-                 inlier_threshold: float = 0.1, num_seeds: int = 100, k1: int = 30, k2: int = 20,
-                 max_correspondences: int = MAX_CORRESPONDENCES, refine_iterations: int = 5,
-                 seed: int = 0, groups: np.ndarray | None = None):
-    """:func:`sc2_consensus` as a :class:`~riga.registration.estimators.PoseEstimate`
-    (transformation (4, 4), inliers (C,) bool), like the other estimators."""
-    from riga.registration.estimators import PoseEstimate
-
-    r = sc2_consensus(src, tgt, confidence, inlier_threshold=inlier_threshold, num_seeds=num_seeds, k1=k1, k2=k2,
-                      max_correspondences=max_correspondences, refine_iterations=refine_iterations, seed=seed,
-                      groups=groups)
-    return PoseEstimate(r.transformation, r.inliers)

@@ -70,7 +70,7 @@ def circle_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, positive_ov
 
     Args:
         desc_x: (N', c), desc_y: (M', c) node descriptors (L2-normalised d̂).
-        overlap: (N', M') ratios r (tensor, array, or :class:`~riga.training.targets.NodeOverlap`).
+        overlap: (N', M') ratios r (tensor, array, or :class:`~riga.model.targets.NodeOverlap`).
         overlap_weighting: ``"linear"`` (paper: r scales the exponent), ``"sqrt"`` (the
             reference code's √r) or ``"none"``.
         normalize: divide each row loss by γ (the reference code's scaling); the paper

@@ -2,7 +2,7 @@
 
 One pair at a time through the network (clouds differ in size); a batch is the mean
 loss of ``batch_size`` pairs, accumulated by one backward pass per pair. Ground truth
-(node overlaps, node pairs, fine assignments) comes from :mod:`riga.training.targets`;
+(node overlaps, node pairs, fine assignments) comes from :mod:`riga.model.targets`;
 the network only ever receives the sampled node pairs.
 
 Determinism: every random choice of a training step (epoch order, augmentation
@@ -59,7 +59,7 @@ from riga.training.config import DataConfig, TrainRunConfig, TrainSetup, load_tr
 from riga.training.datasets import RotateSource, build_datasets, prepare_training_pair, training_order
 from riga.training.distributed import init_distributed
 from riga.training.losses import LossTerms, circle_loss, fine_nll
-from riga.training.targets import fine_targets, node_overlap, sample_node_pairs
+from riga.model.targets import fine_targets, node_overlap, sample_node_pairs
 
 
 LOG_FIELDS = ("kind", "step", "epoch", "loss", "coarse", "fine", "lr", "num_pairs", "node_pairs", "time_s",

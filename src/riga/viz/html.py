@@ -49,6 +49,7 @@ from riga.viz.render import (
     moved,
     subsample,
 )
+from riga.viz.summary import inlier_threshold, result_title, result_tsne_colors
 
 VIEW_POINTS = 30_000  # per cloud in the pair view (a 3DMatch fragment has ~20k: all kept)
 POINT_SIZE = 2.0      # marker diameter in pixels
@@ -326,9 +327,7 @@ def pair_figure(src_points, tgt_points, transform=None, *, title: str | None = N
 
 
 def _header(result, gt_transform) -> str:
-    from riga.viz.report import _title
-
-    return _title(result, gt_transform)
+    return result_title(result, gt_transform)
 
 
 def registration_figure(result, gt_transform=None, threshold: float | None = None, *,
@@ -340,13 +339,12 @@ def registration_figure(result, gt_transform=None, threshold: float | None = Non
     Header: estimator, inliers, fitness, success (and RRE / RTE against ``gt_transform``).
     The t-SNE mode is added when the result carries descriptors (``keep_descriptors=True``)
     and ``tsne`` is true; ``colors`` = precomputed ``(rgb_src, rgb_tgt)`` skips the t-SNE
-    (as :func:`riga.viz.report.result_tsne_colors` returns them). In a notebook the
+    (as :func:`riga.viz.summary.result_tsne_colors` returns them). In a notebook the
     returned Figure displays inline.
     """
-    from riga.viz.report import _threshold, result_tsne_colors
     from riga.viz.tsne import TSNE_POINTS
 
-    thr = _threshold(result, threshold) if gt_transform is not None else None
+    thr = inlier_threshold(result, threshold) if gt_transform is not None else None
     tsne_pts = tsne_cols = None
     if tsne and result.source_descriptors is not None and result.target_descriptors is not None:
         if colors is None:
