@@ -8,7 +8,7 @@ points < ``--rr`` (default: the config's ``run.rr_threshold``). The settings are
 RANSAC inlier threshold, ICP after RANSAC (one schedule or several: ``--icp-scales 1 4,2,1``
 runs ICP at 1x the threshold, and coarse to fine at 4x, 2x, 1x), and the number of node pairs
 at test time, and the number of node-pair poses ICP refines besides RANSAC's
-(``--icp-hypotheses 0 5``). ``--val-overlap 0.1 0.3`` draws the validation pairs in that overlap range
+(``--icp-hypotheses 0 5``), and FPFH matches added to RIGA's (``--fpfh-matches 0 1500``). ``--val-overlap 0.1 0.3`` draws the validation pairs in that overlap range
 (3DLoMatch's) instead of the config's. This is how the presets' estimator settings were
 chosen (docs/presets.md).
 """
@@ -21,7 +21,6 @@ import json
 import sys
 import warnings
 from pathlib import Path
-
 
 import numpy as np
 import torch
@@ -63,6 +62,8 @@ def main(argv: list[str] | None = None) -> int:
                          "estimator.sc2_distinct_groups")
     ap.add_argument("--matches-per-row", type=int, nargs="+", default=None,
                     help="matching.matches_per_row settings (0: mutual maxima; default: the preset's)")
+    ap.add_argument("--fpfh-matches", type=int, nargs="+", default=None,
+                    help="matching.fpfh_matches settings (0: RIGA's correspondences only; default: the preset's)")
     ap.add_argument("--first", type=int, default=0,
                     help="index of the first validation pair (pairs --first .. --first+--pairs-1)")
     ap.add_argument("--val-overlap", type=float, nargs=2, default=None, metavar=("LO", "HI"))
@@ -92,10 +93,12 @@ def main(argv: list[str] | None = None) -> int:
     rows = {}
     nodes = args.num_nodes or [cfg.sampling.num_nodes]
     mprs = args.matches_per_row if args.matches_per_row is not None else [cfg.matching.matches_per_row]
+    fpfhs = args.fpfh_matches if args.fpfh_matches is not None else [cfg.matching.fpfh_matches]
     counts = {}
     groupings = (False, True) if "sc2-groups" in args.estimators else (False,)
-    for nn, k, mpr in itertools.product(nodes, node_pairs, mprs):
-        c = cfg.replace(matching={"num_node_pairs": k, "matches_per_row": mpr}, sampling={"num_nodes": nn})
+    for nn, k, mpr, fm in itertools.product(nodes, node_pairs, mprs, fpfhs):
+        c = cfg.replace(matching={"num_node_pairs": k, "matches_per_row": mpr, "fpfh_matches": fm},
+                        sampling={"num_nodes": nn})
         regs = {(thr, it, sc, g): Registrator(c.replace(estimator={
                     "inlier_threshold": thr, "ransac_iterations": it, "icp_scales": list(sc[0] if sc else (1.0,)),
                     "icp_hypotheses": sc[1] if sc else 0, "sc2_distinct_groups": g}), weights=args.weights)
@@ -115,30 +118,30 @@ def main(argv: list[str] | None = None) -> int:
                     # correspondence count and IR (0.1 m) under the true pose
                     gt_in = np.linalg.norm(described.source_points @ pair.transform[:3, :3].T + pair.transform[:3, 3]
                                            - described.target_points, axis=1) < 0.1
-                    counts.setdefault((nn, k, mpr), []).append((len(gt_in), float(gt_in.mean()) if len(gt_in) else 0.0))
+                    counts.setdefault((nn, k, mpr, fm), []).append((len(gt_in), float(gt_in.mean()) if len(gt_in) else 0.0))
                 res = reg.reestimate(described, "sc2" if est == "sc2-groups" else est, icp=sc is not None)
                 err = rmse_rms(pair.source.points, pair.transform, res.transformation)
-                rows.setdefault((est, nn, k, mpr, thr, it, sc), []).append((err, res.num_inliers))
-            print(f"nodes {nn}, node pairs {k}: pair {i + 1 - args.first}/{args.pairs} done", file=sys.stderr,
+                rows.setdefault((est, nn, k, mpr, fm, thr, it, sc), []).append((err, res.num_inliers))
+            print(f"nodes {nn}, node pairs {k}, FPFH matches {fm}: pair {i + 1 - args.first}/{args.pairs} done", file=sys.stderr,
                   flush=True)
     ov = f", overlap {args.val_overlap[0]:g}-{args.val_overlap[1]:g}" if args.val_overlap else ""
     ov += f", from pair {args.first}" if args.first else ""
-    print(f"| estimator | nodes | node pairs | matches per row | mean correspondences | IR (%) | RANSAC threshold | "
+    print(f"| estimator | nodes | node pairs | matches per row | FPFH matches | mean correspondences | IR (%) | RANSAC threshold | "
           f"RANSAC iterations | ICP (threshold multipliers) | ICP hypotheses | RR (%) | median RMSE | AUC num_inliers |  "
           f"({args.pairs} pairs{ov}, RR: RMSE < {rr_thr})")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|")
     dump = []
-    for (est, nn, k, mpr, thr, it, sc), errs in rows.items():
+    for (est, nn, k, mpr, fm, thr, it, sc), errs in rows.items():
         e, ni = np.asarray(errs, dtype=np.float64).T
         right = e < rr_thr
         auc = _auc(ni[right], ni[~right])
-        dump.append({"estimator": est, "nodes": nn, "node_pairs": k, "matches_per_row": mpr, "threshold": thr,
+        dump.append({"estimator": est, "nodes": nn, "node_pairs": k, "matches_per_row": mpr, "fpfh_matches": fm, "threshold": thr,
                      "icp": None if sc is None else list(sc[0]), "icp_hypotheses": None if sc is None else sc[1],
                      "rmse": e.tolist(), "num_inliers": ni.tolist()})
         name = "no" if sc is None else ", ".join(f"{x:g}" for x in sc[0])
         h = "–" if sc is None else str(sc[1])
-        cnt = np.asarray(counts[(nn, k, mpr)])
-        print(f"| {est} | {nn} | {k} | {mpr} | {cnt[:, 0].mean():.0f} | {100 * cnt[:, 1].mean():.1f} | {thr:g} | {it} | "
+        cnt = np.asarray(counts[(nn, k, mpr, fm)])
+        print(f"| {est} | {nn} | {k} | {mpr} | {fm} | {cnt[:, 0].mean():.0f} | {100 * cnt[:, 1].mean():.1f} | {thr:g} | {it} | "
               f"{name} | {h} | {100 * np.mean(e < rr_thr):.1f} | {np.median(e):.3f} | {auc:.2f} |")
     if args.json:
         Path(args.json).write_text(json.dumps({"rr_threshold": rr_thr, "first": args.first, "rows": dump}, indent=1))

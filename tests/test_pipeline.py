@@ -68,11 +68,12 @@ def _descriptors(model, cfg, src, tgt):
         return model(*frames)
 
 
-@pytest.mark.parametrize("kind", ["indoor", "object"])
-def test_descriptors_are_rotation_invariant_on_virtual_scans(kind, indoor_pair, object_pair):
+@pytest.mark.parametrize("kind,structural_neighbors", [("indoor", 0), ("object", 0), ("indoor", 24)])
+def test_descriptors_are_rotation_invariant_on_virtual_scans(kind, structural_neighbors, indoor_pair, object_pair):
     pair = indoor_pair if kind == "indoor" else object_pair
     cfg = RigaConfig.preset(kind).replace(sampling={"voxel_size": 0.0, "num_nodes": 128},
-                                          network={"zero_init_residual": False, "num_blocks": 2})
+                                          network={"zero_init_residual": False, "num_blocks": 2,
+                                                   "structural_neighbors": structural_neighbors})
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(0)
         model = RIGA.from_config(cfg).double().eval()

@@ -10,6 +10,7 @@ from riga.geometry.ppf import (
     global_partner_index,
     global_ppf_signature,
     local_ppf_signature,
+    nearest_partner_index,
     point_pair_features,
     vector_angle,
 )
@@ -90,3 +91,22 @@ def test_coincident_pair_is_exactly_zero_despite_rounding():
     # a real neighbour 1e-6 away keeps its geometry
     g = point_pair_features(p, n, p + torch.tensor([[1e-6, 0.0, 0.0]], dtype=torch.float64), n)
     assert abs(float(g[0, 0]) - 1e-6) < 1e-12 and float(g[0, 1]) > 0.1
+
+
+def test_nearest_partners_are_the_k_nearest_other_nodes_and_move_with_the_frame():
+    from riga.errors import InputError
+    from riga.geometry.se3 import random_rotation
+
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(40, 3))
+    idx = nearest_partner_index(torch.as_tensor(x), 5).numpy()
+    d = np.linalg.norm(x[:, None] - x[None], axis=-1)
+    np.fill_diagonal(d, np.inf)
+    assert idx.shape == (40, 5)
+    assert np.array_equal(idx, np.argsort(d, axis=1)[:, :5])  # brute force, nearest first
+    assert not np.any(idx == np.arange(40)[:, None])
+    moved = x @ random_rotation(rng).T + rng.normal(size=3)
+    assert np.array_equal(nearest_partner_index(torch.as_tensor(moved), 5).numpy(), idx)
+    for k in (0, 40):
+        with pytest.raises(InputError, match="nearest partners"):
+            nearest_partner_index(torch.as_tensor(x), k)

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import torch
 
+from riga.errors import InputError
+
 
 def vector_angle(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """∠(a, b) = atan2(‖a × b‖, a · b) (paper Eq. 3), in [0, π].
@@ -111,6 +113,19 @@ def global_partner_index(num_nodes: int, num_partners: int | None, device=None) 
     rows = torch.arange(n, device=device).unsqueeze(1)
     # node i < m+1 is an anchor: skip it; others take anchors 0..m-1
     return torch.where(rows <= m, base + (base >= rows).long(), base)
+
+
+def nearest_partner_index(node_points: torch.Tensor, k: int) -> torch.Tensor:
+    """(N', k) long: each node's ``k`` nearest other nodes by Euclidean distance (node_points
+    (N', 3)), nearest first. Distances are invariant to rigid motion, so the partner sets are
+    too (up to exact ties). Unlike an FPS prefix the context is local, so two fragments that
+    overlap little give the nodes they share similar partner sets."""
+    n = len(node_points)
+    if not 1 <= k <= n - 1:
+        raise InputError(f"nearest partners need 1 <= k <= {n - 1} (nodes - 1), got {k}")
+    d = torch.cdist(node_points, node_points)
+    d.fill_diagonal_(float("inf"))
+    return torch.topk(d, k, dim=1, largest=False).indices
 
 
 def global_ppf_signature(

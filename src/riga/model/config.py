@@ -63,6 +63,10 @@ class NetworkConfig:
     global_distance_scale: float = 3.0  # and by this in the global signature
     local_input: str = "ppf"  # ablation Table 6 (1)
     global_input: str = "ppf"  # ablation Table 6 (2)
+    # which nodes enter the structural descriptor s: 0 = the frame's partners (all other nodes,
+    # or the first sampling.global_partners FPS nodes; the paper's global signature); k > 0 =
+    # each node's k nearest nodes, a context two low-overlap fragments share (not in the paper)
+    structural_neighbors: int = 0
     sequential_cross: bool = False  # lineage: Y's cross step uses the updated X
     # Initialisation only (not architecture): the last layer of every residual attention MLP
     # starts at zero, so the K blocks begin as the identity and d~ = d0 at step 0. Measured:
@@ -107,6 +111,10 @@ class MatchingConfig:
     # entries of each vicinity row above row_match_min_confidence (more, for sc2)
     matches_per_row: int = 0
     row_match_min_confidence: float = 0.0
+    # 0: RIGA's correspondences only (the paper). n > 0: also the n most distinctive mutual
+    # FPFH matches of the prepared clouds (Lowe's ratio; riga.geometry.fpfh), each its own
+    # group, for the consensus estimators; not in the paper (docs/presets.md, "FPFH matches")
+    fpfh_matches: int = 0
 
 
 @dataclass
@@ -285,10 +293,15 @@ class RigaConfig:
             (n.pointnet_pool in ("max", "max+mean"), "network.pointnet_pool: max|max+mean"),
             (n.local_input in LOCAL_INPUTS, f"network.local_input must be one of {LOCAL_INPUTS}"),
             (n.global_input in GLOBAL_INPUTS, f"network.global_input must be one of {GLOBAL_INPUTS}"),
+            (isinstance(n.structural_neighbors, int) and n.structural_neighbors >= 0,
+             "network.structural_neighbors must be an integer >= 0"),
             (e.sc2_k1 >= e.sc2_k2 >= 3 and e.sc2_seeds >= 1 and e.sc2_max_correspondences >= 3,
              "estimator.sc2_*: need sc2_k1 >= sc2_k2 >= 3, sc2_seeds >= 1, sc2_max_correspondences >= 3"),
             (m.num_node_pairs >= 1, "matching.num_node_pairs must be >= 1"),
             (m.matches_per_row >= 0, "matching.matches_per_row must be >= 0"),
+            (isinstance(m.fpfh_matches, int) and m.fpfh_matches >= 0, "matching.fpfh_matches must be an integer >= 0"),
+            (m.fpfh_matches == 0 or s.voxel_size > 0,
+             "matching.fpfh_matches needs sampling.voxel_size > 0 (the FPFH radius is 5 voxels)"),
             (isinstance(e.icp_scales, (list, tuple)) and len(e.icp_scales) >= 1
              and all(isinstance(x, (int, float)) and x > 0 for x in e.icp_scales),
              "estimator.icp_scales must be a non-empty list of positive numbers"),

@@ -8,7 +8,7 @@ import math
 import torch
 
 from riga.errors import InputError
-from riga.geometry.ppf import global_ppf_signature, local_ppf_signature, sign_free_features
+from riga.geometry.ppf import global_ppf_signature, local_ppf_signature, nearest_partner_index, sign_free_features
 from riga.model.config import NetworkConfig
 from riga.model.frame import Frame
 
@@ -61,13 +61,15 @@ def global_inputs(frame: Frame, cfg: NetworkConfig) -> torch.Tensor | None:
     nodes = frame.node_points
     if kind == "none":
         return None
+    partners = (frame.partner_index if cfg.structural_neighbors == 0
+                else nearest_partner_index(nodes, min(cfg.structural_neighbors, len(nodes) - 1)))
     if kind == "ppf":
-        sig = global_ppf_signature(nodes, frame.normals[frame.node_index], frame.partner_index)
+        sig = global_ppf_signature(nodes, frame.normals[frame.node_index], partners)
         return encode_ppf(sig, cfg.global_distance_scale, cfg.ppf_encoding)
     if kind == "xyz":
         return nodes.unsqueeze(1)
     if kind == "relative-xyz":
-        return nodes[frame.partner_index] - nodes.unsqueeze(1)
+        return nodes[partners] - nodes.unsqueeze(1)
     freqs = 2.0 ** torch.arange(SINUSOIDAL_FREQUENCIES, dtype=nodes.dtype, device=nodes.device)
     ang = nodes.unsqueeze(-1) * freqs  # (N', 3, F)
     return torch.cat([ang.sin(), ang.cos()], -1).reshape(len(nodes), 1, -1)

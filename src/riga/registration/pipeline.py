@@ -19,6 +19,7 @@ import torch
 from riga import validate
 from riga.errors import InputError
 from riga.geometry.cloud import PointCloud
+from riga.geometry.fpfh import fpfh_correspondences
 from riga.geometry.overlap import correspondence_inliers, overlap_ratio
 from riga.model.config import RigaConfig
 from riga.model.frame import PreparedFrame, prepare_frame
@@ -180,8 +181,16 @@ class Registrator:
         timings.stages["matching_s"] = time.perf_counter() - t1
         src_rows = out.src_rows.cpu().numpy()
         tgt_rows = out.tgt_rows.cpu().numpy()
-        problem = PoseProblem(sp.points[src_rows], tp.points[tgt_rows], out.confidence.double().cpu().numpy(),
-                              out.matches.pair.cpu().numpy(), sp.points, tp.points, tp.normals)
+        confidence = out.confidence.double().cpu().numpy()
+        groups = out.matches.pair.cpu().numpy()
+        if self.config.matching.fpfh_matches > 0:
+            say("FPFH matches")
+            t = time.perf_counter()
+            src_rows, tgt_rows, confidence, groups = self._add_fpfh_matches(sp, tp, src_rows, tgt_rows,
+                                                                            confidence, groups)
+            timings.stages["fpfh_s"] = time.perf_counter() - t
+        problem = PoseProblem(sp.points[src_rows], tp.points[tgt_rows], confidence, groups,
+                              sp.points, tp.points, tp.normals)
 
         say(f"estimating the pose ({est.name}, {problem.num_correspondences} correspondences)")
         pose = est(problem)
@@ -198,7 +207,8 @@ class Registrator:
             target=tgt_cloud,
             info={"config": self.config.name, "num_source_points": len(sp.points),
                   "num_target_points": len(tp.points), "seed": self.seed,
-                  "inlier_threshold": self.config.estimator.inlier_threshold},
+                  "inlier_threshold": self.config.estimator.inlier_threshold,
+                  "fpfh_matches": problem.num_correspondences - len(out.src_rows)},
             node_pair=problem.groups,
             prepared=(sp, tp),
             **self._support(pose.transformation, problem),
@@ -207,6 +217,17 @@ class Registrator:
             result.source_descriptors = _descriptors(sp, ds)
             result.target_descriptors = _descriptors(tp, dt)
         return result
+
+    def _add_fpfh_matches(self, sp: PreparedFrame, tp: PreparedFrame, src_rows: np.ndarray, tgt_rows: np.ndarray,
+                          confidence: np.ndarray, groups: np.ndarray):
+        """RIGA's correspondences (rows of the prepared clouds) followed by the
+        ``matching.fpfh_matches`` most distinctive mutual FPFH matches, each in a group of its
+        own after RIGA's node pairs, with its Lowe ratio as confidence."""
+        fs, ft, ratio = fpfh_correspondences(sp.points, sp.normals, tp.points, tp.normals,
+                                             self.config.sampling.voxel_size, self.config.matching.fpfh_matches)
+        first = int(groups.max()) + 1 if len(groups) else 0
+        return (np.concatenate([src_rows, fs]), np.concatenate([tgt_rows, ft]),
+                np.concatenate([confidence, ratio]), np.concatenate([groups, first + np.arange(len(fs))]))
 
     def reestimate(self, result: RegistrationResult, estimator: str, icp: bool | None = None) -> RegistrationResult:
         """The same correspondences, another pose estimator (no new description/matching).

@@ -14,7 +14,7 @@ from riga.model.config import RigaConfig, build_dataclass, deep_merge, preset_di
 
 
 LOSS_KEYS = ("node_pair_weighting", "circle_overlap_weighting", "circle_normalize", "fine_reduction")
-DATA_KINDS = ("synthetic-indoor", "synthetic-object", "real-crops", "mixed", "modelnet", "3dmatch", "kitti")
+DATA_KINDS = ("synthetic-indoor", "synthetic-object", "real-crops", "real-posed", "mixed", "modelnet", "3dmatch", "kitti")
 
 
 # ============================================================================ configuration

@@ -1,0 +1,67 @@
+"""FPFH features (Open3D) and mutual nearest-neighbour matches in feature space.
+
+The hand-crafted descriptor RIGA is measured against, and, with
+``matching.fpfh_correspondences``, a second source of correspondences for the consensus
+(:mod:`riga.registration.pipeline`). Open3D computes the features; the matching is a SciPy
+KD-tree in feature space.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from riga.errors import InputError
+
+
+def fpfh_features(points: np.ndarray, normals: np.ndarray, voxel_size: float,
+                  radius_factor: float = 5.0, max_nn: int = 100) -> np.ndarray:
+    """(N, 33) float64 FPFH of ``points`` (N, 3) with ``normals`` (N, 3), over a radius of
+    ``radius_factor`` × ``voxel_size`` and at most ``max_nn`` neighbours (Open3D's global
+    registration tutorial: 5 voxels, 100 neighbours)."""
+    import open3d as o3d
+
+    points = np.asarray(points, dtype=np.float64)
+    normals = np.asarray(normals, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 3 or normals.shape != points.shape:
+        raise InputError(f"FPFH needs (N, 3) points and normals of the same shape, got {points.shape} and "
+                         f"{normals.shape}")
+    if not voxel_size > 0:
+        raise InputError(f"FPFH needs a voxel size > 0 for its radius, got {voxel_size}")
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    pc.normals = o3d.utility.Vector3dVector(normals)
+    f = o3d.pipelines.registration.compute_fpfh_feature(
+        pc, o3d.geometry.KDTreeSearchParamHybrid(radius=radius_factor * voxel_size, max_nn=int(max_nn)))
+    return np.asarray(f.data, dtype=np.float64).T.copy()
+
+
+def mutual_matches(fs: np.ndarray, ft: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mutual nearest neighbours in feature space.
+
+    fs: (N, c), ft: (M, c) features -> (src rows (K,), tgt rows (K,), ratio (K,)): ``ratio``
+    is 1 − d₁/d₂ of each source row's nearest and second-nearest target feature (Lowe's
+    ratio; 0 when the two are equally near, towards 1 when the match is distinctive).
+    """
+    from scipy.spatial import cKDTree
+
+    if len(fs) == 0 or len(ft) < 2:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+    d, st = cKDTree(ft).query(fs, k=2, workers=-1)
+    _, ts = cKDTree(fs).query(ft, k=1, workers=-1)
+    rows = np.flatnonzero(ts[st[:, 0]] == np.arange(len(fs)))
+    d1, d2 = d[rows, 0], d[rows, 1]
+    ratio = np.where(d2 > 0, 1.0 - d1 / np.maximum(d2, 1e-12), 0.0)
+    return rows.astype(np.int64), st[rows, 0].astype(np.int64), ratio
+
+
+def fpfh_correspondences(src_points: np.ndarray, src_normals: np.ndarray, tgt_points: np.ndarray,
+                         tgt_normals: np.ndarray, voxel_size: float, max_matches: int | None = None
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mutual FPFH matches of two clouds: (src rows (K,), tgt rows (K,), ratio (K,)), the
+    ``max_matches`` with the largest Lowe ratio when there are more (None: all), in source
+    row order."""
+    si, ti, ratio = mutual_matches(fpfh_features(src_points, src_normals, voxel_size),
+                                   fpfh_features(tgt_points, tgt_normals, voxel_size))
+    if max_matches is not None and len(si) > max_matches:
+        keep = np.sort(np.argsort(-ratio, kind="stable")[:int(max_matches)])
+        si, ti, ratio = si[keep], ti[keep], ratio[keep]
+    return si, ti, ratio

@@ -1,0 +1,105 @@
+"""FPFH features and matches (riga.geometry.fpfh) and the ``matching.fpfh_matches`` switch.
+
+Tolerances: FPFH of a rigidly moved cloud (normals moved with it) is the same up to
+neighbours that move across the radius or the 100-neighbour cut by rounding: at least 60 % of
+the rows agree to 1e-6 (observed 74-78 %) and the mean absolute difference is below 0.2 % of
+the mean feature (observed 0.03 %); on a virtual
+scan matched against a moved copy of itself more than half of the mutual matches land
+within one voxel of the truth (observed ~0.9).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from riga.data import synthetic as S
+from riga.errors import InputError
+from riga.geometry.fpfh import fpfh_correspondences, fpfh_features, mutual_matches
+from riga.geometry.normals import estimate_normals, orient_normals
+from riga.geometry.sampling import voxel_downsample
+from riga.geometry.se3 import make_transform, random_rotation, transform_points
+from riga.model.config import RigaConfig
+from riga.registration.pipeline import Registrator
+
+VOXEL = 0.025
+
+
+@pytest.fixture(scope="module")
+def scan():
+    pair = S.make_indoor_pair(3, overlap_range=(0.5, 1.0), n_views=4, max_points=6000)
+    pts = pair.source.points[voxel_downsample(pair.source.points, VOXEL)]
+    nrm = orient_normals(pts, estimate_normals(pts, k=30, radius=2 * VOXEL), "sensor", pair.source.sensor)
+    return pair, pts, nrm
+
+
+def _moved(pts, nrm, seed=0):
+    rng = np.random.default_rng(seed)
+    R = random_rotation(rng)
+    T = make_transform(R, rng.uniform(-1, 1, 3))
+    return T, transform_points(T, pts), nrm @ R.T
+
+
+def test_fpfh_is_invariant_to_rigid_motion(scan):
+    _, pts, nrm = scan
+    f = fpfh_features(pts, nrm, VOXEL)
+    _, pm, nm = _moved(pts, nrm)
+    g = fpfh_features(pm, nm, VOXEL)
+    assert f.shape == (len(pts), 33)
+    assert (np.abs(f - g).max(1) < 1e-6).mean() > 0.6
+    assert np.abs(f - g).mean() < 2e-3 * np.abs(f).mean()
+
+
+def test_mutual_matches_of_a_moved_copy_are_mostly_right(scan):
+    _, pts, nrm = scan
+    T, pm, nm = _moved(pts, nrm, seed=1)
+    si, ti, ratio = fpfh_correspondences(pts, nrm, pm, nm, VOXEL)
+    assert len(si) > 0.3 * len(pts)
+    right = np.linalg.norm(transform_points(T, pts[si]) - pm[ti], axis=1) < VOXEL
+    assert right.mean() > 0.5
+    assert np.all((ratio >= 0) & (ratio <= 1))
+    # the most distinctive half is at least as right as all of them
+    top, tt, _ = fpfh_correspondences(pts, nrm, pm, nm, VOXEL, max_matches=len(si) // 2)
+    assert len(top) == len(si) // 2 and np.all(np.diff(top) > 0)
+    assert (np.linalg.norm(transform_points(T, pts[top]) - pm[tt], axis=1) < VOXEL).mean() >= right.mean() - 0.02
+
+
+def test_mutual_matches_are_mutual():
+    rng = np.random.default_rng(0)
+    fs = rng.normal(size=(50, 8))
+    perm = rng.permutation(50)
+    si, ti, ratio = mutual_matches(fs, fs[perm] + 1e-3 * rng.normal(size=(50, 8)))
+    assert len(si) == 50 and np.array_equal(perm[ti], si)
+    assert ratio.min() > 0.5  # a near copy is far nearer than the second-nearest feature
+    assert len(mutual_matches(fs[:0], fs)[0]) == 0
+
+
+def test_fpfh_refuses_bad_input(scan):
+    _, pts, nrm = scan
+    with pytest.raises(InputError, match="voxel size"):
+        fpfh_features(pts, nrm, 0.0)
+    with pytest.raises(InputError, match="same shape"):
+        fpfh_features(pts, nrm[:-1], VOXEL)
+
+
+def test_registrator_adds_fpfh_matches_as_their_own_groups(scan):
+    pair = scan[0]
+    base = Registrator(RigaConfig.preset("indoor"), weights=None)
+    cfg = RigaConfig.preset("indoor").replace(matching={"fpfh_matches": 300})
+    reg = Registrator(cfg, weights=None)
+    a = base.register(pair.source, pair.target, icp=False)
+    b = reg.register(pair.source, pair.target, icp=False)
+    n = b.info["fpfh_matches"]
+    assert a.info["fpfh_matches"] == 0 and 0 < n <= 300
+    assert len(b.correspondences) == len(a.correspondences) + n
+    assert np.array_equal(b.correspondences[: len(a.correspondences)], a.correspondences)
+    g = b.node_pair[len(a.correspondences):]
+    assert len(np.unique(g)) == n and g.min() > a.node_pair.max()
+    assert "fpfh_s" in b.timings.stages
+
+
+def test_fpfh_matches_need_a_voxel_size():
+    with pytest.raises(InputError, match="fpfh_matches"):
+        RigaConfig.preset("indoor").replace(matching={"fpfh_matches": 10}, sampling={"voxel_size": 0.0}).validate()
+    with pytest.raises(InputError, match="fpfh_matches"):
+        RigaConfig.preset("indoor").replace(matching={"fpfh_matches": -1}).validate()
