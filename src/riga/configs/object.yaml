@@ -31,3 +31,10 @@ estimator:
   # no node-pair hypotheses for ICP (icp_hypotheses 5 gave 26/48 against 27/48 without, on held-out
   # synthetic pairs 48-95)
   icp_hypotheses: 0
+  # success = at least 5 correspondences within 0.03 of the final pose: on 48 held-out synthetic
+  # object pairs (192-239) it flags 15 of 37 right poses and none of the 11 wrong ones; the
+  # paper-modelnet value 10 flagged 7 of 37, 3 flags 26 of 37 but 2 wrong ones, and the fitness
+  # at 0.03 separates no better (AUC 0.84 against 0.85 for num_inliers; scripts/success_indicator.py
+  # configs/train-object-cpu.yaml src/riga/weights/riga-object.safetensors --first 192 --pairs 48
+  # --no-low-overlap; docs/presets.md)
+  min_inliers: 5
