@@ -13,6 +13,7 @@ import time
 import numpy as np
 
 from riga.geometry.cloud import PointCloud
+from riga.geometry.fpfh import fpfh_features, mutual_matches
 from riga.geometry.normals import estimate_normals, orient_normals
 from riga.geometry.overlap import correspondence_inliers
 from riga.geometry.sampling import voxel_downsample
@@ -54,15 +55,18 @@ def _result(name: str, T: np.ndarray, source: PointCloud, target: PointCloud, sp
 
 
 def _fpfh(cloud: PointCloud, voxel_size: float):
-    """(prepared cloud, its Open3D cloud, Open3D FPFH feature): radius 5·voxel, 100 nn, on
-    normals of radius 2·voxel, as Open3D's global registration tutorial."""
+    """(prepared cloud, its Open3D cloud, (N, 33) FPFH): :func:`riga.geometry.fpfh.fpfh_features`
+    (radius 5·voxel, 100 nn) on normals of radius 2·voxel, as Open3D's global registration tutorial."""
+    prep = _prepare(cloud, voxel_size, 2 * voxel_size)
+    return prep, _o3d_cloud(prep.points, prep.normals), fpfh_features(prep.points, prep.normals, voxel_size)
+
+
+def _o3d_feature(f: np.ndarray):
     import open3d as o3d
 
-    prep = _prepare(cloud, voxel_size, 2 * voxel_size)
-    pc = _o3d_cloud(prep.points, prep.normals)
-    f = o3d.pipelines.registration.compute_fpfh_feature(
-        pc, o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_size, max_nn=100))
-    return prep, pc, f
+    feat = o3d.pipelines.registration.Feature()
+    feat.data = np.ascontiguousarray(f.T)
+    return feat
 
 
 def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.025, seed: int = 0,
@@ -83,7 +87,7 @@ def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.02
     o3d.utility.random.seed(int(seed))
     thr = distance_factor * voxel_size
     res = reg.registration_ransac_based_on_feature_matching(
-        spc, tpc, sf, tf, mutual_filter, thr,
+        spc, tpc, _o3d_feature(sf), _o3d_feature(tf), mutual_filter, thr,
         reg.TransformationEstimationPointToPoint(False), 3,
         [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9), reg.CorrespondenceCheckerBasedOnDistance(thr)],
         reg.RANSACConvergenceCriteria(int(max_iterations), float(confidence)),
@@ -93,25 +97,15 @@ def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.02
     # in FPFH space, what ``mutual_filter`` keeps), not on ``res.correspondence_set``: that is
     # the source points with a target point within the threshold under RANSAC's own pose
     # (spatial neighbours, not feature matches), whose "inlier ratio" is ~1 whenever it succeeds
-    si, ti = _mutual_matches(np.asarray(sf.data).T, np.asarray(tf.data).T)
+    si, ti, _ = mutual_matches(sf, tf)
     return _result("fpfh-ransac", res.transformation, source, target, sp, tp, si, ti, thr,
                    res.fitness, t1 - t0, t2 - t1, {})
-
-
-def _mutual_matches(fs: np.ndarray, ft: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """fs: (N, c), ft: (M, c) features -> rows (K,), (K,) of mutual nearest neighbours."""
-    from scipy.spatial import cKDTree
-
-    _, st = cKDTree(ft).query(fs, k=1, workers=-1)
-    _, ts = cKDTree(fs).query(ft, k=1, workers=-1)
-    rows = np.flatnonzero(ts[st] == np.arange(len(fs)))
-    return rows, st[rows]
 
 
 def fpfh_correspondences(source: PointCloud, target: PointCloud, voxel_size: float = 0.025):
     """Mutual nearest neighbours in FPFH space: (src_points, tgt_points) (C, 3) each, for IR/FMR."""
     (sp, _, sf), (tp, _, tf) = _fpfh(source, voxel_size), _fpfh(target, voxel_size)
-    si, ti = _mutual_matches(np.asarray(sf.data).T, np.asarray(tf.data).T)
+    si, ti, _ = mutual_matches(sf, tf)
     return sp.points[si], tp.points[ti]
 
 
@@ -150,7 +144,7 @@ def fpfh_sc2(source: PointCloud, target: PointCloud, voxel_size: float = 0.025, 
 
     t0 = time.perf_counter()
     (sp, _, sf), (tp, _, tf) = _fpfh(source, voxel_size), _fpfh(target, voxel_size)
-    si, ti = _mutual_matches(np.asarray(sf.data).T, np.asarray(tf.data).T)
+    si, ti, _ = mutual_matches(sf, tf)
     t1 = time.perf_counter()
     thr = distance_factor * voxel_size
     if len(si) >= 3:
