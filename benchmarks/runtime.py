@@ -28,7 +28,7 @@ def _pair(data_root: Path):
     return data_root / p["source"], data_root / p["target"]
 
 
-def worker(method: str, repeats: int, data_root: Path) -> dict:
+def worker(method: str, repeats: int, data_root: Path, weights: str = "default") -> dict:
     import torch
 
     torch.set_num_threads(torch.get_num_threads())
@@ -53,7 +53,7 @@ def worker(method: str, repeats: int, data_root: Path) -> dict:
         preset, estimator = method.split(":")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            reg = Registrator(preset, weights="default")
+            reg = Registrator(preset, weights=weights)
             reg.register(src, tgt, estimator=estimator)  # warm-up (first-call allocations)
             for _ in range(repeats):
                 r = reg.register(src, tgt, estimator=estimator)
@@ -71,13 +71,15 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--data", default=None, help="data root (default: $RIGA_DATA or ../shared/data)")
     ap.add_argument("--json", default=None, help="also write the results here")
+    ap.add_argument("--weights", default="default",
+                    help="weights of every RIGA preset: 'default' (a preset's shipped ones; untrained for a YAML) or a file")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     from riga.paths import data_root
 
     root = Path(args.data) if args.data else data_root()
     if args.worker:
-        print(json.dumps(worker(args.worker, args.repeats, root)))
+        print(json.dumps(worker(args.worker, args.repeats, root, args.weights)))
         return 0
 
     from riga.machine import machine_line
@@ -87,7 +89,8 @@ def main() -> int:
     for i, m in enumerate(methods, 1):
         print(f"[{i}/{len(methods)}] {m} ...", file=sys.stderr, flush=True)
         t = time.perf_counter()
-        cmd = [sys.executable, __file__, "--worker", m, "--repeats", str(args.repeats), "--data", str(root)]
+        cmd = [sys.executable, __file__, "--worker", m, "--repeats", str(args.repeats), "--data", str(root),
+               "--weights", args.weights]
         out = subprocess.run(cmd, capture_output=True, text=True)
         if out.returncode != 0:
             print(out.stderr, file=sys.stderr)
