@@ -7,10 +7,7 @@ name: indoor
 base: indoor
 network: {num_blocks: 0}
 sampling:
-  num_nodes: 256   # the size the shipped weights trained at (the indoor preset tests at 384)
   max_points: 12000
-matching:
-  num_node_pairs: 256   # validation matching as in training (the indoor preset: 512)
 training:
   learning_rate: 3.0e-4
   lr_decay: 0.95

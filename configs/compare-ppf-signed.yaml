@@ -6,13 +6,10 @@
 name: indoor
 base: indoor
 sampling:
-  num_nodes: 256   # the size the shipped weights trained at (the indoor preset tests at 384)
   max_points: 12000
 network:
   num_blocks: 0
   ppf_encoding: signed
-matching:
-  num_node_pairs: 256   # validation matching as in training (the indoor preset: 512)
 training:
   learning_rate: 5.0e-4
   lr_decay: 0.95

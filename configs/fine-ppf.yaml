@@ -8,14 +8,11 @@
 name: indoor
 base: indoor
 sampling:
-  num_nodes: 256   # the size the shipped weights trained at (the indoor preset tests at 384)
   max_points: 12000
   point_neighbors: 16
 network:
   num_blocks: 0
   point_features: interpolated+ppf
-matching:
-  num_node_pairs: 256   # validation matching as in training (the indoor preset: 512)
 training:
   trainable: fine
   learning_rate: 5.0e-4

@@ -5,7 +5,4 @@
 name: indoor-fpfh
 base: indoor
 matching:
-  num_node_pairs: 256   # validation matching as in training (the indoor preset: 512)
   fpfh_matches: 2000
-sampling:
-  num_nodes: 256   # the size the shipped weights trained at (the indoor preset tests at 384)

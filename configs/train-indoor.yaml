@@ -5,10 +5,6 @@
 # 256 ground-truth node pairs per pair, τ_p = 3.75 cm, λ = 1.
 name: indoor-trained
 base: indoor
-sampling:
-  num_nodes: 256   # the size the shipped weights trained at (the indoor preset tests at 384)
-matching:
-  num_node_pairs: 256   # validation matching as in training (the indoor preset: 512)
 training:
   learning_rate: 1.0e-4
   lr_decay: 0.95

@@ -1,15 +1,11 @@
 # CPU preset for indoor scans at 3DMatch scale (2.5 cm voxels, metres).
-# Same method as paper-3dmatch, sized for under 1 s per pair on a 2-core CPU:
+# Same method as paper-3dmatch, sized for about 1.3 s per pair on a 2-core CPU:
 # fewer nodes and support points, narrower network, and a global signature over the
 # first 128 farthest-point nodes instead of all of them (still rotation invariant).
 name: indoor
 base: paper-3dmatch
 sampling:
-  # 384 nodes and 512 test node pairs with the weights trained at 256 (docs/presets.md, "Nodes at
-  # test time"): SC² + ICP registered 55 of 90 real posed-frame pairs against 49 with 256 / 256
-  # (configs/validate-real-posed.yaml), 6 of 15 held-out synthetic 10-30 % pairs against 4 and 14
-  # of 16 30-100 % pairs against 15; 0.91 s a pair instead of 0.78 s (benchmarks/runtime.py)
-  num_nodes: 384
+  num_nodes: 256
   support_radius: 0.3
   support_points: 64
   vicinity_points: 64
@@ -23,7 +19,7 @@ network:
   head_widths: [64, 32]
   local_distance_scale: 0.3
 matching:
-  num_node_pairs: 512
+  num_node_pairs: 256   # the paper's test-time value
 # SC² consensus at 10 cm (riga.registration.sc2), then point-to-plane ICP coarse to fine (0.2,
 # 0.1, 0.05 m) on its pose alone. Held-out synthetic pairs 72-87, per overlap range: RR 15/16 at
 # 30-100 % and 10/16 at 10-30 %; RANSAC + the same ICP with 5 node-pair poses 14/16 and 9/16

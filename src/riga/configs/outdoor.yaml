@@ -7,7 +7,6 @@
 name: outdoor
 base: indoor
 sampling:
-  num_nodes: 256         # indoor's sizes before 2026-12-16 (indoor now 384 / 512): no outdoor data to retune on
   voxel_size: 0.3
   support_radius: 3.6
   normal_k: 33
@@ -23,7 +22,5 @@ estimator:
   inlier_threshold: 0.6
   lgr_inlier_threshold: 1.2
   icp_threshold: 0.6
-matching:
-  num_node_pairs: 256
 training:
   overlap_threshold: 0.45
