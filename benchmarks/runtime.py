@@ -6,8 +6,9 @@ Pair: 7-scenes-redkitchen fragments 0 (target) and 5 (source) from
 $RIGA_DATA/3dmatch/pairs.json. Each method runs in its own subprocess (so peak memory
 is its own), ``--repeats`` times; medians are reported, with the ratio to FPFH + RANSAC
 measured in the same run on the same machine, and the stage times of every estimator
-(RANSAC, LGR, SC²; FPFH + RANSAC and FPFH + SC² as baselines). Untrained weights unless shipped ones
-exist: speed does not depend on the weights' values.
+(RANSAC, LGR, SC²; FPFH + RANSAC and FPFH + SC² as baselines). ``--weights`` (default: each
+preset's shipped ones, untrained for a YAML preset) matters for ICP, whose run time depends on
+how far the first pose is; the network's does not.
 """
 
 from __future__ import annotations

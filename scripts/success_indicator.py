@@ -8,8 +8,8 @@ overlap (3DLoMatch's range) with the config's preset; a pose is *right* when the
 source points is below ``run.rr_threshold``. Prints, for each candidate indicator
 (``num_inliers``, ``inlier_ratio``, the fitness at the preset's inlier threshold τ and at τ/2),
 the AUC of right against wrong, and the confusion counts of ``num_inliers >= k`` and of
-``fitness >= f``. This is how the presets' ``estimator.min_inliers`` / ``min_fitness`` were
-chosen; no real scan is involved.
+``fitness >= f``. This is how the presets' ``estimator.min_inliers`` was chosen; no real scan
+is involved.
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ import warnings
 
 import numpy as np
 import torch
-from scipy.spatial import cKDTree
 
 from riga.evaluation.metrics import ranking_auc, rmse_rms
+from riga.geometry.overlap import overlap_ratio
 from riga.registration.pipeline import Registrator
 from riga.training.config import load_train_config
 from riga.training.datasets import held_out_sets
@@ -53,8 +53,8 @@ def main(argv: list[str] | None = None) -> int:
             T = res.transformation
             right = rmse_rms(pair.source.points, pair.transform, T) < setup.run.rr_threshold
             sp, tp = res.prepared
-            d, _ = cKDTree(tp.points).query(sp.points @ T[:3, :3].T + T[:3, 3], k=1)
-            rows.append((right, res.num_inliers, res.inlier_ratio, float((d < tau).mean()), float((d < tau / 2).mean())))
+            rows.append((right, res.num_inliers, res.inlier_ratio, overlap_ratio(sp.points, tp.points, T, tau),
+                         overlap_ratio(sp.points, tp.points, T, tau / 2)))
             print(f"{'low overlap ' if overlap else ''}pair {i + 1 - args.first}/{args.pairs}: right={right} "
                   f"inliers={res.num_inliers} fitness={rows[-1][3]:.3f}", file=sys.stderr, flush=True)
     a = np.asarray(rows, dtype=float)

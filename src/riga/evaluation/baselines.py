@@ -55,10 +55,10 @@ def _result(name: str, T: np.ndarray, source: PointCloud, target: PointCloud, sp
 
 
 def _fpfh(cloud: PointCloud, voxel_size: float):
-    """(prepared cloud, its Open3D cloud, (N, 33) FPFH): :func:`riga.geometry.fpfh.fpfh_features`
-    (radius 5·voxel, 100 nn) on normals of radius 2·voxel, as Open3D's global registration tutorial."""
+    """(prepared cloud, (N, 33) FPFH): :func:`riga.geometry.fpfh.fpfh_features` (radius
+    5·voxel, 100 nn) on normals of radius 2·voxel, as Open3D's global registration tutorial."""
     prep = _prepare(cloud, voxel_size, 2 * voxel_size)
-    return prep, _o3d_cloud(prep.points, prep.normals), fpfh_features(prep.points, prep.normals, voxel_size)
+    return prep, fpfh_features(prep.points, prep.normals, voxel_size)
 
 
 def _o3d_feature(f: np.ndarray):
@@ -82,12 +82,13 @@ def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.02
 
     reg = o3d.pipelines.registration
     t0 = time.perf_counter()
-    (sp, spc, sf), (tp, tpc, tf) = _fpfh(source, voxel_size), _fpfh(target, voxel_size)
+    (sp, sf), (tp, tf) = _fpfh(source, voxel_size), _fpfh(target, voxel_size)
     t1 = time.perf_counter()
     o3d.utility.random.seed(int(seed))
     thr = distance_factor * voxel_size
     res = reg.registration_ransac_based_on_feature_matching(
-        spc, tpc, _o3d_feature(sf), _o3d_feature(tf), mutual_filter, thr,
+        _o3d_cloud(sp.points, sp.normals), _o3d_cloud(tp.points, tp.normals), _o3d_feature(sf), _o3d_feature(tf),
+        mutual_filter, thr,
         reg.TransformationEstimationPointToPoint(False), 3,
         [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9), reg.CorrespondenceCheckerBasedOnDistance(thr)],
         reg.RANSACConvergenceCriteria(int(max_iterations), float(confidence)),
@@ -104,7 +105,7 @@ def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.02
 
 def fpfh_correspondences(source: PointCloud, target: PointCloud, voxel_size: float = 0.025):
     """Mutual nearest neighbours in FPFH space: (src_points, tgt_points) (C, 3) each, for IR/FMR."""
-    (sp, _, sf), (tp, _, tf) = _fpfh(source, voxel_size), _fpfh(target, voxel_size)
+    (sp, sf), (tp, tf) = _fpfh(source, voxel_size), _fpfh(target, voxel_size)
     si, ti, _ = mutual_matches(sf, tf)
     return sp.points[si], tp.points[ti]
 
@@ -143,7 +144,7 @@ def fpfh_sc2(source: PointCloud, target: PointCloud, voxel_size: float = 0.025, 
     from riga.registration.sc2 import sc2_consensus
 
     t0 = time.perf_counter()
-    (sp, _, sf), (tp, _, tf) = _fpfh(source, voxel_size), _fpfh(target, voxel_size)
+    (sp, sf), (tp, tf) = _fpfh(source, voxel_size), _fpfh(target, voxel_size)
     si, ti, _ = mutual_matches(sf, tf)
     t1 = time.perf_counter()
     thr = distance_factor * voxel_size

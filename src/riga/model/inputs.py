@@ -55,21 +55,28 @@ def local_inputs(frame: Frame, cfg: NetworkConfig) -> torch.Tensor:
     return torch.cat(parts, dim=-1)
 
 
+def structural_partners(frame: Frame, cfg: NetworkConfig) -> torch.Tensor:
+    """(N', M) long: the nodes each node's structural descriptor reads: the frame's partners
+    (``network.structural_neighbors`` 0), else each node's k nearest nodes."""
+    if cfg.structural_neighbors == 0:
+        return frame.partner_index
+    nodes = frame.node_points
+    return nearest_partner_index(nodes, min(cfg.structural_neighbors, len(nodes) - 1))
+
+
 def global_inputs(frame: Frame, cfg: NetworkConfig) -> torch.Tensor | None:
     """(N', M, D) features of each node's global context; the PPF variant is Eq. 6."""
     kind = cfg.global_input
     nodes = frame.node_points
     if kind == "none":
         return None
-    partners = (frame.partner_index if cfg.structural_neighbors == 0
-                else nearest_partner_index(nodes, min(cfg.structural_neighbors, len(nodes) - 1)))
     if kind == "ppf":
-        sig = global_ppf_signature(nodes, frame.normals[frame.node_index], partners)
+        sig = global_ppf_signature(nodes, frame.normals[frame.node_index], structural_partners(frame, cfg))
         return encode_ppf(sig, cfg.global_distance_scale, cfg.ppf_encoding)
     if kind == "xyz":
         return nodes.unsqueeze(1)
     if kind == "relative-xyz":
-        return nodes[partners] - nodes.unsqueeze(1)
+        return nodes[structural_partners(frame, cfg)] - nodes.unsqueeze(1)
     freqs = 2.0 ** torch.arange(SINUSOIDAL_FREQUENCIES, dtype=nodes.dtype, device=nodes.device)
     ang = nodes.unsqueeze(-1) * freqs  # (N', 3, F)
     return torch.cat([ang.sin(), ang.cos()], -1).reshape(len(nodes), 1, -1)
