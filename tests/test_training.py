@@ -19,7 +19,7 @@ from riga.geometry.cloud import PointCloud
 from riga.geometry.se3 import random_rotation
 from riga.model.frame import group
 from riga.model.matching import NodePairs
-from riga.training.losses import circle_loss, fine_nll, total_loss
+from riga.training.losses import circle_loss, fine_nll, node_softmax_loss, total_loss
 from riga.model.targets import fine_targets, node_overlap, sample_node_pairs
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -145,6 +145,66 @@ def test_circle_loss_empty_sets_are_zero_with_finite_gradients(ratio):
     l2 = circle_loss(z, z, ov)
     l2.backward()
     assert torch.isfinite(l2) and torch.isfinite(z.grad).all()
+
+
+def test_node_softmax_loss_hand_value_and_exclusions():
+    # one anchor, positives at angles a (r=0.6) and b (r=0.2), a negative at c, an excluded
+    # target (0 < r <= 0.1) at angle 0 that must not enter the softmax
+    a, b, c, tau = 0.3, 0.9, 2.0, 0.1
+    x = torch.tensor([[1.0, 0.0]], dtype=torch.float64)
+    y = torch.tensor([_unit(a), _unit(b), _unit(c), _unit(0.0)], dtype=torch.float64)
+    ov = torch.tensor([[0.6, 0.2, 0.0, 0.05]], dtype=torch.float64)
+    d2 = [(2 * math.sin(t / 2)) ** 2 for t in (a, b, c)]
+    lse = math.log(sum(math.exp(-v / tau) for v in d2))
+    lx = -(0.75 * (-d2[0] / tau - lse) + 0.25 * (-d2[1] / tau - lse))
+    # columns: target 0 and 1 each have one positive (row 0) and a one-entry softmax: 0
+    got = node_softmax_loss(x, y, ov, positive_overlap=0.1, temperature=tau)
+    assert got.item() == pytest.approx(0.5 * lx, rel=1e-9)
+
+
+def test_node_softmax_loss_ignores_what_circle_loss_rewards():
+    # The circle loss with fixed margins falls when all negatives move beyond Δn even if the
+    # positive moves away too; the softmax loss ranks the positive among the other frame's
+    # nodes and rises when the positive loses its lead.
+    torch.manual_seed(0)
+    n = 12
+    x = torch.nn.functional.normalize(torch.randn(n, 16, dtype=torch.float64), dim=1)
+    noise = torch.nn.functional.normalize(torch.randn(n, 16, dtype=torch.float64), dim=1)
+    ov = torch.eye(n, dtype=torch.float64) * 0.8
+    good = torch.nn.functional.normalize(x + 0.3 * noise, dim=1)  # each partner close to its anchor
+    bad = torch.nn.functional.normalize(x + 3.0 * noise, dim=1)  # partners lost among the rest
+    assert node_softmax_loss(x, good, ov) < node_softmax_loss(x, bad, ov) - 1.0
+    # a permutation of the targets' identities (same distances, wrong partners) is worse
+    perm = torch.roll(torch.arange(n), 1)
+    assert node_softmax_loss(x, good[perm], ov) > node_softmax_loss(x, good, ov) + 1.0
+    # no positive anywhere: exactly 0 with finite gradients
+    z = x.clone().requires_grad_()
+    zero = node_softmax_loss(z, good, torch.zeros(n, n, dtype=torch.float64))
+    zero.backward()
+    assert zero.item() == 0.0 and torch.isfinite(z.grad).all()
+    with pytest.raises(ValueError, match="temperature"):
+        node_softmax_loss(x, good, ov, temperature=0.0)
+
+
+def test_coarse_loss_switch_in_training(tmp_path):
+    from riga.errors import InputError
+    from riga.training.trainer import Trainer
+
+    s = tiny_setup()
+    cfg = s.config.replace(training={"learning_rate": 3e-3, "coarse_loss": "softmax", "coarse_temperature": 0.2})
+    tr = Trainer(cfg, Toy(2), None, out_dir=tmp_path / "sm", run=s.run, augment=False, quiet=True)
+    src, tgt, T, rng = tr._train_frames(0, 0)
+    terms = tr.pair_loss(src, tgt, T, rng)[0]
+    circle = Trainer(s.config.replace(training={"learning_rate": 3e-3}), Toy(2), None, out_dir=tmp_path / "c",
+                     run=s.run, augment=False, quiet=True)
+    src2, tgt2, T2, rng2 = circle._train_frames(0, 0)
+    c_terms = circle.pair_loss(src2, tgt2, T2, rng2)[0]
+    assert math.isfinite(terms.coarse.item()) and terms.coarse.item() > 0
+    assert abs(terms.coarse.item() - c_terms.coarse.item()) > 1e-3  # a different term, same fine term
+    assert terms.fine.item() == pytest.approx(c_terms.fine.item(), rel=1e-5)
+    for bad in ({"coarse_loss": "infonce"}, {"coarse_temperature": 0.0}, {"coarse_temperature": float("nan")}):
+        with pytest.raises(InputError, match="coarse_"):
+            s.config.replace(training=bad).validate()
 
 
 def test_fine_nll_value_and_empty():

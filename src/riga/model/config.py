@@ -184,6 +184,10 @@ class TrainingConfig:
     circle_overlap_weighting: str = "linear"  # positives weighted by r (paper) | sqrt | none
     circle_normalize: bool = False  # divide the circle loss by γ
     fine_reduction: str = "sum"  # paper Eq. 20: sum over a pair's targets | mean over all target entries
+    # coarse term: "circle" (paper Eq. 16) | "softmax" (cross-entropy over the other frame's
+    # nodes at temperature coarse_temperature on squared distances; docs/training.md)
+    coarse_loss: str = "circle"
+    coarse_temperature: float = 0.1
     # which parameters learn: "all" (end to end, the paper) or "fine": only the fine level (Ψf,
     # MLP_f and the slack), the node descriptors stay as loaded (--init-weights)
     trainable: str = "all"
@@ -253,6 +257,9 @@ class RigaConfig:
             (t.circle_overlap_weighting in ("linear", "sqrt", "none"),
              "training.circle_overlap_weighting: linear|sqrt|none"),
             (t.fine_reduction in ("sum", "mean"), "training.fine_reduction: sum|mean"),
+            (t.coarse_loss in ("circle", "softmax"), "training.coarse_loss: circle|softmax"),
+            (isinstance(t.coarse_temperature, (int, float)) and fin(t.coarse_temperature)
+             and t.coarse_temperature > 0, "training.coarse_temperature must be a number > 0"),
             (t.trainable in ("all", "fine"), "training.trainable: all|fine"),
             (n.ppf_encoding in PPF_ENCODINGS, f"network.ppf_encoding must be one of {PPF_ENCODINGS}"),
             (n.point_features in POINT_FEATURES, f"network.point_features must be one of {POINT_FEATURES}"),

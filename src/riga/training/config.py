@@ -13,7 +13,8 @@ from riga.errors import InputError
 from riga.model.config import RigaConfig, build_dataclass, deep_merge, preset_dict
 
 
-LOSS_KEYS = ("node_pair_weighting", "circle_overlap_weighting", "circle_normalize", "fine_reduction")
+LOSS_KEYS = ("node_pair_weighting", "circle_overlap_weighting", "circle_normalize", "fine_reduction", "coarse_loss",
+             "coarse_temperature")
 DATA_KINDS = ("synthetic-indoor", "synthetic-object", "real-crops", "real-posed", "mixed", "modelnet", "3dmatch", "kitti")
 
 

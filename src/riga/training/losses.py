@@ -1,6 +1,8 @@
 """Training losses of RIGA (paper Sec. 3.7): L = L_c + λ L_f.
 
 * :func:`circle_loss` -- overlap-weighted circle loss on node descriptors (Eq. 16).
+* :func:`node_softmax_loss` -- a switchable alternative to it (``training.coarse_loss:
+  softmax``, not the paper's): cross-entropy of a softmax over the other frame's nodes.
 * :func:`fine_nll` -- negative log-likelihood of the slack-augmented confidence matrices
   (Eq. 20), averaged over the node pairs.
 * :func:`total_loss` -- both together.
@@ -91,6 +93,66 @@ def circle_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, positive_ov
     return 0.5 * (lx + ly)
 
 
+def _softmax_direction(d: torch.Tensor, ratio: torch.Tensor, pos: torch.Tensor, excluded: torch.Tensor,
+                       temperature: float) -> torch.Tensor:
+    """Mean over anchor rows with ≥1 positive of −Σ_j w_ij log softmax_j(−d_ij² / τ); 0 if none."""
+    rows = pos.any(1)
+    if not bool(rows.any()):
+        return d.sum() * 0.0
+    d, ratio, pos, excluded = d[rows], ratio[rows], pos[rows], excluded[rows]
+    logits = torch.where(excluded, torch.full_like(d, _NEG), -(d * d) / temperature)
+    log_p = logits - torch.logsumexp(logits, 1, keepdim=True)
+    w = torch.where(pos, ratio, torch.zeros_like(ratio))
+    w = w / w.sum(1, keepdim=True)
+    return -(w * torch.where(pos, log_p, torch.zeros_like(log_p))).sum(1).mean()
+
+
+def node_softmax_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, positive_overlap: float = 0.1,
+                      temperature: float = 0.1) -> torch.Tensor:
+    """Coarse loss as a softmax over the other frame's nodes, ½(L^X + L^Y) (not the paper's).
+
+    For an anchor node i of X with positives E_p (r_ij > ``positive_overlap``)::
+
+        L_i = −Σ_{j∈E_p} (r_ij / Σ_{k∈E_p} r_ik) · log softmax_j(−‖d̂x_i − d̂y_j‖² / τ)
+
+    where the softmax runs over the target nodes that are positives or negatives (r == 0);
+    nodes with 0 < r ≤ ``positive_overlap`` are left out of it, as in :func:`circle_loss`.
+    A softmax is unchanged when every logit of a row moves by the same amount, so, unlike the
+    circle loss with its fixed margins, it cannot be lowered by pushing one frame's
+    descriptors away from the other's as a whole: only the ranking of the true partner
+    among all of the other frame's nodes counts, which is what the coarse matching uses.
+
+    Args:
+        desc_x: (N', c), desc_y: (M', c) node descriptors (L2-normalised d̂).
+        overlap: (N', M') ratios r (tensor, array, or :class:`~riga.model.targets.NodeOverlap`).
+        temperature: τ on squared distances (for unit vectors −d²/τ = 2cos/τ − 2/τ).
+    Returns:
+        scalar tensor; 0 with a zero gradient when no node has a positive.
+    """
+    if not temperature > 0:
+        raise ValueError(f"temperature must be > 0, got {temperature!r}")
+    ratio = getattr(overlap, "ratio", overlap)
+    ratio = torch.as_tensor(np.asarray(ratio) if not isinstance(ratio, torch.Tensor) else ratio)
+    ratio = ratio.to(device=desc_x.device, dtype=desc_x.dtype)
+    d = feature_distance(desc_x, desc_y)
+    pos = ratio > positive_overlap
+    excluded = (ratio > 0) & ~pos
+    lx = _softmax_direction(d, ratio, pos, excluded, temperature)
+    ly = _softmax_direction(d.T, ratio.T, pos.T, excluded.T, temperature)
+    return 0.5 * (lx + ly)
+
+
+def coarse_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, training_cfg) -> torch.Tensor:
+    """The coarse term chosen by ``training_cfg.coarse_loss`` (circle: the paper's Eq. 16)."""
+    tc = training_cfg
+    if tc.coarse_loss == "softmax":
+        return node_softmax_loss(desc_x, desc_y, overlap, tc.positive_overlap, tc.coarse_temperature)
+    if tc.coarse_loss != "circle":
+        raise ValueError(f"coarse_loss must be circle or softmax, got {tc.coarse_loss!r}")
+    return circle_loss(desc_x, desc_y, overlap, tc.positive_overlap, tc.circle_margin_pos, tc.circle_margin_neg,
+                       tc.circle_gamma, tc.circle_overlap_weighting, tc.circle_normalize)
+
+
 def fine_nll(log_z: torch.Tensor, targets, reduction: str = "sum") -> torch.Tensor:
     """Fine-level loss L_f (paper Eq. 20): −Σ log Z over the target entries, mean over pairs.
 
@@ -133,6 +195,10 @@ def total_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, log_z: torch
             positive_overlap, circle margins, γ and λ (fine_weight) are used.
         circle_kw: further :func:`circle_loss` options (overlap_weighting, normalize).
     """
+    if training_cfg is not None and getattr(training_cfg, "coarse_loss", "circle") != "circle":
+        coarse = coarse_loss(desc_x, desc_y, overlap, training_cfg)
+        fine = fine_nll(log_z, targets, fine_reduction)
+        return LossTerms(coarse + training_cfg.fine_weight * fine, coarse, fine)
     if training_cfg is not None:
         circle_kw = {"positive_overlap": training_cfg.positive_overlap, "margin_pos": training_cfg.circle_margin_pos,
                      "margin_neg": training_cfg.circle_margin_neg, "gamma": training_cfg.circle_gamma,

@@ -58,7 +58,7 @@ from riga.training.checkpoint import global_rng_state, set_global_rng_state
 from riga.training.config import DataConfig, TrainRunConfig, TrainSetup, load_train_config
 from riga.training.datasets import RotateSource, build_datasets, prepare_training_pair, training_order
 from riga.training.distributed import init_distributed
-from riga.training.losses import LossTerms, circle_loss, fine_nll
+from riga.training.losses import LossTerms, coarse_loss, fine_nll
 from riga.model.targets import fine_targets, node_overlap, sample_node_pairs
 
 
@@ -271,9 +271,7 @@ class Trainer:
         fine = fine_nll(out.log_z, ft.assignment.to(dev), tc.fine_reduction)
         if P == 0:
             fine = fine * 0.0
-        coarse = circle_loss(out.src.node_proj, out.tgt.node_proj, torch.as_tensor(ov.ratio, device=dev),
-                             tc.positive_overlap, tc.circle_margin_pos, tc.circle_margin_neg, tc.circle_gamma,
-                             tc.circle_overlap_weighting, tc.circle_normalize)
+        coarse = coarse_loss(out.src.node_proj, out.tgt.node_proj, torch.as_tensor(ov.ratio, device=dev), tc)
         return LossTerms(coarse + tc.fine_weight * fine, coarse, fine), P
 
     def _train_frames(self, index: int, epoch: int) -> tuple[Frame, Frame, np.ndarray, np.random.Generator]:
