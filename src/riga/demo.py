@@ -46,6 +46,7 @@ def demo_pair(preset: str, seed: int, trained: bool) -> tuple[RegistrationPair, 
 
 def run_demo(preset: str = "indoor", weights="default", seed: int = 0, estimator: str | None = None) -> dict:
     from riga.evaluation.metrics import relative_rotation_error, relative_translation_error, rmse_rms
+    from riga.model.config import RigaConfig
     from riga.registration.pipeline import register
 
     if weights == "default":
@@ -54,6 +55,8 @@ def run_demo(preset: str = "indoor", weights="default", seed: int = 0, estimator
     result = register(pair.source, pair.target, preset=preset, weights=weights, seed=seed, estimator=estimator,
                       voxel_size=0.0)
     T, G = result.transformation, pair.transform
+    est = RigaConfig.preset(preset).estimator
+    bar = 2 * est.inlier_threshold  # indoor: 0.2 m, 3DMatch's registration-recall bar
     rre = float(relative_rotation_error(G[:3, :3], T[:3, :3]))
     rte = float(relative_translation_error(G[:3, 3], T[:3, 3]))
     rmse = float(rmse_rms(pair.source.points, G, T))
@@ -62,9 +65,11 @@ def run_demo(preset: str = "indoor", weights="default", seed: int = 0, estimator
         f"riga demo ({preset} preset, weights: {weights or 'untrained'})",
         f"pair: {what}",
         f"      {len(pair.source)} source / {len(pair.target)} target points, source rotated by {angle:.1f} deg",
-        f"correspondences: {result.num_correspondences}, inliers: {result.num_inliers}, "
-        f"success indicator: {result.success}",
-        f"errors against the known pose: RRE {rre:.3f} deg, RTE {rte:.4f} m, RMSE {rmse:.4f}",
+        f"correspondences: {result.num_correspondences}, inliers: {result.num_inliers} within "
+        f"{est.inlier_threshold:g} (success indicator: {result.success}; a hint that asks for at least "
+        f"{est.min_inliers}, docs/results.md)",
+        f"errors against the known pose: RRE {rre:.3f} deg, RTE {rte:.4f} m, RMSE {rmse:.4f} "
+        f"({'registered' if rmse < bar else 'NOT registered'}: RMSE {'<' if rmse < bar else '>='} {bar:g})",
         f"time: description {result.timings.description_s:.2f} s + registration "
         f"{result.timings.registration_s:.2f} s",
         "estimated transformation (source -> target):",
