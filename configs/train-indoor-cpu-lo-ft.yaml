@@ -4,6 +4,7 @@
 #   riga train --config configs/train-indoor-cpu-lo-ft.yaml --init-weights runs/indoor-cpu-lo/checkpoints/step-001209/model.safetensors
 name: indoor
 base: indoor
+network: {num_blocks: 0, attention_centering: false}   # stages before attention; the shipped file's last stage adds K = 2 (weight card)
 sampling:
   max_points: 12000
 training:

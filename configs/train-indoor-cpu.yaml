@@ -9,6 +9,7 @@
 # riga train --config configs/train-indoor-cpu.yaml
 name: indoor
 base: indoor
+network: {num_blocks: 0, attention_centering: false}   # stages before attention; the shipped file's last stage adds K = 2 (weight card)
 sampling:
   max_points: 12000
 training:

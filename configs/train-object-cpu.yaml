@@ -5,6 +5,7 @@
 # riga train --config configs/train-object-cpu.yaml
 name: object
 base: object
+network: {num_blocks: 0, attention_centering: false}   # stages before attention; the shipped file's last stage adds K = 2 (weight card)
 training:
   learning_rate: 5.0e-4
   lr_decay: 0.95

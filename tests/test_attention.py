@@ -76,7 +76,7 @@ def test_k0_weights_grow_into_identity_attention_blocks(tmp_path):
     from riga.model.riga import RIGA
     from riga.model.weights import load_weights, save_weights
 
-    base = RigaConfig.preset("indoor")
+    base = RigaConfig.preset("indoor").replace(network={"num_blocks": 0, "attention_centering": False})
     torch.manual_seed(0)
     small = RIGA.from_config(base)
     path = save_weights(small, tmp_path / "k0.safetensors", base)

@@ -9,7 +9,8 @@ sampling:
 network:
   descriptor_dim: 128
   pointnet_widths: [32, 64, 128]
-  num_blocks: 0          # docs/presets.md: attention blocks collapse held-out matching at CPU budgets
+  num_blocks: 2          # self + cross, 4 heads; centred updates (docs/training.md, "Attention")
+  attention_centering: true
   pointnet_norm: layer
   pointnet_pool: max+mean
   head_widths: [64, 32]
