@@ -28,6 +28,13 @@ def feature_distance(desc_x: torch.Tensor, desc_y: torch.Tensor) -> torch.Tensor
     return sq.clamp_min(1e-12).sqrt()
 
 
+def _overlap_ratio(overlap, like: torch.Tensor) -> torch.Tensor:
+    """(N', M') overlap ratios from a tensor, an array or a NodeOverlap, on ``like``'s device and dtype."""
+    ratio = getattr(overlap, "ratio", overlap)
+    ratio = torch.as_tensor(np.asarray(ratio) if not isinstance(ratio, torch.Tensor) else ratio)
+    return ratio.to(device=like.device, dtype=like.dtype)
+
+
 def _direction(d: torch.Tensor, ratio: torch.Tensor, pos: torch.Tensor, neg: torch.Tensor, margin_pos: float,
                margin_neg: float, gamma: float, overlap_weighting: str, normalize: bool) -> torch.Tensor:
     """Mean over anchor rows (≥1 positive and ≥1 negative) of the row losses; 0 if none."""
@@ -80,9 +87,7 @@ def circle_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, positive_ov
     Returns:
         scalar tensor.
     """
-    ratio = getattr(overlap, "ratio", overlap)
-    ratio = torch.as_tensor(np.asarray(ratio) if not isinstance(ratio, torch.Tensor) else ratio)
-    ratio = ratio.to(device=desc_x.device, dtype=desc_x.dtype)
+    ratio = _overlap_ratio(overlap, desc_x)
     d = feature_distance(desc_x, desc_y)
     pos = ratio > positive_overlap
     neg = ratio == 0
@@ -131,9 +136,7 @@ def node_softmax_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, posit
     """
     if not temperature > 0:
         raise ValueError(f"temperature must be > 0, got {temperature!r}")
-    ratio = getattr(overlap, "ratio", overlap)
-    ratio = torch.as_tensor(np.asarray(ratio) if not isinstance(ratio, torch.Tensor) else ratio)
-    ratio = ratio.to(device=desc_x.device, dtype=desc_x.dtype)
+    ratio = _overlap_ratio(overlap, desc_x)
     d = feature_distance(desc_x, desc_y)
     pos = ratio > positive_overlap
     excluded = (ratio > 0) & ~pos
@@ -144,11 +147,9 @@ def node_softmax_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, posit
 
 def coarse_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, training_cfg) -> torch.Tensor:
     """The coarse term chosen by ``training_cfg.coarse_loss`` (circle: the paper's Eq. 16)."""
-    tc = training_cfg
+    tc = training_cfg  # validated by RigaConfig.validate: circle | softmax
     if tc.coarse_loss == "softmax":
         return node_softmax_loss(desc_x, desc_y, overlap, tc.positive_overlap, tc.coarse_temperature)
-    if tc.coarse_loss != "circle":
-        raise ValueError(f"coarse_loss must be circle or softmax, got {tc.coarse_loss!r}")
     return circle_loss(desc_x, desc_y, overlap, tc.positive_overlap, tc.circle_margin_pos, tc.circle_margin_neg,
                        tc.circle_gamma, tc.circle_overlap_weighting, tc.circle_normalize)
 
@@ -192,18 +193,18 @@ def total_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, log_z: torch
 
     Args:
         training_cfg: a :class:`~riga.model.config.TrainingConfig`; when given, its
-            positive_overlap, circle margins, γ and λ (fine_weight) are used.
+            positive_overlap, circle margins, γ, λ (fine_weight) and coarse_loss are used.
         circle_kw: further :func:`circle_loss` options (overlap_weighting, normalize).
     """
-    if training_cfg is not None and getattr(training_cfg, "coarse_loss", "circle") != "circle":
-        coarse = coarse_loss(desc_x, desc_y, overlap, training_cfg)
-        fine = fine_nll(log_z, targets, fine_reduction)
-        return LossTerms(coarse + training_cfg.fine_weight * fine, coarse, fine)
     if training_cfg is not None:
+        fine_weight = training_cfg.fine_weight
         circle_kw = {"positive_overlap": training_cfg.positive_overlap, "margin_pos": training_cfg.circle_margin_pos,
                      "margin_neg": training_cfg.circle_margin_neg, "gamma": training_cfg.circle_gamma,
                      **circle_kw}
-        fine_weight = training_cfg.fine_weight
-    coarse = circle_loss(desc_x, desc_y, overlap, **circle_kw)
+    if training_cfg is not None and training_cfg.coarse_loss == "softmax":
+        coarse = node_softmax_loss(desc_x, desc_y, overlap, training_cfg.positive_overlap,
+                                   training_cfg.coarse_temperature)
+    else:
+        coarse = circle_loss(desc_x, desc_y, overlap, **circle_kw)
     fine = fine_nll(log_z, targets, fine_reduction)
     return LossTerms(coarse + fine_weight * fine, coarse, fine)
