@@ -139,4 +139,6 @@ def report(state: dict, args, crashes: int) -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from riga.errors import exit_on_error
+
+    sys.exit(exit_on_error(main))

@@ -233,4 +233,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from riga.errors import exit_on_error
+
+    sys.exit(exit_on_error(main))

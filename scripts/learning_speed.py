@@ -106,4 +106,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from riga.errors import exit_on_error
+
+    sys.exit(exit_on_error(main))

@@ -65,4 +65,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from riga.errors import exit_on_error
+
+    sys.exit(exit_on_error(main))

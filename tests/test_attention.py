@@ -95,3 +95,30 @@ def test_k0_weights_grow_into_identity_attention_blocks(tmp_path):
     wider = base.replace(network={"num_blocks": 2, "descriptor_dim": 64, "pointnet_widths": [16, 32, 64]})
     with pytest.raises(WeightsError):
         load_weights(RIGA.from_config(wider), path, wider, allow_new_blocks=True)
+
+
+def test_network_mismatch_names_the_settings_that_fit(tmp_path):
+    """Weights of K = 2 loaded with a K = 0 config: the error names both values and the
+    ``--set`` options that fit the file, and a config with those settings loads it."""
+    import pytest
+
+    from riga.errors import WeightsError
+    from riga.model.config import RigaConfig
+    from riga.model.riga import RIGA
+    from riga.model.weights import load_weights, save_weights
+    from riga.training.config import set_option
+
+    k2 = RigaConfig.preset("indoor")
+    path = save_weights(RIGA.from_config(k2), tmp_path / "k2.safetensors", k2)
+    k0 = k2.replace(network={"num_blocks": 0, "attention_centering": False})
+    with pytest.raises(WeightsError) as e:
+        load_weights(RIGA.from_config(k0), path, k0)
+    msg = str(e.value)
+    assert "num_blocks: file 2 vs config 0" in msg
+    fixes = msg.split("or set ")[1].split()
+    assert fixes == ["network.num_blocks=2", "network.attention_centering=true"]
+    raw = k0.to_dict()
+    for item in fixes:
+        set_option(raw, item)
+    fixed = RigaConfig.from_dict(raw)
+    load_weights(RIGA.from_config(fixed), path, fixed)

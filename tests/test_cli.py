@@ -233,3 +233,25 @@ def test_weights_roundtrip_and_non_finite_refused(tmp_path):
     save_weights(m, tmp_path / "nan.safetensors", cfg)
     with pytest.raises(riga.WeightsError, match="non-finite"):
         riga.Registrator("indoor", weights=tmp_path / "nan.safetensors")
+
+
+def test_scripts_turn_riga_errors_into_one_line_and_exit_2(capsys):
+    """scripts/ and benchmarks/ run their main through exit_on_error: a RigaError is one
+    line on stderr and exit code 2; other exceptions (bugs) still raise."""
+    import pytest
+
+    from riga.errors import InputError, exit_on_error
+
+    def bad(argv=None):
+        raise InputError("no such file: x.ply")
+
+    assert exit_on_error(bad) == 2
+    assert capsys.readouterr().err == "error: no such file: x.ply\n"
+    assert exit_on_error(lambda argv: len(argv), ["a", "b", "c"]) == 3
+    assert exit_on_error(lambda: 0) == 0
+
+    def bug():
+        raise KeyError("k")
+
+    with pytest.raises(KeyError):
+        exit_on_error(bug)

@@ -204,3 +204,23 @@ def test_point_features_tell_the_points_of_a_vicinity_apart(tmp_path):
 
 
 STEPS = 150
+
+
+def test_ir_breakdown_separates_node_pairs_from_the_fine_level():
+    """scripts/where_ir_is_lost.py's per-pair numbers, on the built-in demo pair with the
+    shipped indoor weights. Measured: node-pair precision 0.176, fine precision 0.226, IR 0.035
+    of 372 correspondences. Under a wrong ground truth (5 m off) nothing is right."""
+    import riga
+    from riga.data.pair import RegistrationPair
+    from riga.demo import demo_pair
+    from riga.evaluation.fine_level import ir_breakdown
+
+    reg = riga.Registrator("indoor")
+    pair, _ = demo_pair("indoor", 0, True)
+    b = ir_breakdown(reg, pair)
+    assert b.count > 100 and 0.08 < b.node_pair_precision <= 1 and 0.015 < b.ir <= 1
+    assert b.fine_precision > 3 * b.ir  # right node pairs carry the inliers
+    off = pair.transform.copy()
+    off[:3, 3] += 5.0
+    w = ir_breakdown(reg, RegistrationPair(pair.source, pair.target, off))
+    assert w.count == b.count and w.node_pair_precision == 0 and w.ir == 0 and math.isnan(w.fine_precision)

@@ -50,6 +50,7 @@ def test_shipped_weights_load_and_register_a_builtin_pair(preset, capsys):
     assert res["success"] == (res["num_inliers"] >= RigaConfig.preset(preset).estimator.min_inliers)
     if preset == "indoor":  # measured: RRE 0.33°, RTE 7.0 mm, 15-23 inliers within 10 cm (library versions)
         assert rep["rre_deg"] < 2.0 and rep["rte"] < 0.05 and res["num_inliers"] >= 10
+        assert res["success"]  # min_inliers 12 (docs/results.md): a right pose like this one passes
     else:  # measured (SC² at 0.03): RRE 1.2°, RTE 0.014 (unit sphere); 2 correspondences within 0.03
         assert rep["rre_deg"] < 5.0 and rep["rte"] < 0.06
 

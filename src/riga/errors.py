@@ -27,3 +27,15 @@ class WeightsError(RigaError):
 class DataGenerationError(RigaError, RuntimeError):
     """The virtual scanner found no valid scan for a seed (a boxed-in camera, no pair in
     the overlap range); the trainer skips such a pair deterministically."""
+
+
+def exit_on_error(main, argv=None) -> int:
+    """Run a script's ``main(argv)``; a :class:`RigaError` becomes one line on stderr and
+    exit code 2, as on the command line (the scripts under ``scripts/`` and ``benchmarks/``)."""
+    import sys
+
+    try:
+        return main() if argv is None else main(argv)
+    except RigaError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2

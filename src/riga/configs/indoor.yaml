@@ -34,10 +34,11 @@ estimator:
   # them, 15/16 and 10/16 without) and cost 0.6 s of ICP; with --estimator ransac they do
   # (estimator.icp_hypotheses: 5; docs/presets.md)
   icp_hypotheses: 0
-  # success = at least 20 correspondences within 10 cm of the final pose: on pairs 72-87 it flags
-  # 21 of 25 right poses and none of the 7 wrong ones (AUC of num_inliers 0.97 / 0.96 at 30-100 /
-  # 10-30 % overlap; the size of SC²'s consensus before ICP separates worse, 0.67 / 0.75)
-  min_inliers: 20
+  # success = at least 12 correspondences within 10 cm of the final pose, chosen on the K = 2
+  # weights (scripts/success_indicator.py; docs/results.md, "The success indicator"): on the 30
+  # real posed Kinect pairs of train-real it flags 13 of 16 right poses and none of the 14 wrong
+  # ones (at 20: 5 of 16); on synthetic pairs 72-87 19 of 19 right and 5 of 13 wrong, as at 20
+  min_inliers: 12
   # node pairs as SC² groups (riga.registration.sc2): a node pair's correspondences do not vouch
   # for each other, and the pose with most node pairs agreeing wins. Held-out synthetic pairs
   # 88-103, SC² + this ICP: RR 13/16 either way at 30-100 % overlap, 8/14 against 6/14 at

@@ -82,4 +82,44 @@ def mean_fine_level_stats(model, pairs: Iterable[tuple[Frame, Frame, np.ndarray]
     return FineLevelStats(*(float(v) for v in np.nanmean(np.asarray(rows, dtype=np.float64), 0)))
 
 
-__all__ = ["FineLevelStats", "fine_level_stats", "mean_fine_level_stats"]
+class IrBreakdown(NamedTuple):
+    """Where a pair's inlier ratio is lost, for the model's own top-K node pairs.
+
+    node_pair_precision: share of the K node pairs whose vicinities overlap at all under T;
+    fine_precision: share of the correspondences of those overlapping node pairs within tau
+    (NaN when none overlap); ir: share of all correspondences within tau (the benchmark's IR);
+    count: correspondences; ir_top_quarter / ir_top_half: IR of the most confident 25 % / 50 %.
+    """
+
+    node_pair_precision: float
+    fine_precision: float
+    ir: float
+    count: int
+    ir_top_quarter: float
+    ir_top_half: float
+
+
+@torch.no_grad()
+def ir_breakdown(registrator, pair, tau: float = 0.1) -> IrBreakdown:
+    """:class:`IrBreakdown` of ``registrator`` (a :class:`~riga.Registrator`: its preset's
+    preprocessing, top-K node pairs and fine matching) on a
+    :class:`~riga.data.pair.RegistrationPair` with ground truth ``pair.transform``."""
+    reg = registrator
+    sp, tp = reg.prepare(pair.source, "source"), reg.prepare(pair.target, "target")
+    sf, tf = sp.frame.to(reg.device, reg.dtype), tp.frame.to(reg.device, reg.dtype)
+    T = np.asarray(pair.transform, dtype=np.float64)
+    ds, dt = reg.model.describe(sf, tf)
+    out = reg.model.match(sf, tf, ds, dt)
+    ratio = node_overlap(sf, tf, T, reg.config.training.overlap_threshold).ratio
+    right_pair = ratio[out.node_pairs.src.cpu().numpy(), out.node_pairs.tgt.cpu().numpy()] > 0  # (K,)
+    ps, pt = sp.points[out.src_rows.cpu().numpy()], tp.points[out.tgt_rows.cpu().numpy()]
+    ok = np.linalg.norm(ps @ T[:3, :3].T + T[:3, 3] - pt, axis=1) < tau  # (C,)
+    from_right = right_pair[out.matches.pair.cpu().numpy()]
+    order = np.argsort(-out.confidence.double().cpu().numpy(), kind="stable")
+    nan = float("nan")
+    top = [float(ok[order[:max(1, int(len(ok) * f))]].mean()) if len(ok) else nan for f in (0.25, 0.5)]
+    return IrBreakdown(float(right_pair.mean()), float(ok[from_right].mean()) if from_right.any() else nan,
+                       float(ok.mean()) if len(ok) else nan, int(len(ok)), *top)
+
+
+__all__ = ["FineLevelStats", "fine_level_stats", "mean_fine_level_stats", "IrBreakdown", "ir_breakdown"]

@@ -157,7 +157,10 @@ def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | 
         diff = [k for k in keys if k in stored and k in mine and _norm(stored[k]) != _norm(mine[k])]
         if diff:
             details = ", ".join(f"{k}: file {stored[k]!r} vs config {mine[k]!r}" for k in diff[:4])
-            raise WeightsError(f"weights {path} were trained with another network configuration ({details})")
+            fix = " ".join(f"network.{k}={_yaml_value(stored[k])}" for k in diff)
+            raise WeightsError(f"weights {path} were trained with another network configuration ({details}); "
+                               f"use a config whose network section matches the file (its weight card names "
+                               f"one), or set {fix}")
         _check_meaning(json.loads(meta["riga_config"]), config.to_dict(), meta.get("riga_preset"), path)
     own = model.state_dict()
     missing = sorted(set(own) - set(state) - set(grown))
@@ -178,6 +181,14 @@ def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | 
         raise WeightsError(f"weights {path} contain non-finite values (e.g. in {bad[0]})")
     model.load_state_dict({k: v.to(own[k].dtype) for k, v in state.items()}, strict=not grown)
     return meta
+
+
+def _yaml_value(v) -> str:
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, (list, tuple)):
+        return "[" + ",".join(_yaml_value(x) for x in v) + "]"
+    return str(v)
 
 
 def _norm(v):
