@@ -208,8 +208,9 @@ STEPS = 150
 
 def test_ir_breakdown_separates_node_pairs_from_the_fine_level():
     """scripts/where_ir_is_lost.py's per-pair numbers, on the built-in demo pair with the
-    shipped indoor weights. Measured: node-pair precision 0.176, fine precision 0.226, IR 0.035
-    of 372 correspondences. Under a wrong ground truth (5 m off) nothing is right."""
+    shipped indoor weights. Measured (hub-corrected node pairs, the preset): node-pair precision
+    0.188, fine precision 0.304, IR 0.046 of 461 correspondences (the paper's distance ranking:
+    0.176, 0.226, 0.035 of 372). Under a wrong ground truth (5 m off) nothing is right."""
     import riga
     from riga.data.pair import RegistrationPair
     from riga.demo import demo_pair

@@ -21,6 +21,12 @@ network:
   local_distance_scale: 0.3
 matching:
   num_node_pairs: 256   # the paper's test-time value
+  # node pairs ranked by hub-corrected distance (CSLS; riga.model.matching.hub_corrected_node_pairs;
+  # not in the paper, whose ranking is node_selection: distance). Chosen on the 30 real posed
+  # Kinect pairs of train-real (SC² + ICP, RR 53.3 -> 66.7 %), confirmed on synthetic pairs 88-103
+  # (RR 14 -> 15 of 16 at 30-100 %, 5 -> 6 of 16 at 10-30 %); docs/presets.md, "Node-pair selection"
+  node_selection: hub
+  hub_neighbors: 50
 # SC² consensus at 10 cm (riga.registration.sc2), then point-to-plane ICP coarse to fine (0.2,
 # 0.1, 0.05 m) on its pose alone. Held-out synthetic pairs 72-87, per overlap range: RR 15/16 at
 # 30-100 % and 10/16 at 10-30 %; RANSAC + the same ICP with 5 node-pair poses 14/16 and 9/16

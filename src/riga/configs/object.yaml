@@ -16,6 +16,10 @@ network:
   head_widths: [64, 32]
 matching:
   num_node_pairs: 256   # the paper's test-time value
+  # hub-corrected node-pair ranking (as indoor; not in the paper): held-out synthetic object
+  # pairs 88-111, SC² + ICP, RR 22 -> 23 of 24, IR 17.8 -> 20.5 % (docs/presets.md, "Node-pair selection")
+  node_selection: hub
+  hub_neighbors: 50
 # RANSAC (0.02), then point-to-plane ICP coarse to fine (0.08, 0.04, 0.02): on 48 held-out
 # synthetic object pairs RR (RMSE < 0.1) 22.9 % with RANSAC on 128 node pairs, 37.5 % on 256,
 # 64.6 % on 256 with this ICP (scripts/estimator_sweep.py; chosen without touching real meshes)

@@ -101,6 +101,11 @@ class MatchingConfig:
     """Coarse-to-fine matching (paper Sec. 3.6)."""
 
     num_node_pairs: int = 256  # top-K node correspondences at test time
+    # how the test-time node pairs are ranked: "distance" (the paper, 1/‖d̂x − d̂y‖) or "hub"
+    # (CSLS: 2‖d̂x − d̂y‖ minus each node's mean distance to its hub_neighbors nearest nodes of
+    # the other frame; riga.model.matching.hub_corrected_node_pairs; not in the paper)
+    node_selection: str = "distance"
+    hub_neighbors: int = 50
     interpolation_k: int = 3
     sinkhorn_iterations: int = 100
     sinkhorn_mode: str = "scaling"  # exp-domain scaling (fast) | log (log-domain reference)
@@ -305,6 +310,10 @@ class RigaConfig:
             (e.sc2_k1 >= e.sc2_k2 >= 3 and e.sc2_seeds >= 1 and e.sc2_max_correspondences >= 3,
              "estimator.sc2_*: need sc2_k1 >= sc2_k2 >= 3, sc2_seeds >= 1, sc2_max_correspondences >= 3"),
             (m.num_node_pairs >= 1, "matching.num_node_pairs must be >= 1"),
+            (m.node_selection in ("distance", "hub"),
+             f"matching.node_selection must be 'distance' or 'hub', got {m.node_selection!r}"),
+            (isinstance(m.hub_neighbors, int) and not isinstance(m.hub_neighbors, bool) and m.hub_neighbors >= 1,
+             f"matching.hub_neighbors must be an integer >= 1, got {m.hub_neighbors!r}"),
             (m.matches_per_row >= 0, "matching.matches_per_row must be >= 0"),
             (isinstance(m.fpfh_matches, int) and m.fpfh_matches >= 0, "matching.fpfh_matches must be an integer >= 0"),
             (m.fpfh_matches == 0 or s.voxel_size > 0,
@@ -326,6 +335,19 @@ class RigaConfig:
 
 def available_presets() -> list[str]:
     return sorted(p.stem for p in PRESET_DIR.glob("*.yaml"))
+
+
+def yaml_base_presets(path: str | Path) -> list[str]:
+    """The presets a YAML config builds on, nearest first (its ``base``, that preset's
+    ``base``, ...); empty when it names none. The file is assumed readable (``from_yaml``)."""
+    data = yaml.safe_load(Path(path).read_text()) or {}
+    chain: list[str] = []
+    base = data.get("base") if isinstance(data, dict) else None
+    while base and base not in chain:
+        chain.append(str(base))
+        p = PRESET_DIR / f"{base}.yaml"
+        base = (yaml.safe_load(p.read_text()) or {}).get("base") if p.is_file() else None
+    return chain
 
 
 def preset_dict(name: str) -> dict[str, Any]:

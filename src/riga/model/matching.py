@@ -39,6 +39,40 @@ def top_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, k: int) -> NodePa
     return NodePairs(flat // m, flat % m, 1.0 / (-neg).clamp_min(1e-12))
 
 
+def hub_corrected_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, k: int, neighbors: int) -> NodePairs:
+    """The K node pairs of lowest hub-corrected distance (CSLS, Conneau et al. 2018):
+
+        c_ij = 2‖d̂x_i − d̂y_j‖ − r_x(i) − r_y(j),
+
+    r_x(i) the mean distance of d̂x_i to its ``neighbors`` nearest target descriptors, r_y(j)
+    that of d̂y_j to its nearest source descriptors. A *hub*, a node close to many nodes of
+    the other frame, gets a small r and loses the pairs plain distance would give it; a
+    distinctive node keeps them. Not in the paper (``matching.node_selection: hub``).
+
+    Args:
+        desc_x: (N', c), desc_y: (M', c) projected node descriptors.
+        k: number of pairs (clipped to N'·M'); neighbors: clipped to the frame sizes.
+    Returns:
+        NodePairs with score −c_ij (larger is better).
+    """
+    dist = torch.cdist(desc_x, desc_y)  # (N', M')
+    rx = dist.topk(min(int(neighbors), dist.shape[1]), 1, largest=False).values.mean(1, keepdim=True)  # (N', 1)
+    ry = dist.topk(min(int(neighbors), dist.shape[0]), 0, largest=False).values.mean(0, keepdim=True)  # (1, M')
+    score = rx + ry - 2.0 * dist  # −c
+    k = min(int(k), dist.numel())
+    val, flat = torch.topk(score.reshape(-1), k)
+    m = desc_y.shape[0]
+    return NodePairs(flat // m, flat % m, val)
+
+
+def select_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, cfg) -> NodePairs:
+    """Test-time node pairs under a :class:`~riga.model.config.MatchingConfig`: ``distance``
+    (the paper: :func:`top_node_pairs`) or ``hub`` (:func:`hub_corrected_node_pairs`)."""
+    if cfg.node_selection == "hub":
+        return hub_corrected_node_pairs(desc_x, desc_y, cfg.num_node_pairs, cfg.hub_neighbors)
+    return top_node_pairs(desc_x, desc_y, cfg.num_node_pairs)
+
+
 def _marginals(row_mask: torch.Tensor, col_mask: torch.Tensor, dtype) -> tuple[torch.Tensor, ...]:
     P = row_mask.shape[0]
     ones = torch.ones(P, 1, dtype=torch.bool, device=row_mask.device)

@@ -18,7 +18,7 @@ from riga.model.config import MatchingConfig, NetworkConfig, RigaConfig
 from riga.model.frame import Frame
 from riga.model.inputs import global_input_dim, global_inputs, local_input_dim, local_inputs, point_inputs, ppf_dim
 from riga.model.interpolation import interpolate_descriptors, inverse_distance_weights
-from riga.model.matching import Matches, NodePairs, SlackMatcher, fine_matches, top_node_pairs
+from riga.model.matching import Matches, NodePairs, SlackMatcher, fine_matches, select_node_pairs
 from riga.model.pointnet import PointNet
 
 
@@ -147,10 +147,11 @@ class RIGA(nn.Module):
         Args:
             ds, dt: :meth:`describe` of ``src`` and ``tgt``.
             node_pairs: the node correspondence set; None at test time (top-K by
-                similarity), ground-truth pairs during training.
+                similarity, or hub-corrected: ``matching.node_selection``), ground-truth
+                pairs during training.
         """
         if node_pairs is None:
-            node_pairs = top_node_pairs(ds.node_proj, dt.node_proj, self.matching_cfg.num_node_pairs)
+            node_pairs = select_node_pairs(ds.node_proj, dt.node_proj, self.matching_cfg)
         vx = src.vicinity_index[node_pairs.src]  # (P, V)
         mx = src.vicinity_mask[node_pairs.src]
         vy = tgt.vicinity_index[node_pairs.tgt]

@@ -17,11 +17,11 @@ import numpy as np
 import torch
 
 from riga import validate
-from riga.errors import InputError
+from riga.errors import InputError, WeightsError
 from riga.geometry.cloud import PointCloud
 from riga.geometry.fpfh import fpfh_correspondences
 from riga.geometry.overlap import correspondence_inliers, overlap_ratio
-from riga.model.config import RigaConfig
+from riga.model.config import RigaConfig, yaml_base_presets
 from riga.model.frame import PreparedFrame, prepare_frame
 from riga.model.riga import RIGA
 from riga.model.weights import file_sha256, load_weights, shipped_weights, weights_config
@@ -87,7 +87,7 @@ class Registrator:
             self.model = RIGA.from_config(self.config)
         self.weights_path: Path | None = None
         if weights == "default":
-            weights = shipped_weights(self.preset) if self.preset else None
+            weights = shipped_weights(self.preset) if self.preset else self._base_weights(config)
             if weights is None:
                 warnings.warn(f"no trained weights are shipped for {self.config.name!r}: using untrained "
                               f"(seeded random) weights; descriptors are rotation invariant but not learned")
@@ -95,6 +95,24 @@ class Registrator:
             load_weights(self.model, weights, self.config)
             self.weights_path = Path(weights)
         self.model.to(device=self.device, dtype=self.dtype).eval()
+
+    def _base_weights(self, config) -> Path | None:
+        """For a YAML config: the shipped weights of the nearest preset it builds on (``base``)
+        that ships weights, if they fit its network and inputs; else None, with a warning
+        that names what does not fit."""
+        if isinstance(config, RigaConfig):
+            return None
+        for name in yaml_base_presets(config):
+            path = shipped_weights(name)
+            if path is None:
+                continue
+            try:
+                load_weights(RIGA.from_config(self.config), path, self.config)
+            except WeightsError as e:
+                warnings.warn(f"{config}: the weights shipped for its base preset {name!r} do not fit it ({e})")
+                return None
+            return path
+        return None
 
     @property
     def weights_sha256(self) -> str | None:
