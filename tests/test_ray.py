@@ -1,4 +1,4 @@
-"""--ray: the batch on Ray actors (a local 2-CPU instance) gives the local executor's est.log."""
+"""--ray: the batch on Ray actors (a local 2-CPU instance) gives the local executor's est.log (the same pairs, poses to 1e-6)."""
 
 from __future__ import annotations
 
@@ -19,6 +19,21 @@ def local_ray():
     ray.shutdown()
 
 
+def _same_log(a: str, b: str, atol: float = 1e-6) -> None:
+    """Two est.log texts: the same pairs in the same order, poses equal to ``atol``. The last
+    printed digit (1e-9) may differ between processes: ICP stops within its own tolerance, and
+    summation order follows each process's thread count (seen once in 2026-12-17's runs)."""
+    import numpy as np
+
+    la, lb = a.splitlines(), b.splitlines()
+    assert len(la) == len(lb)
+    for x, y in zip(la, lb):
+        if len(x.split()) == 3:  # "i j n" header of a pose
+            assert x.split() == y.split()
+        else:
+            assert np.allclose(np.array(x.split(), float), np.array(y.split(), float), rtol=0, atol=atol), (x, y)
+
+
 def test_ray_matches_two_local_workers(local_ray, tmp_path_factory):
     base = tmp_path_factory.mktemp("ray")
     scans = scan_folder(base, 3)
@@ -29,8 +44,8 @@ def test_ray_matches_two_local_workers(local_ray, tmp_path_factory):
     assert main(["batch", str(scans), "--out", str(by_object), "--ray", "--ray-send", "object", "--quiet"]) == 0
     est = (local / scans.name / "est.log").read_text()
     assert est.count("\n") == 3 * 5  # 3 pairs of 3 scans
-    assert (on_ray / scans.name / "est.log").read_text() == est
-    assert (by_object / scans.name / "est.log").read_text() == est
+    for other in (on_ray, by_object):
+        _same_log(est, (other / scans.name / "est.log").read_text())
     from riga.batch.store import ResultStore
 
     with ResultStore(on_ray / "results.sqlite") as st:
