@@ -112,8 +112,7 @@ def ir_breakdown(registrator, pair, tau: float = 0.1) -> IrBreakdown:
     out = reg.model.match(sf, tf, ds, dt)
     ratio = node_overlap(sf, tf, T, reg.config.training.overlap_threshold).ratio
     right_pair = ratio[out.node_pairs.src.cpu().numpy(), out.node_pairs.tgt.cpu().numpy()] > 0  # (K,)
-    ps, pt = sp.points[out.src_rows.cpu().numpy()], tp.points[out.tgt_rows.cpu().numpy()]
-    ok = np.linalg.norm(ps @ T[:3, :3].T + T[:3, 3] - pt, axis=1) < tau  # (C,)
+    ok = _correct(sf, tf, T, out.src_rows, out.tgt_rows, tau)  # (C,)
     from_right = right_pair[out.matches.pair.cpu().numpy()]
     order = np.argsort(-out.confidence.double().cpu().numpy(), kind="stable")
     nan = float("nan")

@@ -33,10 +33,15 @@ def top_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, k: int) -> NodePa
         k: number of pairs (clipped to N'·M').
     """
     dist = torch.cdist(desc_x, desc_y)  # (N', M')
-    k = min(int(k), dist.numel())
-    neg, flat = torch.topk(-dist.reshape(-1), k)
-    m = desc_y.shape[0]
-    return NodePairs(flat // m, flat % m, 1.0 / (-neg).clamp_min(1e-12))
+    src, tgt, neg = _best_pairs(-dist, k)
+    return NodePairs(src, tgt, 1.0 / (-neg).clamp_min(1e-12))
+
+
+def _best_pairs(score: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(rows, cols, values) of the k largest entries of an (N', M') score (k clipped to N'·M')."""
+    val, flat = torch.topk(score.reshape(-1), min(int(k), score.numel()))
+    m = score.shape[1]
+    return flat // m, flat % m, val
 
 
 def hub_corrected_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, k: int, neighbors: int) -> NodePairs:
@@ -58,11 +63,7 @@ def hub_corrected_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, k: int,
     dist = torch.cdist(desc_x, desc_y)  # (N', M')
     rx = dist.topk(min(int(neighbors), dist.shape[1]), 1, largest=False).values.mean(1, keepdim=True)  # (N', 1)
     ry = dist.topk(min(int(neighbors), dist.shape[0]), 0, largest=False).values.mean(0, keepdim=True)  # (1, M')
-    score = rx + ry - 2.0 * dist  # −c
-    k = min(int(k), dist.numel())
-    val, flat = torch.topk(score.reshape(-1), k)
-    m = desc_y.shape[0]
-    return NodePairs(flat // m, flat % m, val)
+    return NodePairs(*_best_pairs(rx + ry - 2.0 * dist, k))  # score −c
 
 
 def select_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, cfg) -> NodePairs:

@@ -87,8 +87,10 @@ class Registrator:
             self.model = RIGA.from_config(self.config)
         self.weights_path: Path | None = None
         if weights == "default":
-            weights = shipped_weights(self.preset) if self.preset else self._base_weights(config)
-            if weights is None:
+            weights = shipped_weights(self.preset) if self.preset else None
+            if weights is None and self.preset is None:
+                self.weights_path = self._load_base_weights(config)
+            if weights is None and self.weights_path is None:
                 warnings.warn(f"no trained weights are shipped for {self.config.name!r}: using untrained "
                               f"(seeded random) weights; descriptors are rotation invariant but not learned")
         if weights is not None:
@@ -96,10 +98,11 @@ class Registrator:
             self.weights_path = Path(weights)
         self.model.to(device=self.device, dtype=self.dtype).eval()
 
-    def _base_weights(self, config) -> Path | None:
-        """For a YAML config: the shipped weights of the nearest preset it builds on (``base``)
-        that ships weights, if they fit its network and inputs; else None, with a warning
-        that names what does not fit."""
+    def _load_base_weights(self, config) -> Path | None:
+        """For a YAML config: load the shipped weights of the nearest preset it builds on
+        (``base``) that ships weights, if they fit its network and inputs, and return their
+        path; else None, with a warning that names what does not fit (``load_weights`` refuses
+        before it changes the model)."""
         if isinstance(config, RigaConfig):
             return None
         for name in yaml_base_presets(config):
@@ -107,7 +110,7 @@ class Registrator:
             if path is None:
                 continue
             try:
-                load_weights(RIGA.from_config(self.config), path, self.config)
+                load_weights(self.model, path, self.config)
             except WeightsError as e:
                 warnings.warn(f"{config}: the weights shipped for its base preset {name!r} do not fit it ({e})")
                 return None
