@@ -39,3 +39,17 @@ def popen_cli(*args: str) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), RIGA_THREADS="1")
     return subprocess.Popen([sys.executable, "-m", "riga.cli", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env)
+
+
+def assert_same_est_log(a: str, b: str, atol: float = 1e-6) -> None:
+    """Two est.log texts of the same batch run in different processes: the same pairs in the
+    same order, poses equal to ``atol``. The last printed digit (1e-9) may differ: ICP stops
+    within its own tolerance, and summation order follows each process's thread count (seen
+    on 2026-12-17 in a pose that sits on a rounding boundary)."""
+    la, lb = a.splitlines(), b.splitlines()
+    assert len(la) == len(lb)
+    for x, y in zip(la, lb):
+        if len(x.split()) == 3:  # "i j n" header of a pose
+            assert x.split() == y.split()
+        else:
+            assert np.allclose(np.array(x.split(), float), np.array(y.split(), float), rtol=0, atol=atol), (x, y)

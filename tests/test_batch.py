@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from _scans import popen_cli, riga_cli, scan_folder, sequence
+from _scans import assert_same_est_log, popen_cli, riga_cli, scan_folder, sequence
 
 from riga.batch.pairs import PairJob, jobs_from_folder, jobs_from_gt_log, jobs_from_list
 from riga.batch.store import PairResult, ResultStore, pending
@@ -117,7 +117,7 @@ def test_two_workers_give_the_same_est_log(scans, reference, tmp_path):
     t = time.perf_counter()
     assert main(["batch", str(scans), "--out", str(out), "--workers", "2", "--quiet"]) == 0
     assert time.perf_counter() - t < 300
-    assert _est(out, scans.name) == _est(reference, scans.name)
+    assert_same_est_log(_est(out, scans.name), _est(reference, scans.name))
     with ResultStore(out / "results.sqlite") as st:
         assert len({r.worker for r in st.results()}) == 2  # both processes did work
 
@@ -159,7 +159,7 @@ def test_killed_batch_resumes_without_losing_or_repeating_pairs(scans, reference
     with sqlite3.connect(db) as c:
         keys = [k for (k,) in c.execute("SELECT key FROM results")]
     assert len(keys) == len(set(keys)) == 6
-    assert _est(out, scans.name) == _est(reference, scans.name)
+    assert_same_est_log(_est(out, scans.name), _est(reference, scans.name))
 
 
 def test_riga_evaluate_scores_the_est_log(scans, reference, tmp_path, capsys):
