@@ -199,6 +199,34 @@ def test_estimate_normals_match_a_pca_loop(dtype):
         assert abs(float(n[i] @ ref)) == pytest.approx(1.0, abs=1e-6)
 
 
+@pytest.mark.parametrize("radius", [None, 0.025])
+def test_estimate_normals_take_every_point_tied_with_the_kth(radius):
+    # the surface of a box on a 1 cm grid: most points have several neighbours at exactly the
+    # k-th distance, and all of them (up to k + 8) belong to the neighbourhood; near the edges
+    # the normal depends on which do
+    g = np.stack(np.meshgrid(*[np.arange(8)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    pts = (g[((g == 0) | (g == 7)).any(1)] * 0.01) @ random_rotation(np.random.default_rng(3)).T
+    k = 12
+    n = estimate_normals(pts, k=k, radius=radius)
+    D = _dist(pts, pts)
+    checked = tied_rows = 0
+    for i in range(len(pts)):
+        d = np.sort(D[i])
+        nb_mask = D[i] <= d[k - 1] * (1 + 1e-9)
+        tied_rows += int(nb_mask.sum() > k)
+        if nb_mask.sum() > k + 8:
+            continue
+        if radius is not None and (nb_mask & (D[i] <= radius)).sum() >= 3:
+            nb_mask &= D[i] <= radius
+        c = pts[nb_mask] - pts[nb_mask].mean(0)
+        ev, V = np.linalg.eigh(c.T @ c)
+        if ev[1] - ev[0] < 1e-3 * ev[2]:  # no well-defined normal to compare with
+            continue
+        assert abs(float(n[i] @ V[:, 0])) == pytest.approx(1.0, abs=1e-9), i
+        checked += 1
+    assert tied_rows > len(pts) // 2 and checked > len(pts) // 2
+
+
 @pytest.mark.parametrize("dtype", DTYPES)
 def test_orient_normals_rules_and_equivariance(dtype):
     pts = _bumpy_sheet(dtype) + np.array([0, 0, 3.0], dtype)

@@ -21,6 +21,7 @@ import warnings
 import numpy as np
 
 from riga.errors import DegenerateGeometryError, InputError
+from riga.geometry.neighbors import TIE_RTOL
 
 ORIENTATION_RULES = ("sensor", "centroid")
 
@@ -46,7 +47,7 @@ def check_not_degenerate(points: np.ndarray, what: str = "cloud") -> None:
         )
 
 
-def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = None) -> np.ndarray:
+def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = None, tree=None) -> np.ndarray:
     """Unoriented PCA normals (Hoppe et al.): smallest eigenvector of the neighbourhood covariance.
 
     The neighbourhood is the ``k`` nearest points *plus every point tied with the k-th*
@@ -54,12 +55,15 @@ def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = Non
     Fused scans on a voxel grid have many exact ties; Open3D's k-NN breaks them by
     rounding, which differs after a rotation and changed ~1 % of the normals of a 3DMatch
     fragment — so normals are computed here, with SciPy's KD-tree and a batched eigh.
+    One query of k + 1 neighbours finds the rows with a tie at the k-th (about 4 % of a
+    3DMatch fragment); only those are queried again, 8 deeper.
 
     Args:
         points: (N, 3) float64.
         k: neighbours per point (the RIGA lineage uses 33).
         radius: if given, neighbours farther than this are dropped (hybrid search); points
             left with fewer than 3 or collinear neighbours fall back to the plain k-NN.
+        tree: a ``scipy.spatial.cKDTree`` of ``points`` to reuse (built here when None).
     Returns:
         (N, 3) float64 unit normals with arbitrary sign (zero where undefined: an
         arbitrary direction there would break invariance); orient them with
@@ -67,40 +71,65 @@ def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = Non
     """
     from scipy.spatial import cKDTree
 
-    from riga.geometry.neighbors import TIE_RTOL
-
     pts = np.asarray(points, dtype=np.float64)
     n = len(pts)
     if n < 3:
         raise InputError(f"normal estimation needs at least 3 points, got {n}")
     k = int(min(k, n))
-    kk = min(n, k + 8)
-    d, idx = cKDTree(pts).query(pts, k=kk, workers=-1)
-    knn_mask = d <= d[:, k - 1 : k] * (1 + TIE_RTOL) + 1e-300
-    nb = pts[idx]  # (N, kk, 3)
-
-    def pca(mask):
-        w = mask.astype(np.float64)
-        cnt = w.sum(1, keepdims=True)
-        mean = (nb * w[..., None]).sum(1) / cnt
-        c = (nb - mean[:, None, :]) * w[..., None]
-        evals, evecs = np.linalg.eigh(np.matmul(c.transpose(0, 2, 1), c) / cnt[..., None])
-        bad = (cnt[:, 0] < 3) | (evals[:, 1] <= 1e-12 * np.maximum(evals[:, 2], 1e-300))
-        return evecs[:, :, 0], bad
-
-    if radius is None:
-        normals, bad = pca(knn_mask)
-    else:
-        mask = knn_mask & (d <= radius)
-        mask[:, 0] = True
-        normals, bad = pca(mask)
-        if bad.any():  # too few or collinear neighbours inside the radius: widen to the k-NN
-            wide, still = pca(knn_mask)
-            normals[bad], bad = wide[bad], bad & still
+    tree = tree if tree is not None else cKDTree(pts)
+    d, idx = tree.query(pts, k=min(n, k + 1), workers=-1)
+    normals = np.zeros((n, 3))
+    bad = np.zeros(n, dtype=bool)
+    tied = _tied_at_k(d, k) if d.shape[1] > k else np.zeros(n, dtype=bool)
+    plain = np.flatnonzero(~tied)
+    if len(plain):
+        normals[plain], bad[plain] = _neighbourhood_normals(pts, d[plain, :k], idx[plain, :k], radius)
+    rows = np.flatnonzero(tied)
+    if len(rows):  # a tie at the k-th neighbour: every tied point joins the neighbourhood
+        kk = min(n, k + 8)
+        dt, it = tree.query(pts[rows], k=kk, workers=-1)
+        keep = dt <= dt[:, k - 1 : k] * (1 + TIE_RTOL) + 1e-300
+        normals[rows], bad[rows] = _neighbourhood_normals(pts, dt, it, radius, keep)
     if bad.any():
         warnings.warn(f"{int(bad.sum())} points have no defined normal (isolated or collinear neighbourhood)")
         normals[bad] = 0.0
     return normals
+
+
+def _tied_at_k(d: np.ndarray, k: int) -> np.ndarray:
+    """(N,) bool: the (k+1)-th distance of each row of sorted (N, ≥ k+1) ``d`` equals the k-th."""
+    return d[:, k] <= d[:, k - 1] * (1 + TIE_RTOL) + 1e-300
+
+
+def _pca_normals(pts: np.ndarray, idx: np.ndarray, mask: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest eigenvectors (M, 3) of the covariances of rows ``idx`` (M, K) of ``pts``, over
+    ``mask`` (M, K) when given, and (M,) bool where that is undefined (< 3 points or collinear)."""
+    nb = pts[idx]  # (M, K, 3)
+    if mask is None:
+        cnt = np.full((len(idx), 1), float(idx.shape[1]))
+        c = nb - nb.mean(1, keepdims=True)
+    else:
+        w = mask.astype(np.float64)
+        cnt = w.sum(1, keepdims=True)
+        c = (nb - ((nb * w[..., None]).sum(1) / cnt)[:, None, :]) * w[..., None]
+    evals, evecs = np.linalg.eigh(np.matmul(c.transpose(0, 2, 1), c) / cnt[..., None])
+    bad = (cnt[:, 0] < 3) | (evals[:, 1] <= 1e-12 * np.maximum(evals[:, 2], 1e-300))
+    return evecs[:, :, 0], bad
+
+
+def _neighbourhood_normals(pts, d, idx, radius, mask=None):
+    """Normals of neighbourhoods ``idx`` (M, K) with distances ``d`` over ``mask`` (all when
+    None), cut at ``radius`` when given; rows left undefined inside the radius fall back to
+    the whole neighbourhood. Returns (M, 3) normals and (M,) bool still undefined."""
+    if radius is None:
+        return _pca_normals(pts, idx, mask)
+    cut = (d <= radius) if mask is None else (mask & (d <= radius))
+    cut[:, 0] = True
+    normals, bad = _pca_normals(pts, idx, cut)
+    if bad.any():  # too few or collinear neighbours inside the radius: widen to the k-NN
+        wide, still = _pca_normals(pts, idx[bad], None if mask is None else mask[bad])
+        normals[bad], bad[bad] = wide, still
+    return normals, bad
 
 
 def orient_normals(
