@@ -1,14 +1,18 @@
-"""Test-time node-pair selection (``matching.node_selection``): the paper's distance ranking
-and the hub-corrected (CSLS) ranking."""
+"""Test-time node-pair selection (``matching.node_selection``): the paper's distance ranking,
+the hub-corrected (CSLS) ranking, and the node consensus (``matching.consensus_candidates``)."""
 
 from __future__ import annotations
 
+import dataclasses
+
+import numpy as np
 import pytest
 import torch
 
 from riga.errors import InputError
+from riga.geometry.se3 import random_rotation
 from riga.model.config import RigaConfig
-from riga.model.matching import hub_corrected_node_pairs, select_node_pairs, top_node_pairs
+from riga.model.matching import NodePairs, hub_corrected_node_pairs, node_consensus, select_node_pairs, top_node_pairs
 
 
 def _with_hub(n: int = 40, c: int = 16, seed: int = 0):
@@ -91,3 +95,80 @@ def test_a_yaml_on_a_shipped_preset_gets_its_weights_when_they_fit(tmp_path):
         reg = riga.Registrator(other)
     assert reg.weights_path is None
     assert any("num_blocks: file 2 vs config 0" in str(m.message) for m in w)
+
+
+# --------------------------------------------------------------------------- node consensus
+
+
+def _consensus_fixture(seed: int = 0, n: int = 120, right: int = 30, wrong: int = 200):
+    """Target nodes are the source nodes under a rigid motion plus 3 cm noise; ``right``
+    candidate pairs are true partners, ``wrong`` are random pairs, and the wrong ones hold
+    the better descriptor scores (ranked first), as on a low-overlap pair."""
+    g = torch.Generator().manual_seed(seed)
+    nodes_x = 3.0 * torch.rand(n, 3, generator=g, dtype=torch.float64)
+    R = torch.as_tensor(random_rotation(np.random.default_rng(seed)))
+    nodes_y = nodes_x @ R.T + torch.tensor([0.5, -1.0, 0.3], dtype=torch.float64)
+    nodes_y = nodes_y + 0.03 * torch.randn(n, 3, generator=g, dtype=torch.float64)
+    src_r = torch.randperm(n, generator=g)[:right]
+    flat = torch.randperm(n * n, generator=g)  # distinct random pairs, none of them a true one
+    flat = flat[flat // n != flat % n][:wrong]
+    src_w, tgt_w = flat // n, flat % n
+    src = torch.cat([src_w, src_r])
+    tgt = torch.cat([tgt_w, src_r])
+    score = torch.cat([torch.linspace(2.0, 1.0, wrong), torch.linspace(0.9, 0.5, right)]).double()
+    return NodePairs(src, tgt, score), nodes_x, nodes_y
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_node_consensus_keeps_the_pairs_of_one_rigid_motion(seed):
+    pairs, nx, ny = _consensus_fixture(seed)
+    right = lambda p: int((p.src == p.tgt).sum())  # noqa: E731  (partners share the index)
+    kept = node_consensus(pairs, nx, ny, 30, radius=0.15)
+    assert len(kept.src) == 30
+    # by descriptor score the 30 best pairs are all wrong; measured (seeds 0-5): all 30 kept are right
+    assert right(NodePairs(*(t[:30] for t in pairs))) == 0
+    assert right(kept) >= 27
+    # the descriptor scores travel with their pairs
+    lookup = {(int(s), int(t)): float(v) for s, t, v in zip(pairs.src, pairs.tgt, pairs.score)}
+    assert all(lookup[(int(s), int(t))] == float(v) for s, t, v in zip(kept.src, kept.tgt, kept.score))
+
+
+def test_node_consensus_follows_a_rigid_motion_of_either_frame():
+    pairs, nx, ny = _consensus_fixture(3)
+    R = torch.as_tensor(random_rotation(np.random.default_rng(9)))
+    a = node_consensus(pairs, nx, ny, 40, radius=0.15)
+    b = node_consensus(pairs, nx @ R.T + 2.0, ny, 40, radius=0.15)
+    assert torch.equal(a.src, b.src) and torch.equal(a.tgt, b.tgt)
+
+
+def test_node_consensus_switch_and_its_validation():
+    pairs, nx, ny = _consensus_fixture(4)
+    # descriptors that rank the fixture's candidates in its order: pair p at distance p
+    assert RigaConfig().matching.consensus_candidates == 0  # the paper's top-K, the default
+    indoor = RigaConfig.preset("indoor").matching  # measured: docs/presets.md, "Node consensus"
+    assert (indoor.consensus_candidates, indoor.consensus_share) == (1024, 0.5)
+    assert RigaConfig.preset("outdoor").matching.consensus_candidates == 0  # unmeasured outdoors
+    assert RigaConfig.preset("object").matching.consensus_candidates == 0
+    on = RigaConfig.preset("indoor").replace(matching={"node_selection": "distance", "num_node_pairs": 30,
+                                                         "consensus_candidates": 230,
+                                                         "consensus_radius": 0.15}).validate().matching
+    x = torch.randn(120, 8, dtype=torch.float64)
+    y = torch.randn(120, 8, dtype=torch.float64)
+    ranked = top_node_pairs(x, y, 230)
+    got = select_node_pairs(x, y, on, nx, ny)
+    want = node_consensus(ranked, nx, ny, 30, 0.15)
+    assert torch.equal(got.src, want.src) and torch.equal(got.tgt, want.tgt)
+    off = select_node_pairs(x, y, dataclasses.replace(on, consensus_candidates=0))
+    assert torch.equal(off.src, ranked.src[:30])
+    with pytest.raises(ValueError, match="node positions"):
+        select_node_pairs(x, y, on)
+    half = select_node_pairs(x, y, dataclasses.replace(on, consensus_share=0.5), nx, ny)
+    assert torch.equal(half.src[:15], ranked.src[:15]) and torch.equal(half.tgt[:15], ranked.tgt[:15])
+    rest = node_consensus(NodePairs(*(t[15:] for t in ranked)), nx, ny, 15, 0.15)
+    assert torch.equal(half.src[15:], rest.src) and torch.equal(half.tgt[15:], rest.tgt)
+    base = RigaConfig.preset("indoor")
+    for bad in ({"consensus_candidates": -1}, {"consensus_candidates": 1.5}, {"consensus_candidates": 10 ** 5},
+                {"consensus_radius": 0.0}, {"consensus_radius": float("nan")}, {"consensus_share": 0.0},
+                {"consensus_share": 1.5}):
+        with pytest.raises(InputError, match="consensus"):
+            base.replace(matching=bad).validate()

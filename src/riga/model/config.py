@@ -106,6 +106,12 @@ class MatchingConfig:
     # the other frame; riga.model.matching.hub_corrected_node_pairs; not in the paper)
     node_selection: str = "distance"
     hub_neighbors: int = 50
+    # 0: the num_node_pairs best by that ranking (the paper). M > 0: the M best, of which the
+    # num_node_pairs that agree most on node-to-node lengths (second-order compatibility at
+    # consensus_radius, in the cloud's units; riga.model.matching.node_consensus; not in the paper)
+    consensus_candidates: int = 0
+    consensus_radius: float = 0.15
+    consensus_share: float = 1.0  # of the num_node_pairs, the share chosen by consensus; the rest by the ranking
     interpolation_k: int = 3
     sinkhorn_iterations: int = 100
     sinkhorn_mode: str = "scaling"  # exp-domain scaling (fast) | log (log-domain reference)
@@ -314,6 +320,13 @@ class RigaConfig:
              f"matching.node_selection must be 'distance' or 'hub', got {m.node_selection!r}"),
             (isinstance(m.hub_neighbors, int) and not isinstance(m.hub_neighbors, bool) and m.hub_neighbors >= 1,
              f"matching.hub_neighbors must be an integer >= 1, got {m.hub_neighbors!r}"),
+            (isinstance(m.consensus_candidates, int) and not isinstance(m.consensus_candidates, bool)
+             and 0 <= m.consensus_candidates <= 8192,
+             f"matching.consensus_candidates must be an integer in [0, 8192], got {m.consensus_candidates!r}"),
+            (fin(m.consensus_radius) and m.consensus_radius > 0,
+             f"matching.consensus_radius must be > 0, got {m.consensus_radius!r}"),
+            (fin(m.consensus_share) and 0 < m.consensus_share <= 1,
+             f"matching.consensus_share must be in (0, 1], got {m.consensus_share!r}"),
             (m.matches_per_row >= 0, "matching.matches_per_row must be >= 0"),
             (isinstance(m.fpfh_matches, int) and m.fpfh_matches >= 0, "matching.fpfh_matches must be an integer >= 0"),
             (m.fpfh_matches == 0 or s.voxel_size > 0,

@@ -66,12 +66,52 @@ def hub_corrected_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, k: int,
     return NodePairs(*_best_pairs(rx + ry - 2.0 * dist, k))  # score −c
 
 
-def select_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, cfg) -> NodePairs:
+def select_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, cfg, nodes_x: torch.Tensor | None = None,
+                      nodes_y: torch.Tensor | None = None) -> NodePairs:
     """Test-time node pairs under a :class:`~riga.model.config.MatchingConfig`: ``distance``
-    (the paper: :func:`top_node_pairs`) or ``hub`` (:func:`hub_corrected_node_pairs`)."""
+    (the paper: :func:`top_node_pairs`) or ``hub`` (:func:`hub_corrected_node_pairs`); with
+    ``consensus_candidates`` > 0, that many are ranked, the best (1 − ``consensus_share``) ·
+    ``num_node_pairs`` stay and :func:`node_consensus` chooses the rest among the others
+    (needs the (N', 3) / (M', 3) node positions)."""
+    k = cfg.num_node_pairs
+    m = max(k, cfg.consensus_candidates)
     if cfg.node_selection == "hub":
-        return hub_corrected_node_pairs(desc_x, desc_y, cfg.num_node_pairs, cfg.hub_neighbors)
-    return top_node_pairs(desc_x, desc_y, cfg.num_node_pairs)
+        pairs = hub_corrected_node_pairs(desc_x, desc_y, m, cfg.hub_neighbors)
+    else:
+        pairs = top_node_pairs(desc_x, desc_y, m)
+    if cfg.consensus_candidates <= 0 or len(pairs.src) <= k:
+        return pairs
+    if nodes_x is None or nodes_y is None:
+        raise ValueError("matching.consensus_candidates needs the node positions")
+    kept = round(k * (1.0 - cfg.consensus_share))  # the best by the ranking stay
+    rest = NodePairs(*(t[kept:] for t in pairs))
+    chosen = node_consensus(rest, nodes_x, nodes_y, k - kept, cfg.consensus_radius)
+    return NodePairs(*(torch.cat([a[:kept], b]) for a, b in zip(pairs, chosen)))
+
+
+def node_consensus(pairs: NodePairs, nodes_x: torch.Tensor, nodes_y: torch.Tensor, k: int,
+                   radius: float) -> NodePairs:
+    """The ``k`` of M candidate node pairs that agree best with the others on lengths.
+
+    Two pairs (i, j), (i', j') are compatible to the degree c = max(0, 1 − δ²/σ²),
+    δ = |‖x_i − x_i'‖ − ‖y_j − y_j'‖|, σ = ``radius`` (a rigid motion keeps lengths; nodes of
+    the two frames are sampled apart, so σ is about the node spacing). The second-order
+    score of SC²-PCR, s_a = Σ_b c_ab · (C C)_ab, counts how many pairs agree with both;
+    pairs of one right motion share many and rank first. Pairs that use the same source
+    or target node are not compatible. Not in the paper (``matching.consensus_candidates``).
+
+    Args:
+        pairs: M candidates; nodes_x (N', 3), nodes_y (M', 3) node positions.
+    Returns:
+        NodePairs of the ``k`` best, their descriptor scores kept, by consensus order.
+    """
+    px, py = nodes_x[pairs.src], nodes_y[pairs.tgt]  # (M, 3)
+    delta = torch.cdist(px, px) - torch.cdist(py, py)
+    c = (1.0 - delta.square() / radius ** 2).clamp_min(0.0)
+    c = c.masked_fill((pairs.src[:, None] == pairs.src[None, :]) | (pairs.tgt[:, None] == pairs.tgt[None, :]), 0.0)
+    score = (c * (c @ c)).sum(1)
+    keep = torch.topk(score, k).indices
+    return NodePairs(pairs.src[keep], pairs.tgt[keep], pairs.score[keep])
 
 
 def _marginals(row_mask: torch.Tensor, col_mask: torch.Tensor, dtype) -> tuple[torch.Tensor, ...]:

@@ -151,7 +151,7 @@ class RIGA(nn.Module):
                 pairs during training.
         """
         if node_pairs is None:
-            node_pairs = select_node_pairs(ds.node_proj, dt.node_proj, self.matching_cfg)
+            node_pairs = select_node_pairs(ds.node_proj, dt.node_proj, self.matching_cfg, src.node_points, tgt.node_points)
         vx = src.vicinity_index[node_pairs.src]  # (P, V)
         mx = src.vicinity_mask[node_pairs.src]
         vy = tgt.vicinity_index[node_pairs.tgt]
