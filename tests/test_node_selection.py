@@ -66,7 +66,7 @@ def test_node_selection_switch_and_its_validation():
     assert RigaConfig.preset("paper-3dmatch").matching.node_selection == "distance"
     assert RigaConfig.preset("indoor").matching.node_selection == "hub"  # measured: docs/presets.md
     assert RigaConfig.preset("object").matching.node_selection == "hub"
-    cfg = RigaConfig.preset("indoor").replace(matching={"node_selection": "distance"})
+    cfg = RigaConfig.preset("indoor").replace(matching={"node_selection": "distance", "consensus_candidates": 0})
     d = select_node_pairs(x, y, cfg.matching)
     assert torch.equal(d.tgt, top_node_pairs(x, y, cfg.matching.num_node_pairs).tgt)
     hub_cfg = cfg.replace(matching={"node_selection": "hub", "hub_neighbors": 5}).validate()
@@ -151,7 +151,8 @@ def test_node_consensus_switch_and_its_validation():
     assert RigaConfig.preset("object").matching.consensus_candidates == 0
     on = RigaConfig.preset("indoor").replace(matching={"node_selection": "distance", "num_node_pairs": 30,
                                                          "consensus_candidates": 230,
-                                                         "consensus_radius": 0.15}).validate().matching
+                                                         "consensus_radius": 0.15,
+                                                         "consensus_share": 1.0}).validate().matching
     x = torch.randn(120, 8, dtype=torch.float64)
     y = torch.randn(120, 8, dtype=torch.float64)
     ranked = top_node_pairs(x, y, 230)
