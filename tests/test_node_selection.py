@@ -4,6 +4,7 @@ the hub-corrected (CSLS) ranking, and the node consensus (``matching.consensus_c
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +14,8 @@ from riga.errors import InputError
 from riga.geometry.se3 import random_rotation
 from riga.model.config import RigaConfig
 from riga.model.matching import NodePairs, hub_corrected_node_pairs, node_consensus, select_node_pairs, top_node_pairs
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _with_hub(n: int = 40, c: int = 16, seed: int = 0):
@@ -145,10 +148,11 @@ def test_node_consensus_switch_and_its_validation():
     pairs, nx, ny = _consensus_fixture(4)
     # descriptors that rank the fixture's candidates in its order: pair p at distance p
     assert RigaConfig().matching.consensus_candidates == 0  # the paper's top-K, the default
-    indoor = RigaConfig.preset("indoor").matching  # measured: docs/presets.md, "Node consensus"
-    assert (indoor.consensus_candidates, indoor.consensus_share) == (1024, 0.5)
-    assert RigaConfig.preset("outdoor").matching.consensus_candidates == 0  # unmeasured outdoors
-    assert RigaConfig.preset("object").matching.consensus_candidates == 0
+    # off in the presets, on in configs/indoor-consensus.yaml (docs/presets.md, "Node consensus")
+    for preset in ("indoor", "outdoor", "object"):
+        assert RigaConfig.preset(preset).matching.consensus_candidates == 0
+    on = RigaConfig.from_yaml(REPO / "configs" / "indoor-consensus.yaml").matching
+    assert (on.consensus_candidates, on.consensus_radius, on.consensus_share) == (1024, 0.15, 0.5)
     on = RigaConfig.preset("indoor").replace(matching={"node_selection": "distance", "num_node_pairs": 30,
                                                          "consensus_candidates": 230,
                                                          "consensus_radius": 0.15,
@@ -173,3 +177,27 @@ def test_node_consensus_switch_and_its_validation():
                 {"consensus_share": 1.5}):
         with pytest.raises(InputError, match="consensus"):
             base.replace(matching=bad).validate()
+
+
+
+def test_node_consensus_in_the_pipeline_raises_the_demo_pairs_ir():
+    """configs/indoor-consensus.yaml against the preset, shipped weights, the built-in demo pairs
+    (voxelised as the preset does). Measured: node-pair precision 0.188 -> 0.355 and 0.570 ->
+    0.777, IR 0.046 -> 0.076 and 0.220 -> 0.310 (seeds 0, 1; on seed 2, where both fail to
+    register, 0.082 -> 0.051 and 0.024 -> 0.011: docs/presets.md, "Node consensus")."""
+    import warnings
+
+    import riga
+    from riga.demo import demo_pair
+    from riga.evaluation.fine_level import ir_breakdown
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plain = riga.Registrator("indoor")
+        cons = riga.Registrator(str(REPO / "configs" / "indoor-consensus.yaml"))
+    assert cons.weights_sha256 == plain.weights_sha256  # the shipped indoor file
+    for seed in (0, 1):
+        pair, _ = demo_pair("indoor", seed, True)
+        a, b = ir_breakdown(plain, pair), ir_breakdown(cons, pair)
+        assert b.node_pair_precision > a.node_pair_precision + 0.1
+        assert b.ir > 1.3 * a.ir

@@ -27,14 +27,6 @@ matching:
   # (RR 14 -> 15 of 16 at 30-100 %, 5 -> 6 of 16 at 10-30 %); docs/presets.md, "Node-pair selection"
   node_selection: hub
   hub_neighbors: 50
-  # half of the 256 node pairs by that ranking, the other half chosen among the next 768 by their
-  # agreement on node-to-node lengths (riga.model.matching.node_consensus; not in the paper).
-  # Tuning sets, SC² + ICP: real posed 30 pairs RR 66.7 -> 70.0 %, IR 3.4 -> 6.4 %; synthetic
-  # 88-103 RR 15 -> 15 of 16 (30-100 %), 6 -> 5 of 16 (10-30 %), IR 15.5 -> 23.3 % and 3.2 -> 5.4 %
-  # (docs/presets.md, "Node consensus")
-  consensus_candidates: 1024
-  consensus_radius: 0.15
-  consensus_share: 0.5
 # SC² consensus at 10 cm (riga.registration.sc2), then point-to-plane ICP coarse to fine (0.2,
 # 0.1, 0.05 m) on its pose alone. Held-out synthetic pairs 72-87, per overlap range: RR 15/16 at
 # 30-100 % and 10/16 at 10-30 %; RANSAC + the same ICP with 5 node-pair poses 14/16 and 9/16

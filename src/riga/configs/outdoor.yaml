@@ -14,8 +14,6 @@ sampling:
 network:
   local_distance_scale: 3.6
   global_distance_scale: 36.0
-matching:
-  consensus_candidates: 0   # indoor's node consensus is unmeasured outdoors (no outdoor data here)
 estimator:
   # RANSAC + ICP with the 5 node-pair poses, as before indoor moved to sc2 (sc2 is unmeasured
   # outdoors: no outdoor training or validation data here)
