@@ -1,6 +1,6 @@
 # The indoor preset with node consensus (matching.consensus_candidates; not in the paper): half of
 # the 256 node pairs by the preset's hub-corrected ranking, the other half chosen among the next
-# 768 by their agreement on node-to-node lengths (riga.model.matching.node_consensus). About twice
+# 896 by their agreement on node-to-node lengths (riga.model.matching.node_consensus). About twice
 # the inlier ratio; not the default, because at low overlap it registers fewer pairs
 # (docs/presets.md, "Node consensus"). The shipped indoor weights fit it.
 #   riga register A.ply B.ply --preset configs/indoor-consensus.yaml

@@ -106,9 +106,10 @@ class MatchingConfig:
     # the other frame; riga.model.matching.hub_corrected_node_pairs; not in the paper)
     node_selection: str = "distance"
     hub_neighbors: int = 50
-    # 0: the num_node_pairs best by that ranking (the paper). M > 0: the M best, of which the
-    # num_node_pairs that agree most on node-to-node lengths (second-order compatibility at
-    # consensus_radius, in the cloud's units; riga.model.matching.node_consensus; not in the paper)
+    # 0: the num_node_pairs best by that ranking (the paper). M > 0: the M best are ranked; the
+    # first (1 - consensus_share) * num_node_pairs stay and the rest are the candidates that agree
+    # most on node-to-node lengths (second-order compatibility at consensus_radius, in the cloud's
+    # units; riga.model.matching.node_consensus; not in the paper; docs/presets.md, "Node consensus")
     consensus_candidates: int = 0
     consensus_radius: float = 0.15
     consensus_share: float = 1.0  # of the num_node_pairs, the share chosen by consensus; the rest by the ranking
