@@ -24,13 +24,14 @@ SEED_MAX = 2**32  # NumPy's legacy seeding and torch.manual_seed both accept [0,
 MAX_COORDINATE = 1e12  # beyond this float64 no longer resolves sub-millimetre steps, and squares overflow
 
 
-def _is_int(value: Any) -> bool:
+def is_int(value: Any) -> bool:
+    """An integer (Python or NumPy), and not a bool."""
     return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
 def seed(value: Any, name: str = "seed") -> int:
     """An integer seed in [0, 2**32)."""
-    if not _is_int(value):
+    if not is_int(value):
         raise InputError(f"{name} must be an integer in [0, 2**32), got {value!r}")
     if not 0 <= int(value) < SEED_MAX:
         raise InputError(f"{name} must be in [0, 2**32) = [0, {SEED_MAX - 1}], got {int(value)}")
@@ -40,7 +41,7 @@ def seed(value: Any, name: str = "seed") -> int:
 def integer(value: Any, name: str, *, minimum: int | None = None, allow_none: bool = False) -> int | None:
     if value is None and allow_none:
         return None
-    if not _is_int(value):
+    if not is_int(value):
         raise InputError(f"{name} must be an integer, got {value!r}")
     if minimum is not None and int(value) < minimum:
         raise InputError(f"{name} must be >= {minimum}, got {int(value)}")

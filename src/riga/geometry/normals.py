@@ -47,7 +47,7 @@ def check_not_degenerate(points: np.ndarray, what: str = "cloud") -> None:
         )
 
 
-def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = None, tree=None) -> np.ndarray:
+def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = None) -> np.ndarray:
     """Unoriented PCA normals (Hoppe et al.): smallest eigenvector of the neighbourhood covariance.
 
     The neighbourhood is the ``k`` nearest points *plus every point tied with the k-th*
@@ -63,7 +63,6 @@ def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = Non
         k: neighbours per point (the RIGA lineage uses 33).
         radius: if given, neighbours farther than this are dropped (hybrid search); points
             left with fewer than 3 or collinear neighbours fall back to the plain k-NN.
-        tree: a ``scipy.spatial.cKDTree`` of ``points`` to reuse (built here when None).
     Returns:
         (N, 3) float64 unit normals with arbitrary sign (zero where undefined: an
         arbitrary direction there would break invariance); orient them with
@@ -76,11 +75,11 @@ def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = Non
     if n < 3:
         raise InputError(f"normal estimation needs at least 3 points, got {n}")
     k = int(min(k, n))
-    tree = tree if tree is not None else cKDTree(pts)
+    tree = cKDTree(pts)
     d, idx = tree.query(pts, k=min(n, k + 1), workers=-1)
     normals = np.zeros((n, 3))
     bad = np.zeros(n, dtype=bool)
-    tied = _tied_at_k(d, k) if d.shape[1] > k else np.zeros(n, dtype=bool)
+    tied = _up_to_kth(d, k)[:, k] if d.shape[1] > k else np.zeros(n, dtype=bool)
     plain = np.flatnonzero(~tied)
     if len(plain):
         normals[plain], bad[plain] = _neighbourhood_normals(pts, d[plain, :k], idx[plain, :k], radius)
@@ -88,17 +87,17 @@ def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = Non
     if len(rows):  # a tie at the k-th neighbour: every tied point joins the neighbourhood
         kk = min(n, k + 8)
         dt, it = tree.query(pts[rows], k=kk, workers=-1)
-        keep = dt <= dt[:, k - 1 : k] * (1 + TIE_RTOL) + 1e-300
-        normals[rows], bad[rows] = _neighbourhood_normals(pts, dt, it, radius, keep)
+        normals[rows], bad[rows] = _neighbourhood_normals(pts, dt, it, radius, _up_to_kth(dt, k))
     if bad.any():
         warnings.warn(f"{int(bad.sum())} points have no defined normal (isolated or collinear neighbourhood)")
         normals[bad] = 0.0
     return normals
 
 
-def _tied_at_k(d: np.ndarray, k: int) -> np.ndarray:
-    """(N,) bool: the (k+1)-th distance of each row of sorted (N, ≥ k+1) ``d`` equals the k-th."""
-    return d[:, k] <= d[:, k - 1] * (1 + TIE_RTOL) + 1e-300
+def _up_to_kth(d: np.ndarray, k: int) -> np.ndarray:
+    """(N, K) bool: the distances of sorted (N, K) ``d`` not beyond each row's k-th (ties
+    within :data:`~riga.geometry.neighbors.TIE_RTOL` included)."""
+    return d <= d[:, k - 1 : k] * (1 + TIE_RTOL) + 1e-300
 
 
 def _pca_normals(pts: np.ndarray, idx: np.ndarray, mask: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:

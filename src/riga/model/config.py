@@ -16,6 +16,7 @@ from typing import Any, get_args, get_origin, get_type_hints
 import yaml
 
 from riga.errors import InputError
+from riga.validate import is_int
 
 PRESET_DIR = Path(__file__).resolve().parents[1] / "configs"
 
@@ -319,10 +320,9 @@ class RigaConfig:
             (m.num_node_pairs >= 1, "matching.num_node_pairs must be >= 1"),
             (m.node_selection in ("distance", "hub"),
              f"matching.node_selection must be 'distance' or 'hub', got {m.node_selection!r}"),
-            (isinstance(m.hub_neighbors, int) and not isinstance(m.hub_neighbors, bool) and m.hub_neighbors >= 1,
+            (is_int(m.hub_neighbors) and m.hub_neighbors >= 1,
              f"matching.hub_neighbors must be an integer >= 1, got {m.hub_neighbors!r}"),
-            (isinstance(m.consensus_candidates, int) and not isinstance(m.consensus_candidates, bool)
-             and 0 <= m.consensus_candidates <= 8192,
+            (is_int(m.consensus_candidates) and 0 <= m.consensus_candidates <= 8192,
              f"matching.consensus_candidates must be an integer in [0, 8192], got {m.consensus_candidates!r}"),
             (fin(m.consensus_radius) and m.consensus_radius > 0,
              f"matching.consensus_radius must be > 0, got {m.consensus_radius!r}"),
