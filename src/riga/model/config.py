@@ -114,6 +114,11 @@ class MatchingConfig:
     consensus_candidates: int = 0
     consensus_radius: float = 0.15
     consensus_share: float = 1.0  # of the num_node_pairs, the share chosen by consensus; the rest by the ranking
+    # with consensus_candidates > 0, the Registrator also matches the ranking's node pairs alone,
+    # estimates a pose from each set, and keeps the consensus pose only when more of the ranking's
+    # correspondences lie within estimator.inlier_threshold of it (riga.registration.arbiter; not
+    # in the paper; docs/presets.md, "Node consensus")
+    consensus_arbiter: bool = False
     interpolation_k: int = 3
     sinkhorn_iterations: int = 100
     sinkhorn_mode: str = "scaling"  # exp-domain scaling (fast) | log (log-domain reference)
@@ -328,6 +333,8 @@ class RigaConfig:
              f"matching.consensus_radius must be > 0, got {m.consensus_radius!r}"),
             (fin(m.consensus_share) and 0 < m.consensus_share <= 1,
              f"matching.consensus_share must be in (0, 1], got {m.consensus_share!r}"),
+            (isinstance(m.consensus_arbiter, bool),
+             f"matching.consensus_arbiter must be true or false, got {m.consensus_arbiter!r}"),
             (m.matches_per_row >= 0, "matching.matches_per_row must be >= 0"),
             (isinstance(m.fpfh_matches, int) and m.fpfh_matches >= 0, "matching.fpfh_matches must be an integer >= 0"),
             (m.fpfh_matches == 0 or s.voxel_size > 0,

@@ -23,8 +23,10 @@ from riga.geometry.fpfh import fpfh_correspondences
 from riga.geometry.overlap import correspondence_inliers, overlap_ratio
 from riga.model.config import RigaConfig, yaml_base_presets
 from riga.model.frame import PreparedFrame, prepare_frame
+from riga.model.matching import select_node_pairs
 from riga.model.riga import RIGA
 from riga.model.weights import file_sha256, load_weights, shipped_weights, weights_config
+from riga.registration.arbiter import arbitrate
 from riga.registration.estimators import Estimator, PoseEstimate, PoseProblem, build_estimator
 from riga.registration.result import Descriptors, RegistrationResult, Timings
 
@@ -197,30 +199,45 @@ class Registrator:
 
         t1 = time.perf_counter()
         say("matching coarse to fine")
+        m = self.config.matching
+        arbiter = m.consensus_arbiter and m.consensus_candidates > 0
         with torch.no_grad():
             out = self.model.match(sf, tf, ds, dt)
+            if arbiter:  # the ranking's node pairs alone, as the second candidate
+                ranked_pairs = select_node_pairs(ds.node_proj, dt.node_proj, replace(m, consensus_candidates=0))
+                ranked_out = self.model.match(sf, tf, ds, dt, ranked_pairs)
         timings.stages["matching_s"] = time.perf_counter() - t1
-        src_rows = out.src_rows.cpu().numpy()
-        tgt_rows = out.tgt_rows.cpu().numpy()
-        confidence = out.confidence.double().cpu().numpy()
-        groups = out.matches.pair.cpu().numpy()
-        if self.config.matching.fpfh_matches > 0:
+        fpfh = None
+        if m.fpfh_matches > 0:
             say("FPFH matches")
             t = time.perf_counter()
-            src_rows, tgt_rows, confidence, groups = self._add_fpfh_matches(sp, tp, src_rows, tgt_rows,
-                                                                            confidence, groups)
+            fpfh = fpfh_correspondences(sp.points, sp.normals, tp.points, tp.normals,
+                                        self.config.sampling.voxel_size, m.fpfh_matches)
             timings.stages["fpfh_s"] = time.perf_counter() - t
-        problem = PoseProblem(sp.points[src_rows], tp.points[tgt_rows], confidence, groups,
-                              sp.points, tp.points, tp.normals)
+        problem, rows = _pose_problem(sp, tp, out, fpfh)
 
         say(f"estimating the pose ({est.name}, {problem.num_correspondences} correspondences)")
         pose = est(problem)
+        info = {}
+        if arbiter:
+            say("estimating the pose of the ranking's node pairs (consensus arbiter)")
+            ranked_problem, ranked_rows = _pose_problem(sp, tp, ranked_out, fpfh)
+            ranked_pose = est(ranked_problem)
+            choice = arbitrate(ranked_pose.transformation, pose.transformation, ranked_problem.src,
+                               ranked_problem.tgt, self.config.estimator.inlier_threshold)
+            stages = {k: (pose.stages or {}).get(k, 0.0) + (ranked_pose.stages or {}).get(k, 0.0)
+                      for k in {**(pose.stages or {}), **(ranked_pose.stages or {})}}
+            if not choice.use_consensus:
+                out, problem, rows, pose = ranked_out, ranked_problem, ranked_rows, ranked_pose
+            pose = pose._replace(stages=stages)
+            info = {"node_pairs": "consensus" if choice.use_consensus else "ranking",
+                    "arbiter_support": {"ranking": choice.ranked_support, "consensus": choice.consensus_support}}
         timings.stages.update(pose.stages or {})
         timings.registration_s = time.perf_counter() - t1
 
         result = RegistrationResult(
             transformation=pose.transformation,
-            correspondences=np.stack([sp.rows[src_rows], tp.rows[tgt_rows]], 1).astype(np.int64),
+            correspondences=rows,
             confidence=problem.confidence,
             timings=timings,
             estimator=est.name,
@@ -229,7 +246,7 @@ class Registrator:
             info={"config": self.config.name, "num_source_points": len(sp.points),
                   "num_target_points": len(tp.points), "seed": self.seed,
                   "inlier_threshold": self.config.estimator.inlier_threshold,
-                  "fpfh_matches": problem.num_correspondences - len(out.src_rows)},
+                  "fpfh_matches": problem.num_correspondences - len(out.src_rows), **info},
             node_pair=problem.groups,
             prepared=(sp, tp),
             **self._support(pose.transformation, problem),
@@ -238,17 +255,6 @@ class Registrator:
             result.source_descriptors = _descriptors(sp, ds)
             result.target_descriptors = _descriptors(tp, dt)
         return result
-
-    def _add_fpfh_matches(self, sp: PreparedFrame, tp: PreparedFrame, src_rows: np.ndarray, tgt_rows: np.ndarray,
-                          confidence: np.ndarray, groups: np.ndarray):
-        """RIGA's correspondences (rows of the prepared clouds) followed by the
-        ``matching.fpfh_matches`` most distinctive mutual FPFH matches, each in a group of its
-        own after RIGA's node pairs, with its Lowe ratio as confidence."""
-        fs, ft, ratio = fpfh_correspondences(sp.points, sp.normals, tp.points, tp.normals,
-                                             self.config.sampling.voxel_size, self.config.matching.fpfh_matches)
-        first = int(groups.max()) + 1 if len(groups) else 0
-        return (np.concatenate([src_rows, fs]), np.concatenate([tgt_rows, ft]),
-                np.concatenate([confidence, ratio]), np.concatenate([groups, first + np.arange(len(fs))]))
 
     def reestimate(self, result: RegistrationResult, estimator: str, icp: bool | None = None) -> RegistrationResult:
         """The same correspondences, another pose estimator (no new description/matching).
@@ -293,6 +299,27 @@ def _weights_value(weights):
     if isinstance(weights, (str, Path)):
         return weights
     raise InputError(f"weights must be 'default', None or a .safetensors path, got {weights!r}")
+
+
+def _pose_problem(sp: PreparedFrame, tp: PreparedFrame, out, fpfh=None) -> tuple[PoseProblem, np.ndarray]:
+    """The :class:`PoseProblem` of one matching (:class:`~riga.model.riga.RigaOutput`): RIGA's
+    correspondences, grouped by node pair, then the ``fpfh`` matches ((src rows, tgt rows,
+    Lowe ratios) of :func:`~riga.geometry.fpfh.fpfh_correspondences`, or None), each in a group
+    of its own after RIGA's node pairs, with its ratio as confidence; and the (C, 2) rows of the
+    input clouds that the correspondences join."""
+    src_rows = out.src_rows.cpu().numpy()
+    tgt_rows = out.tgt_rows.cpu().numpy()
+    confidence = out.confidence.double().cpu().numpy()
+    groups = out.matches.pair.cpu().numpy()
+    if fpfh is not None:
+        fs, ft, ratio = fpfh
+        first = int(groups.max()) + 1 if len(groups) else 0
+        src_rows, tgt_rows = np.concatenate([src_rows, fs]), np.concatenate([tgt_rows, ft])
+        confidence = np.concatenate([confidence, ratio])
+        groups = np.concatenate([groups, first + np.arange(len(fs))])
+    problem = PoseProblem(sp.points[src_rows], tp.points[tgt_rows], confidence, groups, sp.points, tp.points,
+                          tp.normals)
+    return problem, np.stack([sp.rows[src_rows], tp.rows[tgt_rows]], 1).astype(np.int64)
 
 
 def _descriptors(prep: PreparedFrame, d) -> Descriptors:
