@@ -116,8 +116,9 @@ class MatchingConfig:
     consensus_share: float = 1.0  # of the num_node_pairs, the share chosen by consensus; the rest by the ranking
     # with consensus_candidates > 0, the Registrator also matches the ranking's node pairs alone,
     # estimates a pose from each set, and keeps the consensus pose only when more of the ranking's
-    # correspondences lie within estimator.inlier_threshold of it (riga.registration.arbiter; not
-    # in the paper; docs/presets.md, "Node consensus")
+    # correspondences lie within estimator.inlier_threshold of it than of the consensus set's lie
+    # near the ranking's pose (cross support; riga.registration.arbiter; not in the paper;
+    # docs/presets.md, "Node consensus")
     consensus_arbiter: bool = False
     interpolation_k: int = 3
     sinkhorn_iterations: int = 100

@@ -223,8 +223,9 @@ class Registrator:
             say("estimating the pose of the ranking's node pairs (consensus arbiter)")
             ranked_problem, ranked_rows = _pose_problem(sp, tp, ranked_out, fpfh)
             ranked_pose = est(ranked_problem)
-            choice = arbitrate(ranked_pose.transformation, pose.transformation, ranked_problem.src,
-                               ranked_problem.tgt, self.config.estimator.inlier_threshold)
+            choice = arbitrate(ranked_pose.transformation, pose.transformation,
+                               (ranked_problem.src, ranked_problem.tgt), (problem.src, problem.tgt),
+                               self.config.estimator.inlier_threshold)
             stages = {k: (pose.stages or {}).get(k, 0.0) + (ranked_pose.stages or {}).get(k, 0.0)
                       for k in {**(pose.stages or {}), **(ranked_pose.stages or {})}}
             if not choice.use_consensus:
