@@ -12,6 +12,7 @@ import time
 import warnings
 from dataclasses import replace
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import torch
@@ -23,11 +24,11 @@ from riga.geometry.fpfh import fpfh_correspondences
 from riga.geometry.overlap import correspondence_inliers, overlap_ratio
 from riga.model.config import RigaConfig, yaml_base_presets
 from riga.model.frame import PreparedFrame, prepare_frame
-from riga.model.matching import select_node_pairs
+from riga.model.matching import NodePairs, select_node_pairs
 from riga.model.riga import RIGA
 from riga.model.weights import file_sha256, load_weights, shipped_weights, weights_config
 from riga.registration.arbiter import arbitrate
-from riga.registration.estimators import Estimator, PoseEstimate, PoseProblem, build_estimator
+from riga.registration.estimators import Estimator, PoseEstimate, PoseProblem, Refined, build_estimator
 from riga.registration.result import Descriptors, RegistrationResult, Timings
 
 
@@ -202,10 +203,10 @@ class Registrator:
         m = self.config.matching
         arbiter = m.consensus_arbiter and m.consensus_candidates > 0
         with torch.no_grad():
-            out = self.model.match(sf, tf, ds, dt)
-            if arbiter:  # the ranking's node pairs alone, as the second candidate
-                ranked_pairs = select_node_pairs(ds.node_proj, dt.node_proj, replace(m, consensus_candidates=0))
-                ranked_out = self.model.match(sf, tf, ds, dt, ranked_pairs)
+            if arbiter:  # (consensus, ranking)
+                matched = self._match_both(sf, tf, ds, dt)
+            else:
+                matched = (_Matched.of(self.model.match(sf, tf, ds, dt)),)
         timings.stages["matching_s"] = time.perf_counter() - t1
         fpfh = None
         if m.fpfh_matches > 0:
@@ -214,25 +215,15 @@ class Registrator:
             fpfh = fpfh_correspondences(sp.points, sp.normals, tp.points, tp.normals,
                                         self.config.sampling.voxel_size, m.fpfh_matches)
             timings.stages["fpfh_s"] = time.perf_counter() - t
-        problem, rows = _pose_problem(sp, tp, out, fpfh)
+        problems = [_pose_problem(sp, tp, x, fpfh) for x in matched]
 
-        say(f"estimating the pose ({est.name}, {problem.num_correspondences} correspondences)")
-        pose = est(problem)
+        say(f"estimating the pose ({est.name}, {problems[0][0].num_correspondences} correspondences)")
         info = {}
         if arbiter:
-            say("estimating the pose of the ranking's node pairs (consensus arbiter)")
-            ranked_problem, ranked_rows = _pose_problem(sp, tp, ranked_out, fpfh)
-            ranked_pose = est(ranked_problem)
-            choice = arbitrate(ranked_pose.transformation, pose.transformation,
-                               (ranked_problem.src, ranked_problem.tgt), (problem.src, problem.tgt),
-                               self.config.estimator.inlier_threshold)
-            stages = {k: (pose.stages or {}).get(k, 0.0) + (ranked_pose.stages or {}).get(k, 0.0)
-                      for k in {**(pose.stages or {}), **(ranked_pose.stages or {})}}
-            if not choice.use_consensus:
-                out, problem, rows, pose = ranked_out, ranked_problem, ranked_rows, ranked_pose
-            pose = pose._replace(stages=stages)
-            info = {"node_pairs": "consensus" if choice.use_consensus else "ranking",
-                    "arbiter_support": {"ranking": choice.ranked_support, "consensus": choice.consensus_support}}
+            pose, k, info = self._arbitrated(est, problems[0][0], problems[1][0])
+        else:
+            pose, k = est(problems[0][0]), 0
+        (problem, rows), chosen = problems[k], matched[k]
         timings.stages.update(pose.stages or {})
         timings.registration_s = time.perf_counter() - t1
 
@@ -247,7 +238,7 @@ class Registrator:
             info={"config": self.config.name, "num_source_points": len(sp.points),
                   "num_target_points": len(tp.points), "seed": self.seed,
                   "inlier_threshold": self.config.estimator.inlier_threshold,
-                  "fpfh_matches": problem.num_correspondences - len(out.src_rows), **info},
+                  "fpfh_matches": problem.num_correspondences - len(chosen.src_rows), **info},
             node_pair=problem.groups,
             prepared=(sp, tp),
             **self._support(pose.transformation, problem),
@@ -256,6 +247,50 @@ class Registrator:
             result.source_descriptors = _descriptors(sp, ds)
             result.target_descriptors = _descriptors(tp, dt)
         return result
+
+    def _match_both(self, sf, tf, ds, dt) -> tuple["_Matched", "_Matched"]:
+        """The correspondences of the consensus's node pairs and of the ranking's alone
+        (``matching.consensus_arbiter``), from one fine matching of their union: a node pair's
+        matches depend on that pair only, so each set's are exactly those of its own matching."""
+        m = self.config.matching
+        cons = select_node_pairs(ds.node_proj, dt.node_proj, m, sf.node_points, tf.node_points)
+        ranked = select_node_pairs(ds.node_proj, dt.node_proj, replace(m, consensus_candidates=0))
+        n = int(tf.node_points.shape[0])
+        key_r, key_c = ranked.src * n + ranked.tgt, cons.src * n + cons.tgt
+        union = NodePairs(*(torch.cat([a, b[~torch.isin(key_c, key_r)]]) for a, b in zip(ranked, cons)))
+        key_u = union.src * n + union.tgt
+        out = self.model.match(sf, tf, ds, dt, union)
+        in_union = (key_c[:, None] == key_u[None, :]).to(torch.int8).argmax(1)  # each consensus pair's slot
+        return (_Matched.of(out, in_union), _Matched.of(out, torch.arange(len(ranked.src), device=key_u.device)))
+
+    def _arbitrated(self, est: Estimator, consensus: PoseProblem, ranked: PoseProblem):
+        """The pose of the consensus's or the ranking's correspondences
+        (``matching.consensus_arbiter``) -> (pose, 0 for the consensus or 1 for the ranking,
+        info for the result).
+
+        Both global poses first. When they agree (RMS distance over the prepared source points
+        below the finest ICP threshold), ICP would refine both into one basin: the ranking's is
+        refined alone. Otherwise each is refined and
+        :func:`~riga.registration.arbiter.arbitrate` picks by cross support.
+        """
+        first, then = (est.first, est.then) if isinstance(est, Refined) else (est, None)
+        problems = (consensus, ranked)
+        poses = [first(p) for p in problems]
+        stages = _summed_stages(poses)
+        if then is not None:
+            tol = min(self.icp_thresholds)
+            if _rms_between(poses[0].transformation, poses[1].transformation, ranked.source_points) < tol:
+                pose = then(ranked, poses[1].transformation)
+                info = {"node_pairs": "ranking", "arbiter": "poses agree", "arbiter_support": None}
+                return PoseEstimate(pose.transformation, pose.inliers, {**stages, **(pose.stages or {})}), 1, info
+            poses = [then(p, q.transformation) for p, q in zip(problems, poses)]
+            stages.update(_summed_stages(poses))
+        choice = arbitrate(poses[1].transformation, poses[0].transformation, (ranked.src, ranked.tgt),
+                           (consensus.src, consensus.tgt), self.config.estimator.inlier_threshold)
+        k = 0 if choice.use_consensus else 1
+        info = {"node_pairs": ("consensus", "ranking")[k], "arbiter": "cross support",
+                "arbiter_support": {"ranking": choice.ranked_support, "consensus": choice.consensus_support}}
+        return PoseEstimate(poses[k].transformation, poses[k].inliers, stages), k, info
 
     def reestimate(self, result: RegistrationResult, estimator: str, icp: bool | None = None) -> RegistrationResult:
         """The same correspondences, another pose estimator (no new description/matching).
@@ -302,8 +337,47 @@ def _weights_value(weights):
     raise InputError(f"weights must be 'default', None or a .safetensors path, got {weights!r}")
 
 
-def _pose_problem(sp: PreparedFrame, tp: PreparedFrame, out, fpfh=None) -> tuple[PoseProblem, np.ndarray]:
-    """The :class:`PoseProblem` of one matching (:class:`~riga.model.riga.RigaOutput`): RIGA's
+class _Matched(NamedTuple):
+    """RIGA's correspondences of one node-pair set: (C,) rows of the two prepared clouds, their
+    confidence, and the node pair (0 … P − 1, in the set's order) each came from."""
+
+    src_rows: torch.Tensor
+    tgt_rows: torch.Tensor
+    confidence: torch.Tensor
+    pair: torch.Tensor
+
+    @classmethod
+    def of(cls, out, pairs: torch.Tensor | None = None) -> "_Matched":
+        """From a :class:`~riga.model.riga.RigaOutput`; with ``pairs`` (P,), the matches of
+        those of its node pairs only, numbered and ordered as in ``pairs``."""
+        fields = (out.src_rows, out.tgt_rows, out.confidence, out.matches.pair)
+        if pairs is None:
+            return cls(*fields)
+        renumber = torch.full((len(out.node_pairs.src),), -1, dtype=torch.long, device=pairs.device)
+        renumber[pairs] = torch.arange(len(pairs), device=pairs.device)
+        new = renumber[out.matches.pair]
+        keep = torch.nonzero(new >= 0).squeeze(1)
+        keep = keep[torch.argsort(new[keep], stable=True)]  # by pair, each pair's matches in order
+        return cls(*(f[keep] for f in fields[:3]), new[keep])
+
+
+def _summed_stages(poses) -> dict:
+    """Seconds per stage over several :class:`PoseEstimate`."""
+    out: dict = {}
+    for p in poses:
+        for k, v in (p.stages or {}).items():
+            out[k] = out.get(k, 0.0) + v
+    return out
+
+
+def _rms_between(a: np.ndarray, b: np.ndarray, points: np.ndarray) -> float:
+    """RMS distance between (N, 3) ``points`` moved by the (4, 4) poses ``a`` and ``b``."""
+    d = points @ (a[:3, :3] - b[:3, :3]).T + (a[:3, 3] - b[:3, 3])
+    return float(np.sqrt(np.mean(np.sum(d * d, axis=1))))
+
+
+def _pose_problem(sp: PreparedFrame, tp: PreparedFrame, out: _Matched, fpfh=None) -> tuple[PoseProblem, np.ndarray]:
+    """The :class:`PoseProblem` of one set of correspondences (:class:`_Matched`): RIGA's
     correspondences, grouped by node pair, then the ``fpfh`` matches ((src rows, tgt rows,
     Lowe ratios) of :func:`~riga.geometry.fpfh.fpfh_correspondences`, or None), each in a group
     of its own after RIGA's node pairs, with its ratio as confidence; and the (C, 2) rows of the
@@ -311,7 +385,7 @@ def _pose_problem(sp: PreparedFrame, tp: PreparedFrame, out, fpfh=None) -> tuple
     src_rows = out.src_rows.cpu().numpy()
     tgt_rows = out.tgt_rows.cpu().numpy()
     confidence = out.confidence.double().cpu().numpy()
-    groups = out.matches.pair.cpu().numpy()
+    groups = out.pair.cpu().numpy()
     if fpfh is not None:
         fs, ft, ratio = fpfh
         first = int(groups.max()) + 1 if len(groups) else 0
