@@ -8,3 +8,4 @@ sampling:
   num_nodes: 384
 matching:
   num_node_pairs: 512
+  consensus_candidates: 0  # measured without node consensus

@@ -5,3 +5,4 @@ name: indoor
 base: indoor
 matching:
   node_selection: distance
+  consensus_candidates: 0  # the paper's ranking alone

@@ -6,3 +6,4 @@ name: indoor-fpfh
 base: indoor
 matching:
   fpfh_matches: 2000
+  consensus_candidates: 0  # measured without node consensus

@@ -68,18 +68,20 @@ def test_arbiter_ties_go_to_the_ranking_and_counts_are_the_cross_inliers():
 
 
 def test_arbiter_switch_and_its_validation():
-    assert RigaConfig().matching.consensus_arbiter is False
-    for preset in ("indoor", "outdoor", "object"):
-        assert RigaConfig.preset(preset).matching.consensus_arbiter is False
-    m = RigaConfig.from_yaml(REPO / "configs" / "indoor-arbiter.yaml").matching
+    assert RigaConfig().matching.consensus_arbiter is False  # the paper's path
+    m = RigaConfig.preset("indoor").matching  # measured: docs/presets.md, "Node consensus"
     assert (m.consensus_candidates, m.consensus_share, m.consensus_arbiter) == (1024, 0.5, True)
+    assert RigaConfig.from_yaml(REPO / "configs" / "indoor-consensus.yaml").matching.consensus_arbiter is False
+    for preset in ("outdoor", "object"):
+        assert RigaConfig.preset(preset).matching.consensus_candidates == 0
     with pytest.raises(InputError, match="consensus_arbiter"):
         RigaConfig.preset("indoor").replace(matching={"consensus_arbiter": 1}).validate()
 
 
 def test_arbiter_in_the_pipeline_returns_the_pose_and_correspondences_it_chose():
-    """configs/indoor-arbiter.yaml against the two registrations it chooses between
-    (``indoor`` and ``configs/indoor-consensus.yaml``), shipped weights, demo pairs 0 and 1.
+    """The ``indoor`` preset against the two registrations it chooses between
+    (``configs/indoor-ranking.yaml`` and ``configs/indoor-consensus.yaml``), shipped weights,
+    demo pairs 0 and 1.
     Measured: on pair 0 the ranking's pose is wrong and the consensus's right, cross support
     after ICP 14 against 21, and the arbiter registers it; on pair 1 both SC² poses are right
     and agree, so ICP runs once."""
@@ -89,9 +91,9 @@ def test_arbiter_in_the_pipeline_returns_the_pose_and_correspondences_it_chose()
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        plain = riga.Registrator("indoor")
+        plain = riga.Registrator(str(REPO / "configs" / "indoor-ranking.yaml"))
         cons = riga.Registrator(str(REPO / "configs" / "indoor-consensus.yaml"))
-        arb = riga.Registrator(str(REPO / "configs" / "indoor-arbiter.yaml"))
+        arb = riga.Registrator("indoor")
     assert arb.weights_sha256 == plain.weights_sha256
     chose, arbitrated = [], []
     for seed in (0, 1):

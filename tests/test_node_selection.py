@@ -148,11 +148,13 @@ def test_node_consensus_switch_and_its_validation():
     pairs, nx, ny = _consensus_fixture(4)
     # descriptors that rank the fixture's candidates in its order: pair p at distance p
     assert RigaConfig().matching.consensus_candidates == 0  # the paper's top-K, the default
-    # off in the presets, on in configs/indoor-consensus.yaml (docs/presets.md, "Node consensus")
-    for preset in ("indoor", "outdoor", "object"):
+    # on in indoor (with its arbiter) and configs/indoor-consensus.yaml (without), off in the
+    # other presets and configs/indoor-ranking.yaml (docs/presets.md, "Node consensus")
+    for preset in ("outdoor", "object"):
         assert RigaConfig.preset(preset).matching.consensus_candidates == 0
-    on = RigaConfig.from_yaml(REPO / "configs" / "indoor-consensus.yaml").matching
-    assert (on.consensus_candidates, on.consensus_radius, on.consensus_share) == (1024, 0.15, 0.5)
+    assert RigaConfig.from_yaml(REPO / "configs" / "indoor-ranking.yaml").matching.consensus_candidates == 0
+    for on in (RigaConfig.preset("indoor").matching, RigaConfig.from_yaml(REPO / "configs" / "indoor-consensus.yaml").matching):
+        assert (on.consensus_candidates, on.consensus_radius, on.consensus_share) == (1024, 0.15, 0.5)
     on = RigaConfig.preset("indoor").replace(matching={"node_selection": "distance", "num_node_pairs": 30,
                                                          "consensus_candidates": 230,
                                                          "consensus_radius": 0.15,
@@ -181,7 +183,8 @@ def test_node_consensus_switch_and_its_validation():
 
 
 def test_node_consensus_in_the_pipeline_raises_the_demo_pairs_ir():
-    """configs/indoor-consensus.yaml against the preset, shipped weights, the built-in demo pairs
+    """configs/indoor-consensus.yaml against configs/indoor-ranking.yaml (the preset's ranking
+    alone), shipped weights, the built-in demo pairs
     (voxelised as the preset does). Measured: node-pair precision 0.188 -> 0.355 and 0.570 ->
     0.777, IR 0.046 -> 0.076 and 0.220 -> 0.310 (seeds 0, 1; on seed 2, where both fail to
     register, 0.082 -> 0.051 and 0.024 -> 0.011: docs/presets.md, "Node consensus")."""
@@ -193,7 +196,7 @@ def test_node_consensus_in_the_pipeline_raises_the_demo_pairs_ir():
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        plain = riga.Registrator("indoor")
+        plain = riga.Registrator(str(REPO / "configs" / "indoor-ranking.yaml"))
         cons = riga.Registrator(str(REPO / "configs" / "indoor-consensus.yaml"))
     assert cons.weights_sha256 == plain.weights_sha256  # the shipped indoor file
     for seed in (0, 1):

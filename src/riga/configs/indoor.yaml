@@ -27,6 +27,18 @@ matching:
   # (RR 14 -> 15 of 16 at 30-100 %, 5 -> 6 of 16 at 10-30 %); docs/presets.md, "Node-pair selection"
   node_selection: hub
   hub_neighbors: 50
+  # node consensus with its arbiter (not in the paper; docs/presets.md, "Node consensus"): half of
+  # the 256 node pairs are chosen among the next 896 ranked by their agreement on node-to-node
+  # lengths (riga.model.matching.node_consensus, 0.15 m); SC² + ICP estimates a pose from these
+  # and one from the ranking's 256 alone, and the consensus pose is kept only if more of the
+  # ranking's correspondences support it than the consensus's support the ranking's pose
+  # (riga.registration.arbiter). Chosen on 120 tuning pairs (RR 69 -> 72); rotated real pairs,
+  # seeds 0-2: 43 -> 44 of 45 on 3DMatch, 15 -> 16 of 45 on 3DLoMatch; 0.4-0.7 s more a pair
+  # where the two poses differ. configs/indoor-ranking.yaml is the preset without it.
+  consensus_candidates: 1024
+  consensus_radius: 0.15
+  consensus_share: 0.5
+  consensus_arbiter: true
 # SC² consensus at 10 cm (riga.registration.sc2), then point-to-plane ICP coarse to fine (0.2,
 # 0.1, 0.05 m) on its pose alone. Held-out synthetic pairs 72-87, per overlap range: RR 15/16 at
 # 30-100 % and 10/16 at 10-30 %; RANSAC + the same ICP with 5 node-pair poses 14/16 and 9/16

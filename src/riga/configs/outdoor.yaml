@@ -22,5 +22,7 @@ estimator:
   inlier_threshold: 0.6
   lgr_inlier_threshold: 1.2
   icp_threshold: 0.6
+matching:
+  consensus_candidates: 0  # indoor's node consensus and arbiter are unmeasured outdoors
 training:
   overlap_threshold: 0.45

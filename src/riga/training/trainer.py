@@ -50,7 +50,7 @@ from riga.atomic import atomic_write_text
 from riga.errors import InputError, RigaError
 from riga.model.config import RigaConfig
 from riga.model.frame import Frame
-from riga.model.matching import NodePairs
+from riga.model.matching import NodePairs, select_node_pairs
 from riga.model.riga import RIGA
 from riga.model.weights import load_weights, save_weights
 from riga.registration.estimators import PoseProblem, build_estimator
@@ -429,6 +429,15 @@ class Trainer:
             dist.barrier()
         return res
 
+    def _validation_matches(self, model, src, tgt):
+        """The model's test-time matching, with node pairs by the config's ranking alone: node
+        consensus (``matching.consensus_candidates``) and its arbiter are test-time choices of the
+        Registrator on top of the descriptors, so validation measures the descriptors the same
+        way whether a preset uses them or not."""
+        ds, dt = model.describe(src, tgt)
+        m = dc_replace(self.config.matching, consensus_candidates=0)
+        return model.match(src, tgt, ds, dt, select_node_pairs(ds.node_proj, dt.node_proj, m))
+
     def _validate(self) -> dict:
         from riga.evaluation.metrics import feature_match_recall, inlier_ratio, rmse_rms
 
@@ -447,7 +456,7 @@ class Trainer:
                 if self.run.val_loss:
                     terms, _ = self.pair_loss(src, tgt, p.T, np.random.default_rng([self.seed, i, 0x7A1]), net=model)
                     losses.append([float(t) for t in terms])
-                out = model(src, tgt)
+                out = self._validation_matches(model, src, tgt)
                 sp = src.points.double().cpu().numpy()
                 tp = tgt.points.double().cpu().numpy()
                 xs, ys = sp[out.src_rows.cpu().numpy()], tp[out.tgt_rows.cpu().numpy()]
