@@ -208,7 +208,8 @@ STEPS = 150
 
 def test_ir_breakdown_separates_node_pairs_from_the_fine_level():
     """scripts/where_ir_is_lost.py's per-pair numbers, on the built-in demo pair with the
-    shipped indoor weights. Measured (hub-corrected node pairs, the preset): node-pair precision
+    shipped indoor weights. Measured (hub-corrected node pairs alone, configs/indoor-ranking.yaml):
+    node-pair precision
     0.188, fine precision 0.304, IR 0.046 of 461 correspondences (the paper's distance ranking:
     0.176, 0.226, 0.035 of 372). Under a wrong ground truth (5 m off) nothing is right."""
     import riga
@@ -216,7 +217,7 @@ def test_ir_breakdown_separates_node_pairs_from_the_fine_level():
     from riga.demo import demo_pair
     from riga.evaluation.fine_level import ir_breakdown
 
-    reg = riga.Registrator("indoor")
+    reg = riga.Registrator(str(Path(__file__).resolve().parents[1] / "configs" / "indoor-ranking.yaml"))
     pair, _ = demo_pair("indoor", 0, True)
     b = ir_breakdown(reg, pair)
     assert b.count > 100 and 0.08 < b.node_pair_precision <= 1 and 0.015 < b.ir <= 1

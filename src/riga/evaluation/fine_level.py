@@ -103,7 +103,11 @@ class IrBreakdown(NamedTuple):
 def ir_breakdown(registrator, pair, tau: float = 0.1) -> IrBreakdown:
     """:class:`IrBreakdown` of ``registrator`` (a :class:`~riga.Registrator`: its preset's
     preprocessing, top-K node pairs and fine matching) on a
-    :class:`~riga.data.pair.RegistrationPair` with ground truth ``pair.transform``."""
+    :class:`~riga.data.pair.RegistrationPair` with ground truth ``pair.transform``.
+
+    The node pairs are the model's test-time selection: with node consensus on, the consensus's
+    set. The arbiter's choice between that set and the ranking's happens after pose
+    estimation, in :meth:`~riga.Registrator.register`, and is not made here."""
     reg = registrator
     sp, tp = reg.prepare(pair.source, "source"), reg.prepare(pair.target, "target")
     sf, tf = sp.frame.to(reg.device, reg.dtype), tp.frame.to(reg.device, reg.dtype)

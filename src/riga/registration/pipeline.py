@@ -297,7 +297,9 @@ class Registrator:
 
         ``icp``: refine with ICP as :meth:`register` does (default from the config; needs a
         result of :meth:`register`, which keeps its prepared clouds). Timings keep the
-        description and matching of ``result`` and replace the estimation.
+        description and matching of ``result`` and replace the estimation. Under
+        ``matching.consensus_arbiter`` these are the correspondences of the set the arbiter
+        chose in :meth:`register`; there is no new arbitration.
         """
         sp, tp = result.prepared if result.prepared is not None else (None, None)
         problem = PoseProblem(result.source_points, result.target_points, result.confidence, result.node_pair,

@@ -58,6 +58,10 @@ class RegistrationResult:
         inlier threshold after alignment (Open3D's definition), i.e. the apparent overlap.
     success: ``num_inliers >= estimator.min_inliers`` — act on it: a False result should
         not be trusted (too little overlap, wrong preset or units, or untrained weights).
+    info: the config name, point counts, seed, inlier threshold, FPFH matches added; with
+        ``matching.consensus_arbiter``, also ``node_pairs`` (``"ranking"`` or ``"consensus"``:
+        whose correspondences and pose these are), ``arbiter`` (``"poses agree"`` or
+        ``"cross support"``) and ``arbiter_support`` (the two cross supports, or None).
     """
 
     transformation: np.ndarray
