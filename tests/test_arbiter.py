@@ -125,3 +125,21 @@ def test_arbiter_in_the_pipeline_returns_the_pose_and_correspondences_it_chose()
         assert a.timings.registration_s >= a.timings.stages["matching_s"]
     assert chose[0] == "consensus"
     assert arbitrated == ["cross support", "poses agree"]
+
+
+def test_without_icp_the_arbiter_keeps_the_rankings_pose():
+    """Cross support on unrefined SC² poses chose right on 2 of 8 disagreeing tuning pairs, so
+    with ``icp=False`` the arbiter hands back the ranking's pose and correspondences."""
+    import riga
+    from riga.demo import demo_pair
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plain = riga.Registrator(str(REPO / "configs" / "indoor-ranking.yaml"))
+        arb = riga.Registrator("indoor")
+    pair, _ = demo_pair("indoor", 0, True)
+    p = plain.register(pair.source, pair.target, icp=False)
+    a = arb.register(pair.source, pair.target, icp=False)
+    assert a.info["arbiter"] == "no ICP" and a.info["node_pairs"] == "ranking"
+    assert np.allclose(a.transformation, p.transformation, atol=1e-9)
+    assert np.array_equal(a.correspondences, p.correspondences)

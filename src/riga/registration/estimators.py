@@ -95,6 +95,11 @@ def estimate_ransac(
     RIGA lineage's legacy ``(50000, 1000)`` now means confidence 1.0, which disables early
     stopping. Here the confidence is a probability (default 0.999), so RANSAC stops once
     it is that sure, and ``max_iterations`` only bounds the worst case.
+
+    ``seed`` seeds Open3D's generator, but Open3D's RANSAC with correspondence checkers is not
+    run-to-run deterministic on several threads (Open3D issue #7475): the same input can give
+    a different hypothesis (3.6° apart on a synthetic pair, 1 run in 3). SC² (:class:`Sc2`,
+    the CPU presets' default) and LGR are deterministic.
     """
     import open3d as o3d
 

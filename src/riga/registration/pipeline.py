@@ -66,8 +66,9 @@ class Registrator:
             warning), a ``.safetensors`` path, or None (untrained, seeded).
         device: torch device; the model and all tensors live there.
         dtype: torch.float32 (default) or torch.float64.
-        seed: seeds FPS, support subsets, RANSAC and (untrained) weights; the caller's
-            random generators are left as they were.
+        seed: seeds FPS, support subsets, RANSAC (not thread-deterministic in Open3D:
+            :func:`~riga.registration.estimators.estimate_ransac`) and (untrained) weights;
+            the caller's random generators are left as they were.
         voxel_size: overrides the config's voxel size (0 disables downsampling).
     """
 
@@ -202,9 +203,13 @@ class Registrator:
         say("matching coarse to fine")
         m = self.config.matching
         arbiter = m.consensus_arbiter and m.consensus_candidates > 0
+        refined = isinstance(est, Refined)
         with torch.no_grad():
-            if arbiter:  # (consensus, ranking)
+            if arbiter and refined:  # (consensus, ranking)
                 matched = self._match_both(sf, tf, ds, dt)
+            elif arbiter:  # without ICP the arbiter keeps the ranking's pose (_arbitrated)
+                ranked = select_node_pairs(ds.node_proj, dt.node_proj, replace(m, consensus_candidates=0))
+                matched = (_Matched.of(self.model.match(sf, tf, ds, dt, ranked)),)
             else:
                 matched = (_Matched.of(self.model.match(sf, tf, ds, dt)),)
         timings.stages["matching_s"] = time.perf_counter() - t1
@@ -219,10 +224,12 @@ class Registrator:
 
         say(f"estimating the pose ({est.name}, {problems[0][0].num_correspondences} correspondences)")
         info = {}
-        if arbiter:
+        if arbiter and refined:
             pose, k, info = self._arbitrated(est, problems[0][0], problems[1][0])
         else:
             pose, k = est(problems[0][0]), 0
+            if arbiter:
+                info = {"node_pairs": "ranking", "arbiter": "no ICP", "arbiter_support": None}
         (problem, rows), chosen = problems[k], matched[k]
         timings.stages.update(pose.stages or {})
         timings.registration_s = time.perf_counter() - t1
@@ -271,20 +278,22 @@ class Registrator:
         Both global poses first. When they agree (RMS distance over the prepared source points
         below the finest ICP threshold), ICP would refine both into one basin: the ranking's is
         refined alone. Otherwise each is refined and
-        :func:`~riga.registration.arbiter.arbitrate` picks by cross support.
+        :func:`~riga.registration.arbiter.arbitrate` picks by cross support. ``est`` refines
+        (:class:`Refined`): without ICP, :meth:`register` matches and uses the ranking's node
+        pairs alone, because cross support on unrefined poses chose the right one on 2 of the
+        8 tuning pairs where the two sets disagree, against 7 after ICP (docs/presets.md).
         """
-        first, then = (est.first, est.then) if isinstance(est, Refined) else (est, None)
+        first, then = est.first, est.then
         problems = (consensus, ranked)
         poses = [first(p) for p in problems]
         stages = _summed_stages(poses)
-        if then is not None:
-            tol = min(self.icp_thresholds)
-            if _rms_between(poses[0].transformation, poses[1].transformation, ranked.source_points) < tol:
-                pose = then(ranked, poses[1].transformation)
-                info = {"node_pairs": "ranking", "arbiter": "poses agree", "arbiter_support": None}
-                return PoseEstimate(pose.transformation, pose.inliers, {**stages, **(pose.stages or {})}), 1, info
-            poses = [then(p, q.transformation) for p, q in zip(problems, poses)]
-            stages.update(_summed_stages(poses))
+        tol = min(self.icp_thresholds)
+        if _rms_between(poses[0].transformation, poses[1].transformation, ranked.source_points) < tol:
+            pose = then(ranked, poses[1].transformation)
+            info = {"node_pairs": "ranking", "arbiter": "poses agree", "arbiter_support": None}
+            return PoseEstimate(pose.transformation, pose.inliers, {**stages, **(pose.stages or {})}), 1, info
+        poses = [then(p, q.transformation) for p, q in zip(problems, poses)]
+        stages.update(_summed_stages(poses))
         choice = arbitrate(poses[1].transformation, poses[0].transformation, (ranked.src, ranked.tgt),
                            (consensus.src, consensus.tgt), self.config.estimator.inlier_threshold)
         k = 0 if choice.use_consensus else 1

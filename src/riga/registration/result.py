@@ -60,8 +60,8 @@ class RegistrationResult:
         not be trusted (too little overlap, wrong preset or units, or untrained weights).
     info: the config name, point counts, seed, inlier threshold, FPFH matches added; with
         ``matching.consensus_arbiter``, also ``node_pairs`` (``"ranking"`` or ``"consensus"``:
-        whose correspondences and pose these are), ``arbiter`` (``"poses agree"`` or
-        ``"cross support"``) and ``arbiter_support`` (the two cross supports, or None).
+        whose correspondences and pose these are), ``arbiter`` (``"poses agree"``,
+        ``"cross support"`` or ``"no ICP"``) and ``arbiter_support`` (the two cross supports, or None).
     """
 
     transformation: np.ndarray
