@@ -97,11 +97,9 @@ def test_descriptors_are_rotation_invariant_on_virtual_scans(kind, structural_ne
 @pytest.mark.parametrize("estimator", ["ransac", "lgr", "sc2"])
 def test_registration_is_equivariant_and_recovers_the_pose(estimator, indoor_pair):
     """Moving the source by A moves the estimate by A⁻¹; with the shipped indoor weights the
-    estimate is the ground truth. The correspondences are the same rows exactly. The pose is
-    exactly equivariant for the deterministic estimators (LGR, SC²). Open3D's RANSAC with
-    checkers is not run-to-run deterministic on several threads even with a seed (Open3D issue
-    #7475; measured here: 3.6° apart on 1 run in 3 on this pair), so for RANSAC the moved
-    estimate is checked against the moved ground truth instead."""
+    estimate is the ground truth. The correspondences are the same rows exactly. For RANSAC this
+    needs Open3D on one thread (:func:`~riga.registration.estimators.estimate_ransac`): on two,
+    the same input gave a pose 3.6° apart on 1 run in 3 (Open3D issue #7475)."""
     reg = riga.Registrator("indoor", weights="default", dtype=torch.float64, voxel_size=0.0)
     res = reg.register(indoor_pair.source, indoor_pair.target, estimator=estimator, icp=False)
     rng = np.random.default_rng(2)
@@ -109,13 +107,11 @@ def test_registration_is_equivariant_and_recovers_the_pose(estimator, indoor_pai
     moved = reg.register(indoor_pair.source.transformed(A), indoor_pair.target, estimator=estimator, icp=False)
     np.testing.assert_array_equal(res.correspondences, moved.correspondences)
     expected = res.transformation @ inverse_transform(A)
-    if estimator != "ransac":
-        # degrees: arccos near 1 turns a float64 rounding of the trace (~4e-16) into ~1e-6°
-        assert relative_rotation_error(expected[:3, :3], moved.transformation[:3, :3]) < 1e-5
-        assert relative_translation_error(expected[:3, 3], moved.transformation[:3, 3]) < 1e-6
-    elif reg.weights_path is not None:
-        G = indoor_pair.transform @ inverse_transform(A)
-        assert moved.success and relative_rotation_error(G[:3, :3], moved.transformation[:3, :3]) < 8.0
+    # degrees: arccos near 1 turns a float64 rounding of the trace (~4e-16) into ~1e-6°
+    assert relative_rotation_error(expected[:3, :3], moved.transformation[:3, :3]) < 1e-5
+    assert relative_translation_error(expected[:3, 3], moved.transformation[:3, 3]) < 1e-6
+    again = reg.register(indoor_pair.source, indoor_pair.target, estimator=estimator, icp=False)
+    np.testing.assert_array_equal(again.transformation, res.transformation)  # the same seed, the same pose
     if reg.weights_path is not None and estimator == "ransac":  # LGR alone is off by ~25° on this pair
         # measured: RANSAC alone 4.5° / 0.37 m (the previous K = 0 weights 4.7° / 0.11 m), with
         # the preset's ICP 0.008° / 2 mm for both

@@ -96,10 +96,11 @@ def estimate_ransac(
     stopping. Here the confidence is a probability (default 0.999), so RANSAC stops once
     it is that sure, and ``max_iterations`` only bounds the worst case.
 
-    ``seed`` seeds Open3D's generator, but Open3D's RANSAC with correspondence checkers is not
-    run-to-run deterministic on several threads (Open3D issue #7475): the same input can give
-    a different hypothesis (3.6° apart on a synthetic pair, 1 run in 3). SC² (:class:`Sc2`,
-    the CPU presets' default) and LGR are deterministic.
+    ``seed`` seeds Open3D's generator. Open3D's RANSAC with correspondence checkers is not
+    run-to-run deterministic on several threads (Open3D issue #7475: the threads draw from one
+    generator in the order the scheduler gives them; here 3.6° apart on a synthetic pair, 1 run
+    in 3), so it runs on one Open3D thread, and Open3D's thread limit is restored afterwards.
+    A few hundred correspondences cost little on one thread.
     """
     import open3d as o3d
 
@@ -110,13 +111,18 @@ def estimate_ransac(
     pt = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(tgt))
     idx = np.arange(len(src), dtype=np.int32)
     corr = o3d.utility.Vector2iVector(np.stack([idx, idx], 1))
-    result = reg.registration_ransac_based_on_correspondence(
-        ps, pt, corr, float(distance_threshold),
-        reg.TransformationEstimationPointToPoint(False), int(ransac_n),
-        [reg.CorrespondenceCheckerBasedOnEdgeLength(float(edge_length)),
-         reg.CorrespondenceCheckerBasedOnDistance(float(distance_threshold))],
-        reg.RANSACConvergenceCriteria(int(max_iterations), float(confidence)),
-    )
+    threads = o3d.utility.get_max_threads()
+    o3d.utility.set_max_threads(1)
+    try:
+        result = reg.registration_ransac_based_on_correspondence(
+            ps, pt, corr, float(distance_threshold),
+            reg.TransformationEstimationPointToPoint(False), int(ransac_n),
+            [reg.CorrespondenceCheckerBasedOnEdgeLength(float(edge_length)),
+             reg.CorrespondenceCheckerBasedOnDistance(float(distance_threshold))],
+            reg.RANSACConvergenceCriteria(int(max_iterations), float(confidence)),
+        )
+    finally:
+        o3d.utility.set_max_threads(threads)
     T = np.asarray(result.transformation, dtype=np.float64).copy()
     return PoseEstimate(T, correspondence_inliers(T, src, tgt, distance_threshold))
 
