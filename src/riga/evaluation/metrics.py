@@ -20,7 +20,7 @@ from typing import Sequence
 import numpy as np
 
 from riga.errors import InputError
-from riga.geometry.se3 import transform_points
+from riga.geometry.se3 import point_distances, transform_points
 
 __all__ = [
     "relative_rotation_error",
@@ -105,10 +105,7 @@ def _point_distances(points: np.ndarray, T_gt: np.ndarray, T_est: np.ndarray) ->
     p = _as_points(points)
     if len(p) == 0:
         raise InputError("RMSE needs at least one source point")
-    return np.linalg.norm(
-        transform_points(_as_transform(T_est, "T_est"), p) - transform_points(_as_transform(T_gt, "T_gt"), p),
-        axis=1,
-    )
+    return point_distances(_as_transform(T_est, "T_est"), _as_transform(T_gt, "T_gt"), p)
 
 
 def rmse_rms(points: np.ndarray, T_gt: np.ndarray, T_est: np.ndarray) -> float:

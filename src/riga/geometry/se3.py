@@ -29,6 +29,12 @@ def transform_points(T: np.ndarray, points: np.ndarray) -> np.ndarray:
     return rotate_vectors(T[:3, :3], points) + T[:3, 3]
 
 
+def point_distances(A: np.ndarray, B: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``‖A x − B x‖`` for every row: (4, 4) ``A``, ``B``, (N, 3) ``points`` -> (N,) float64:
+    how far apart two poses put each point."""
+    return np.linalg.norm(transform_points(A, points) - transform_points(B, points), axis=1)
+
+
 def rotate_vectors(R: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     """``R v`` for every row: (3, 3) ``R``, (N, 3) ``vectors`` (normals, directions) -> (N, 3) float64."""
     return np.einsum("ij,kj->ik", np.asarray(vectors, dtype=np.float64), np.asarray(R, dtype=np.float64))

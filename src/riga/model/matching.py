@@ -66,6 +66,16 @@ def hub_corrected_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, k: int,
     return NodePairs(*_best_pairs(rx + ry - 2.0 * dist, k))  # score −c
 
 
+def ranked_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, cfg, k: int | None = None) -> NodePairs:
+    """The ``k`` (default ``num_node_pairs``) best node pairs by a
+    :class:`~riga.model.config.MatchingConfig`'s ranking alone, ``distance`` or ``hub``, best
+    first; no node consensus."""
+    k = cfg.num_node_pairs if k is None else int(k)
+    if cfg.node_selection == "hub":
+        return hub_corrected_node_pairs(desc_x, desc_y, k, cfg.hub_neighbors)
+    return top_node_pairs(desc_x, desc_y, k)
+
+
 def select_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, cfg, nodes_x: torch.Tensor | None = None,
                       nodes_y: torch.Tensor | None = None) -> NodePairs:
     """Test-time node pairs under a :class:`~riga.model.config.MatchingConfig`: ``distance``
@@ -74,11 +84,7 @@ def select_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, cfg, nodes_x: 
     ``num_node_pairs`` stay and :func:`node_consensus` chooses the rest among the others
     (needs the (N', 3) / (M', 3) node positions)."""
     k = cfg.num_node_pairs
-    m = max(k, cfg.consensus_candidates)
-    if cfg.node_selection == "hub":
-        pairs = hub_corrected_node_pairs(desc_x, desc_y, m, cfg.hub_neighbors)
-    else:
-        pairs = top_node_pairs(desc_x, desc_y, m)
+    pairs = ranked_node_pairs(desc_x, desc_y, cfg, max(k, cfg.consensus_candidates))
     if cfg.consensus_candidates <= 0 or len(pairs.src) <= k:
         return pairs
     if nodes_x is None or nodes_y is None:

@@ -22,9 +22,10 @@ from riga.errors import InputError, WeightsError
 from riga.geometry.cloud import PointCloud
 from riga.geometry.fpfh import fpfh_correspondences
 from riga.geometry.overlap import correspondence_inliers, overlap_ratio
+from riga.geometry.se3 import point_distances
 from riga.model.config import RigaConfig, yaml_base_presets
 from riga.model.frame import PreparedFrame, prepare_frame
-from riga.model.matching import NodePairs, select_node_pairs
+from riga.model.matching import NodePairs, ranked_node_pairs, select_node_pairs
 from riga.model.riga import RIGA
 from riga.model.weights import file_sha256, load_weights, shipped_weights, weights_config
 from riga.registration.arbiter import arbitrate
@@ -208,7 +209,7 @@ class Registrator:
             if arbiter and refined:  # (consensus, ranking)
                 matched = self._match_both(sf, tf, ds, dt)
             elif arbiter:  # without ICP the arbiter keeps the ranking's pose (_arbitrated)
-                ranked = select_node_pairs(ds.node_proj, dt.node_proj, replace(m, consensus_candidates=0))
+                ranked = ranked_node_pairs(ds.node_proj, dt.node_proj, m)
                 matched = (_Matched.of(self.model.match(sf, tf, ds, dt, ranked)),)
             else:
                 matched = (_Matched.of(self.model.match(sf, tf, ds, dt)),)
@@ -261,7 +262,7 @@ class Registrator:
         matches depend on that pair only, so each set's are exactly those of its own matching."""
         m = self.config.matching
         cons = select_node_pairs(ds.node_proj, dt.node_proj, m, sf.node_points, tf.node_points)
-        ranked = select_node_pairs(ds.node_proj, dt.node_proj, replace(m, consensus_candidates=0))
+        ranked = ranked_node_pairs(ds.node_proj, dt.node_proj, m)
         n = int(tf.node_points.shape[0])
         key_r, key_c = ranked.src * n + ranked.tgt, cons.src * n + cons.tgt
         union = NodePairs(*(torch.cat([a, b[~torch.isin(key_c, key_r)]]) for a, b in zip(ranked, cons)))
@@ -288,7 +289,8 @@ class Registrator:
         poses = [first(p) for p in problems]
         stages = _summed_stages(poses)
         tol = min(self.icp_thresholds)
-        if _rms_between(poses[0].transformation, poses[1].transformation, ranked.source_points) < tol:
+        apart = point_distances(poses[0].transformation, poses[1].transformation, ranked.source_points)
+        if float(np.sqrt(np.mean(apart * apart))) < tol:
             pose = then(ranked, poses[1].transformation)
             info = {"node_pairs": "ranking", "arbiter": "poses agree", "arbiter_support": None}
             return PoseEstimate(pose.transformation, pose.inliers, {**stages, **(pose.stages or {})}), 1, info
@@ -379,12 +381,6 @@ def _summed_stages(poses) -> dict:
         for k, v in (p.stages or {}).items():
             out[k] = out.get(k, 0.0) + v
     return out
-
-
-def _rms_between(a: np.ndarray, b: np.ndarray, points: np.ndarray) -> float:
-    """RMS distance between (N, 3) ``points`` moved by the (4, 4) poses ``a`` and ``b``."""
-    d = points @ (a[:3, :3] - b[:3, :3]).T + (a[:3, 3] - b[:3, 3])
-    return float(np.sqrt(np.mean(np.sum(d * d, axis=1))))
 
 
 def _pose_problem(sp: PreparedFrame, tp: PreparedFrame, out: _Matched, fpfh=None) -> tuple[PoseProblem, np.ndarray]:

@@ -50,7 +50,7 @@ from riga.atomic import atomic_write_text
 from riga.errors import InputError, RigaError
 from riga.model.config import RigaConfig
 from riga.model.frame import Frame
-from riga.model.matching import NodePairs, select_node_pairs
+from riga.model.matching import NodePairs, ranked_node_pairs
 from riga.model.riga import RIGA
 from riga.model.weights import load_weights, save_weights
 from riga.registration.estimators import PoseProblem, build_estimator
@@ -435,8 +435,7 @@ class Trainer:
         Registrator on top of the descriptors, so validation measures the descriptors the same
         way whether a preset uses them or not."""
         ds, dt = model.describe(src, tgt)
-        m = dc_replace(self.config.matching, consensus_candidates=0)
-        return model.match(src, tgt, ds, dt, select_node_pairs(ds.node_proj, dt.node_proj, m))
+        return model.match(src, tgt, ds, dt, ranked_node_pairs(ds.node_proj, dt.node_proj, self.config.matching))
 
     def _validate(self) -> dict:
         from riga.evaluation.metrics import feature_match_recall, inlier_ratio, rmse_rms
