@@ -133,3 +133,35 @@ def test_reestimate_and_icp_on_the_kept_clouds(indoor_pair):
     if reg.weights_path is not None:  # ICP on the clouds tightens a trained estimate
         G = indoor_pair.transform
         assert relative_rotation_error(G[:3, :3], refined.transformation[:3, :3]) < 2.0
+
+
+def test_the_two_clouds_prepare_the_same_in_two_threads_as_in_sequence(indoor_pair):
+    """`Registrator.register` prepares source and target in two threads when torch may use two:
+    every array of both frames equals the sequential result exactly, and a refusal names the
+    source first, as in sequence."""
+    from dataclasses import fields
+
+    from riga.errors import InputError
+    from riga.geometry.cloud import PointCloud
+    from riga.registration.pipeline import Registrator
+
+    reg = Registrator("indoor", weights=None)
+    src, tgt = indoor_pair.source, indoor_pair.target
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        seq = reg._prepare_both(src, tgt, False)
+        torch.set_num_threads(2)
+        par = reg._prepare_both(src, tgt, False)
+        few = PointCloud(src.points[:5])
+        with pytest.raises(InputError, match="^source has only 5 points"):
+            reg._prepare_both(few, few, False)
+        with pytest.raises(InputError, match="^target has only 5 points"):
+            reg._prepare_both(src, few, False)
+    finally:
+        torch.set_num_threads(before)
+    for a, b in zip(seq, par):
+        assert np.array_equal(a.rows, b.rows) and np.array_equal(a.normals, b.normals)
+        for f in fields(a.frame):
+            x, y = getattr(a.frame, f.name), getattr(b.frame, f.name)
+            assert (x is None and y is None) or torch.equal(x, y), f.name

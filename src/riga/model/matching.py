@@ -134,9 +134,10 @@ def sinkhorn_scaling(scores: torch.Tensor, row_mask: torch.Tensor, col_mask: tor
                      iterations: int) -> torch.Tensor:
     """The same iteration as :func:`log_sinkhorn` in the exponential domain.
 
-    u ← μ / (K v), v ← ν / (Kᵀ u) with K = exp(S − rowmax): a multiply-and-sum per step
-    instead of a log-sum-exp over every entry — 3–5x faster forward and backward on a
-    CPU. Subtracting the (detached) row maxima only rescales u, so Z = u K v is unchanged
+    u ← μ / (K v), v ← ν / (Kᵀ u) with K = exp(S − rowmax): two batched matrix-vector
+    products per step instead of a log-sum-exp over every entry — 3–5x faster forward and
+    backward on a CPU (and the products 2x faster than a broadcast multiply-and-sum).
+    Subtracting the (detached) row maxima only rescales u, so Z = u K v is unchanged
     at every iteration and no valid row of K underflows; entries far below their row
     maximum (≈ 87 in float32, 700 in float64) get zero mass, as in the log domain to that
     precision. Differentiable; computes in the scores' dtype.
@@ -154,9 +155,9 @@ def sinkhorn_scaling(scores: torch.Tensor, row_mask: torch.Tensor, col_mask: tor
     nu = torch.cat([col_mask.to(dtype), m], 1) / total
     v = cmask.to(dtype)
     u = mu
-    for _ in range(iterations):
-        u = mu / (K * v.unsqueeze(1)).sum(2).clamp_min(tiny)
-        v = nu / (K * u.unsqueeze(2)).sum(1).clamp_min(tiny)
+    for _ in range(iterations):  # K v and Kᵀ u as batched matrix-vector products (no (P, R, C) temporaries)
+        u = mu / torch.bmm(K, v.unsqueeze(2)).squeeze(2).clamp_min(tiny)
+        v = nu / torch.bmm(u.unsqueeze(1), K).squeeze(1).clamp_min(tiny)
     logZ = u.clamp_min(tiny).log().unsqueeze(2) + S + v.clamp_min(tiny).log().unsqueeze(1) + total.log().unsqueeze(2)
     return torch.where(valid & (logZ > _NEG), logZ, torch.full_like(logZ, _NEG))
 

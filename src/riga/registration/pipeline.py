@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import replace
 from pathlib import Path
 from typing import NamedTuple
@@ -139,6 +140,22 @@ class Registrator:
         """:func:`~riga.model.frame.prepare_frame` under this config and seed (frame on the CPU, float64)."""
         return prepare_frame(cloud, self.config, name, use_file_normals, self.seed)
 
+    def _prepare_both(self, source: PointCloud, target: PointCloud,
+                      use_file_normals: bool) -> tuple[PreparedFrame, PreparedFrame]:
+        """:meth:`prepare` of both clouds; in two threads when torch may use more than one.
+
+        The two preparations share nothing and are deterministic, so the frames are the same
+        either way; NumPy's and SciPy's kernels release the GIL, so the second cloud's normals
+        run on the core the first leaves idle. An error is the source's first, as in sequence.
+        """
+        if torch.get_num_threads() < 2:
+            return self.prepare(source, "source", use_file_normals), self.prepare(target, "target", use_file_normals)
+        with ThreadPoolExecutor(2) as pool:
+            fs = pool.submit(self.prepare, source, "source", use_file_normals)
+            ft = pool.submit(self.prepare, target, "target", use_file_normals)
+            wait([fs, ft])
+            return fs.result(), ft.result()
+
     def estimator_for(self, method: str | None = None, icp: bool | None = None) -> Estimator:
         """This Registrator's estimator, or the one ``method`` / ``icp`` ask for instead."""
         if method is None and icp is None:
@@ -186,10 +203,8 @@ class Registrator:
         timings.stages["load_s"] = time.perf_counter() - t0
 
         t = time.perf_counter()
-        say(f"preprocessing source ({len(src_cloud)} points): downsampling, normals, nodes")
-        sp = self.prepare(src_cloud, "source", use_file_normals)
-        say(f"preprocessing target ({len(tgt_cloud)} points)")
-        tp = self.prepare(tgt_cloud, "target", use_file_normals)
+        say(f"preprocessing source and target ({len(src_cloud)} + {len(tgt_cloud)} points): downsampling, normals, nodes")
+        sp, tp = self._prepare_both(src_cloud, tgt_cloud, use_file_normals)
         sf, tf = sp.frame.to(self.device, self.dtype), tp.frame.to(self.device, self.dtype)
         timings.stages["preprocess_s"] = time.perf_counter() - t
 
