@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from concurrent.futures import ThreadPoolExecutor, wait
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 from typing import NamedTuple
@@ -153,8 +153,7 @@ class Registrator:
         with ThreadPoolExecutor(2) as pool:
             fs = pool.submit(self.prepare, source, "source", use_file_normals)
             ft = pool.submit(self.prepare, target, "target", use_file_normals)
-            wait([fs, ft])
-            return fs.result(), ft.result()
+            return fs.result(), ft.result()  # the pool waits for both before an error leaves
 
     def estimator_for(self, method: str | None = None, icp: bool | None = None) -> Estimator:
         """This Registrator's estimator, or the one ``method`` / ``icp`` ask for instead."""
