@@ -361,6 +361,31 @@ def test_resume_reproduces_the_uninterrupted_run(tmp_path):
     load_weights(RIGA.from_config(again.config), w, again.config)
 
 
+def test_lr_decay_every_steps_decays_within_an_epoch_and_resumes(tmp_path):
+    # 8 pairs, batch 1: one epoch is 8 steps; with lr_decay_every 3 the rate drops after steps
+    # 3 and 6 (the logged lr is the one the step used), and not again at the epoch's end
+    s = tiny_setup()
+    lr0 = s.config.training.learning_rate
+    cfg = s.config.replace(training={"batch_size": 1, "lr_decay": 0.5, "lr_decay_every": 3})
+    from riga.training.trainer import Trainer
+
+    def trainer(name, steps):
+        return Trainer(cfg, Toy(8), None, out_dir=tmp_path / name, run=s.run, quiet=True,
+                       max_steps=steps, checkpoint_every=0)
+
+    rows = [r for r in trainer("full", 9).fit() if r["kind"] == "train"]
+    lrs = [r["lr"] / lr0 for r in rows]
+    assert lrs == pytest.approx([1, 1, 1, 0.5, 0.5, 0.5, 0.25, 0.25, 0.25])
+    trainer("part", 4).fit()
+    again = trainer("part", 9)
+    again.resume()
+    assert again.step == 4 and again.optimizer.param_groups[0]["lr"] == pytest.approx(0.5 * lr0)
+    tail = [r for r in again.fit() if r["kind"] == "train"]
+    assert [r["lr"] for r in tail] == pytest.approx([r["lr"] for r in rows[4:]])
+    for a, b in zip(tail, rows[4:]):
+        assert a["loss"] == pytest.approx(b["loss"], abs=1e-6, rel=1e-6)
+
+
 def test_keyboard_interrupt_writes_a_checkpoint(tmp_path):
     calls = {"n": 0}
 

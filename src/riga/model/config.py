@@ -188,7 +188,10 @@ class TrainingConfig:
     """Optimisation (paper Sec. 4.1) — used by ``riga train``."""
 
     learning_rate: float = 1e-4
-    lr_decay: float = 0.95  # per epoch
+    lr_decay: float = 0.95  # per epoch, or per lr_decay_every optimizer steps
+    # 0: the learning rate decays once per epoch (the paper); N > 0: once every N optimizer
+    # steps instead, for runs on a stream of fresh pairs that never finish an epoch
+    lr_decay_every: int = 0
     epochs: int = 20
     batch_size: int = 1
     train_node_pairs: int = 256

@@ -30,6 +30,7 @@ def check_setup(setup, resume=None) -> None:
     validate.integer(t.batch_size, "training.batch_size", minimum=1)
     validate.real(t.learning_rate, "training.learning_rate", minimum=0.0, strict=True)
     validate.real(t.lr_decay, "training.lr_decay", minimum=0.0, strict=True)
+    validate.integer(t.lr_decay_every, "training.lr_decay_every", minimum=0)
     validate.integer(t.train_node_pairs, "training.train_node_pairs", minimum=1)
     validate.seed(t.seed, "training.seed")
     validate.seed(d.seed, "data.seed")

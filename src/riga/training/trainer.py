@@ -360,6 +360,7 @@ class Trainer:
                    desc="train", dynamic_ncols=True)
         try:
             epochs = int(self.config.training.epochs)
+            decay_every = int(self.config.training.lr_decay_every)
             while self.epoch < epochs and not self._done():
                 epoch = self.epoch
                 if hasattr(self.train_set, "set_epoch"):
@@ -375,6 +376,8 @@ class Trainer:
                     self.step += 1
                     self.batch_in_epoch = b + 1
                     lr = self.optimizer.param_groups[0]["lr"]
+                    if decay_every and self.step % decay_every == 0:
+                        self.scheduler.step()
                     row = {"kind": "train", "step": self.step, "epoch": epoch, "lr": lr,
                            "time_s": time.perf_counter() - t0, **stats}
                     self._log(row)
@@ -386,7 +389,8 @@ class Trainer:
                     if STOP_REQUESTED["sigterm"]:  # SIGTERM (run_train): stop as Ctrl-C does
                         raise KeyboardInterrupt
                 if self.batch_in_epoch >= len(batches):  # epoch complete
-                    self.scheduler.step()
+                    if not decay_every:
+                        self.scheduler.step()
                     self.epoch = epoch + 1
                     self.batch_in_epoch = 0
                     self._futures.clear()
