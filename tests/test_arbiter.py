@@ -82,9 +82,12 @@ def test_arbiter_in_the_pipeline_returns_the_pose_and_correspondences_it_chose()
     """The ``indoor`` preset against the two registrations it chooses between
     (``configs/indoor-ranking.yaml`` and ``configs/indoor-consensus.yaml``), shipped weights,
     demo pairs 0 and 1.
-    Measured: on pair 0 the ranking's pose is wrong and the consensus's right, cross support
-    after ICP 14 against 21, and the arbiter registers it; on pair 1 both SC² poses are right
-    and agree, so ICP runs once."""
+    On pair 0 the two SC² poses disagree, so both are refined and cross support decides; on
+    pair 1 they agree, so ICP runs once. (Which of pair 0's poses wins depends on the library
+    versions that generate the pair: in a fresh setup of 2026-12-18, evening (numpy 2.4.6,
+    scipy 1.17.1, Open3D 0.20.0) both are right and the ranking's wins, 33 against 23; in the
+    setup before it the ranking's was wrong and the consensus's won. The test asserts the
+    rule, not the winner.)"""
     import riga
     from riga.demo import demo_pair
     from riga.evaluation.metrics import rmse_rms
@@ -95,12 +98,11 @@ def test_arbiter_in_the_pipeline_returns_the_pose_and_correspondences_it_chose()
         cons = riga.Registrator(str(REPO / "configs" / "indoor-consensus.yaml"))
         arb = riga.Registrator("indoor")
     assert arb.weights_sha256 == plain.weights_sha256
-    chose, arbitrated = [], []
+    arbitrated = []
     for seed in (0, 1):
         pair, _ = demo_pair("indoor", seed, True)
         p, c, a = (r.register(pair.source, pair.target) for r in (plain, cons, arb))
         want = {"ranking": p, "consensus": c}[a.info["node_pairs"]]
-        chose.append(a.info["node_pairs"])
         assert np.allclose(a.transformation, want.transformation, atol=1e-9)
         assert np.array_equal(a.correspondences, want.correspondences)
         assert a.num_inliers == want.num_inliers
@@ -123,7 +125,6 @@ def test_arbiter_in_the_pipeline_returns_the_pose_and_correspondences_it_chose()
         ok = lambda r: rmse_rms(pair.source.points, pair.transform, r.transformation) < 0.2  # noqa: E731
         assert ok(a) == (ok(p) or ok(c))  # on these two pairs it picks a right pose whenever one exists
         assert a.timings.registration_s >= a.timings.stages["matching_s"]
-    assert chose[0] == "consensus"
     assert arbitrated == ["cross support", "poses agree"]
 
 

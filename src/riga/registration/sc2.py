@@ -125,6 +125,15 @@ def compatibility(src: np.ndarray, tgt: np.ndarray, tau: float) -> tuple[np.ndar
     return soft, (soft > 0).astype(np.float32)
 
 
+def _matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` through torch, on the thread pool the network has just used. NumPy's BLAS keeps
+    its own pool: with torch's threads still spinning after the matching step the two fought
+    over the cores, and SC² took 0.14-0.19 s instead of 0.035 s on every other 2-core run
+    (docs/results.md). Products of the 0/1 compatibility matrices are integer counts, exact in
+    float32 whatever the summation order."""
+    return torch.matmul(torch.from_numpy(a), torch.from_numpy(b)).numpy()
+
+
 def leading_eigenvector(M: np.ndarray, iterations: int = 10) -> np.ndarray:
     """Power iteration on non-negative symmetric matrices, batched.
 
@@ -132,7 +141,7 @@ def leading_eigenvector(M: np.ndarray, iterations: int = 10) -> np.ndarray:
     """
     v = np.ones(M.shape[:-1], dtype=M.dtype)
     for _ in range(iterations):
-        v = (M @ v[..., None])[..., 0]
+        v = _matmul(M, v[..., None])[..., 0]
         v = v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), np.float32(1e-12))
     return v
 
@@ -170,11 +179,11 @@ def seed_hypotheses(src: np.ndarray, tgt: np.ndarray, hard: np.ndarray, seeds: n
     C = len(src)
     k1, k2 = min(int(k1), C), min(int(k2), int(k1), C)
     rows = hard[seeds]  # (S, C)
-    sc2 = rows * (rows @ hard)  # (S, C): SC² of each seed with every correspondence
+    sc2 = rows * _matmul(rows, hard)  # (S, C): SC² of each seed with every correspondence
     sc2[np.arange(len(seeds)), seeds] = np.inf  # the seed belongs to its own set
     idx1 = np.argsort(-sc2, axis=1, kind="stable")[:, :k1]  # (S, k1), seed first
     local = hard[idx1[:, :, None], idx1[:, None, :]]  # (S, k1, k1)
-    local_sc2 = local * (local @ local)
+    local_sc2 = local * _matmul(local, local)
     row = local_sc2[:, 0].copy()  # the seed's row inside its set
     row[:, 0] = np.inf
     pick = np.argsort(-row, axis=1, kind="stable")[:, :k2]  # (S, k2)
