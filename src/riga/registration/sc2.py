@@ -128,7 +128,7 @@ def compatibility(src: np.ndarray, tgt: np.ndarray, tau: float) -> tuple[np.ndar
 def _matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a @ b`` through torch, on the thread pool the network has just used. NumPy's BLAS keeps
     its own pool: with torch's threads still spinning after the matching step the two fought
-    over the cores, and SC² took 0.14-0.19 s instead of 0.035 s on every other 2-core run
+    over the cores, and SC² took 0.14-0.19 s instead of 0.035 s on some runs, on 2 cores
     (docs/results.md). Products of the 0/1 compatibility matrices are integer counts, exact in
     float32 whatever the summation order."""
     return torch.matmul(torch.from_numpy(a), torch.from_numpy(b)).numpy()
