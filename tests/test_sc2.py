@@ -162,3 +162,25 @@ def test_node_pairs_as_groups_outvote_a_dense_wrong_cluster():
     assert rre < 1.0 and rte < 0.02, (rre, rte)
     with pytest.raises(RigaError, match="groups"):
         sc2_consensus(src, tgt, groups=groups[:-1])
+
+
+def test_sc2_products_on_torch_equal_numpys():
+    """SC²'s products run on torch's thread pool (riga.registration.sc2._matmul): on 0/1
+    compatibility matrices they are integer counts, equal to NumPy's to the bit; batched and
+    non-contiguous inputs (fancy-indexed sets, a power-iteration vector) work as NumPy's `@`."""
+    from riga.registration.sc2 import _matmul, leading_eigenvector
+
+    rng = np.random.default_rng(3)
+    hard = (rng.random((700, 700)) < 0.3).astype(np.float32)
+    rows = hard[rng.choice(700, 40, replace=False)]
+    assert np.array_equal(_matmul(rows, hard), rows @ hard)
+    idx = rng.choice(700, (40, 60))
+    local = hard[idx[:, :, None], idx[:, None, :]]  # (S, k1, k1)
+    assert np.array_equal(_matmul(local, local), local @ local)
+    sym = local * _matmul(local, local)
+    sym = np.maximum(sym, sym.transpose(0, 2, 1))
+    v = leading_eigenvector(sym)
+    ref = np.linalg.eigh(sym.astype(np.float64))[1][..., -1]
+    ref = ref * np.sign(ref.sum(-1, keepdims=True))
+    cos = np.abs((v * ref).sum(-1)) / np.linalg.norm(v, axis=-1)
+    assert v.shape == (40, 60) and (v >= 0).all() and cos.min() > 0.9999  # 10 power iterations: 1 − 1e-7 measured
