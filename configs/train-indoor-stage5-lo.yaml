@@ -1,4 +1,4 @@
-# Stage 5, low-overlap variant: configs/train-indoor-stage5.yaml on fresh pairs at 10-50 %
+# A fifth stage, low-overlap variant (not shipped; docs/results.md, "2026-12-18, evening"): configs/train-indoor-stage5.yaml on fresh pairs at 10-50 %
 # overlap (data seed 41), so more of them fall in 3DLoMatch's 10-30 % range than at 10-100 %.
 # Same init, learning rate and decay.
 #   riga train --config configs/train-indoor-stage5-lo.yaml --init-weights src/riga/weights/riga-indoor.safetensors

@@ -1,5 +1,5 @@
-# Stage 5 of the shipped indoor weights: the stage-4 file (K = 2 centred attention, softmax
-# coarse loss, lr 3e-4 flat) trained on with a decaying learning rate, on fresh synthetic pairs
+# A fifth training stage tried on the shipped indoor weights (not shipped; docs/results.md, "2026-12-18, evening"): the
+# stage-4 file (K = 2 centred attention, softmax coarse loss, lr 3e-4 flat) trained on with a decaying learning rate, on fresh synthetic pairs
 # (data seed 31: none of them seen before; the held-out sets of compare-attention-k2c.yaml use
 # seed 22, and node_hit_rate.py's low-overlap sets the same).
 #   riga train --config configs/train-indoor-stage5.yaml --init-weights src/riga/weights/riga-indoor.safetensors
