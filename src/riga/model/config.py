@@ -68,6 +68,11 @@ class NetworkConfig:
     # or the first sampling.global_partners FPS nodes; the paper's global signature); k > 0 =
     # each node's k nearest nodes, a context two low-overlap fragments share (not in the paper)
     structural_neighbors: int = 0
+    # Ψn (not in the paper): k > 0 adds n = Ψn(PPFs of each node to its k nearest nodes) to
+    # d0 = g + s, with Ψn's last layer zero-initialised, so a checkpoint without Ψn grows into
+    # a model that computes it exactly at step 0 and s keeps the paper's global signature.
+    # The context is one two low-overlap fragments share. 0 = off (the paper's d0).
+    neighborhood_nodes: int = 0
     sequential_cross: bool = False  # lineage: Y's cross step uses the updated X
     # Initialisation only (not architecture): the last layer of every residual attention MLP
     # starts at zero, so the K blocks begin as the identity and d~ = d0 at step 0. Measured:
@@ -324,6 +329,8 @@ class RigaConfig:
             (n.global_input in GLOBAL_INPUTS, f"network.global_input must be one of {GLOBAL_INPUTS}"),
             (isinstance(n.structural_neighbors, int) and n.structural_neighbors >= 0,
              "network.structural_neighbors must be an integer >= 0"),
+            (isinstance(n.neighborhood_nodes, int) and not isinstance(n.neighborhood_nodes, bool)
+             and n.neighborhood_nodes >= 0, "network.neighborhood_nodes must be an integer >= 0"),
             (e.sc2_k1 >= e.sc2_k2 >= 3 and e.sc2_seeds >= 1 and e.sc2_max_correspondences >= 3,
              "estimator.sc2_*: need sc2_k1 >= sc2_k2 >= 3, sc2_seeds >= 1, sc2_max_correspondences >= 3"),
             (m.num_node_pairs >= 1, "matching.num_node_pairs must be >= 1"),

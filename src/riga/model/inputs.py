@@ -82,6 +82,18 @@ def global_inputs(frame: Frame, cfg: NetworkConfig) -> torch.Tensor | None:
     return torch.cat([ang.sin(), ang.cos()], -1).reshape(len(nodes), 1, -1)
 
 
+def neighborhood_inputs(frame: Frame, cfg: NetworkConfig) -> torch.Tensor | None:
+    """(N', k, D) PPFs of each node to its ``network.neighborhood_nodes`` nearest nodes, what
+    Ψn reads (Eq. 6's signature over a local partner set), or None when Ψn is off."""
+    k = cfg.neighborhood_nodes
+    if k == 0:
+        return None
+    nodes = frame.node_points
+    partners = nearest_partner_index(nodes, min(k, len(nodes) - 1))
+    sig = global_ppf_signature(nodes, frame.normals[frame.node_index], partners)
+    return encode_ppf(sig, cfg.global_distance_scale, cfg.ppf_encoding)
+
+
 def point_inputs(frame: Frame, cfg: NetworkConfig) -> torch.Tensor:
     """(N, kf, D) PPFs of every point w.r.t. its ``sampling.point_neighbors`` nearest points,
     what Ψf reads (``network.point_features`` "interpolated+ppf")."""

@@ -16,7 +16,8 @@ from torch import nn
 from riga.model.attention import GlobalContext
 from riga.model.config import MatchingConfig, NetworkConfig, RigaConfig
 from riga.model.frame import Frame
-from riga.model.inputs import global_input_dim, global_inputs, local_input_dim, local_inputs, point_inputs, ppf_dim
+from riga.model.inputs import (global_input_dim, global_inputs, local_input_dim, local_inputs, neighborhood_inputs,
+                               point_inputs, ppf_dim)
 from riga.model.interpolation import interpolate_descriptors, inverse_distance_weights
 from riga.model.matching import Matches, NodePairs, SlackMatcher, fine_matches, select_node_pairs
 from riga.model.pointnet import PointNet
@@ -45,7 +46,8 @@ class FrameDescriptors:
 
     local: (N', c) g; structural: (N', c) s or None (ablation "none");
     node: (N', c) d~; point: (N, c) dense d~; node_proj: (N', 32) d̂ (L2-normalised);
-    point_proj: (N, 32) d̂ of points.
+    point_proj: (N, 32) d̂ of points; neighborhood: (N', c) n or None
+    (``network.neighborhood_nodes`` 0).
     """
 
     local: torch.Tensor
@@ -54,6 +56,7 @@ class FrameDescriptors:
     point: torch.Tensor
     node_proj: torch.Tensor
     point_proj: torch.Tensor
+    neighborhood: torch.Tensor | None = None
 
 
 @dataclass
@@ -88,6 +91,12 @@ class RIGA(nn.Module):
             PointNet(gdim, network.pointnet_widths, c, network.pointnet_norm, pool=network.pointnet_pool)
             if gdim else None
         )  # Ψs
+        self.neighborhood_net = None  # Ψn (network.neighborhood_nodes > 0)
+        if network.neighborhood_nodes > 0:
+            self.neighborhood_net = PointNet(ppf_dim(network.ppf_encoding), network.pointnet_widths, c,
+                                             network.pointnet_norm, l2_normalize=False, pool=network.pointnet_pool)
+            nn.init.zeros_(self.neighborhood_net.out.weight)  # starts as the paper's d0 = g + s
+            nn.init.zeros_(self.neighborhood_net.out.bias)
         self.context = GlobalContext(c, network.num_blocks, network.num_heads, network.sequential_cross,
                                      network.zero_init_residual, network.attention_centering)
         self.point_net = None  # Ψf (network.point_features "interpolated+ppf")
@@ -114,6 +123,12 @@ class RIGA(nn.Module):
         x = global_inputs(frame, self.network_cfg)
         return None if x is None else self.structural_net(x)
 
+    def neighborhood_descriptors(self, frame: Frame) -> torch.Tensor | None:
+        """n = Ψn(PPFs to the k nearest nodes): (N', c), or None (the paper's d0)."""
+        if self.neighborhood_net is None:
+            return None
+        return self.neighborhood_net(neighborhood_inputs(frame, self.network_cfg))
+
     def point_features(self, frame: Frame) -> torch.Tensor | None:
         """Ψf over the PPFs of each point's nearest points: (N, c), or None (the paper's path)."""
         if self.point_net is None:
@@ -125,18 +140,20 @@ class RIGA(nn.Module):
         for f in (src, tgt):
             g = self.local_descriptors(f)
             s = self.structural_descriptors(f)
-            enc.append((g, s, g if s is None else g + s))  # d0 = g ⊕ s
-        (gx, sx, dx), (gy, sy, dy) = enc
+            n = self.neighborhood_descriptors(f)
+            d = g if s is None else g + s  # d0 = g ⊕ s
+            enc.append((g, s, n, d if n is None else d + n))
+        (gx, sx, nx, dx), (gy, sy, ny, dy) = enc
         dx, dy = self.context(dx, dy)
         out = []
-        for f, g, s, d in ((src, gx, sx, dx), (tgt, gy, sy, dy)):
+        for f, g, s, n, d in ((src, gx, sx, nx, dx), (tgt, gy, sy, ny, dy)):
             w = inverse_distance_weights(f.interp_distance)
             point = interpolate_descriptors(d, f.interp_index, w)
             extra = self.point_features(f)
             if extra is not None:
                 point = point + extra
             node_proj = nn.functional.normalize(self.node_head(d), dim=-1)
-            out.append(FrameDescriptors(g, s, d, point, node_proj, self.point_head(point)))
+            out.append(FrameDescriptors(g, s, d, point, node_proj, self.point_head(point), n))
         return out[0], out[1]
 
     # ---- matching -------------------------------------------------------------------

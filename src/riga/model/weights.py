@@ -27,7 +27,7 @@ SHIPPED_WEIGHTS = {"indoor": "riga-indoor", "outdoor": "riga-indoor", "object": 
 # are input units, not architecture: a model may be run at a rescaled resolution.
 ARCHITECTURE_KEYS = ("descriptor_dim", "pointnet_widths", "pointnet_norm", "pointnet_pool", "num_blocks", "num_heads",
                      "head_widths", "local_input", "global_input", "sequential_cross", "attention_centering",
-                     "point_features", "point_widths", "ppf_encoding")
+                     "point_features", "point_widths", "ppf_encoding", "neighborhood_nodes")
 
 
 # Settings a model's tensors were trained to read, beside the architecture: how normals are
@@ -130,8 +130,9 @@ def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | 
 
     ``allow_new_blocks``: the model may have more parts than the file (training only): more
     attention blocks (a K = 0 checkpoint grown to K >= 1), and Ψf when the file has none
-    (``network.point_features``). Only tensors of the extra blocks (``context.blocks.<i>.``,
-    i >= the file's K) and of Ψf (``point_net.``) may be missing; they keep their
+    (``network.point_features``), and Ψn when the file has none (``network.neighborhood_nodes``).
+    Only tensors of the extra blocks (``context.blocks.<i>.``, i >= the file's K), of Ψf
+    (``point_net.``) and of Ψn (``neighborhood_net.``) may be missing; they keep their
     initialisation, which (zero-initialised last layers) makes the grown model compute
     exactly what the file's model did.
 
@@ -139,7 +140,7 @@ def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | 
     """
     state, meta = read_weights(path)
     grown: list[str] = []
-    grown_blocks, grown_point = False, []
+    grown_blocks, grown_point, grown_neighborhood = False, [], []
     if allow_new_blocks:
         stored_blocks = {int(k.split(".")[2]) for k in state if k.startswith("context.blocks.")}
         first_new = max(stored_blocks) + 1 if stored_blocks else 0
@@ -147,12 +148,16 @@ def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | 
                  and int(k.split(".")[2]) >= first_new]
         new_point_net = not any(k.startswith("point_net.") for k in state)
         grown_point = [k for k in model.state_dict() if k.startswith("point_net.")] if new_point_net else []
-        grown_blocks, grown = bool(grown), grown + grown_point
+        new_neighborhood = not any(k.startswith("neighborhood_net.") for k in state)
+        grown_neighborhood = ([k for k in model.state_dict() if k.startswith("neighborhood_net.")]
+                              if new_neighborhood else [])
+        grown_blocks, grown = bool(grown), grown + grown_point + grown_neighborhood
     if config is not None and "riga_config" in meta:
         stored = json.loads(meta["riga_config"]).get("network", {})
         mine = config.to_dict()["network"]
         grown_keys = (("num_blocks", "attention_centering") if grown_blocks else ()) + (
-            ("point_features", "point_widths") if grown_point else ())
+            ("point_features", "point_widths") if grown_point else ()) + (
+            ("neighborhood_nodes",) if grown_neighborhood else ())
         keys = [k for k in ARCHITECTURE_KEYS if k not in grown_keys]
         diff = [k for k in keys if k in stored and k in mine and _norm(stored[k]) != _norm(mine[k])]
         if diff:
