@@ -4,41 +4,6 @@
 # data seed 21), K = 2 attention blocks with per-frame centring, grown from the K = 0 weights (zero-initialised, so step 0 equals them).
 #   python -m riga.training.pool --config configs/compare-attention-k0.yaml   # optional: fill the shared pool ahead
 #   riga train --config configs/compare-attention-k2c-softmax.yaml --init-weights src/riga/weights/riga-indoor.safetensors
-name: indoor
-base: indoor
+extends: compare-attention-k0-softmax.yaml   # everything not named below is as there
 network: {num_blocks: 2, attention_centering: true}
-sampling:
-  max_points: 12000
-training:
-  learning_rate: 3.0e-4
-  lr_decay: 0.95
-  epochs: 100
-  batch_size: 1
-  train_node_pairs: 128
-  overlap_threshold: 0.0375
-  seed: 0
-  circle_normalize: true
-  circle_overlap_weighting: sqrt
-  fine_reduction: mean
-  coarse_loss: softmax        # the switchable coarse term (docs/training.md), not the circle loss
-  coarse_temperature: 0.1
-data:
-  kind: synthetic-indoor
-  train_pairs: 4000
-  val_pairs: 12
-  seed: 21
-  options: {overlap_range: [0.1, 1.0]}
-run:
-  cache_frames: false
-  out_dir: runs/compare-attention-k2c-softmax
-  pool_dir: runs/pool          # both runs read the same prepared pairs
-  checkpoint_every: 100
-  keep_checkpoints: 40
-  val_every: 1
-  num_workers: 1
-  augment_rotation: true
-  rotation_max_deg: 360.0
-  rr_threshold: 0.2
-  ir_threshold: 0.1
-  fmr_threshold: 0.05
-  val_estimator: lgr
+run: {out_dir: runs/compare-attention-k2c-softmax}

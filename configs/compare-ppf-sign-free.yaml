@@ -3,42 +3,6 @@
 # (10-100 % overlap, data seed 21, the shared pair pool) as compare-ppf-signed.yaml.
 #   riga train --config configs/compare-ppf-sign-free.yaml
 #   .venv/bin/python scripts/node_hit_rate.py configs/compare-ppf-sign-free.yaml runs/compare-ppf-sign-free/riga-final.safetensors --pairs 12
-name: indoor
-base: indoor
-sampling:
-  max_points: 12000
-network:
-  num_blocks: 0
-  ppf_encoding: sign-free
-training:
-  learning_rate: 5.0e-4
-  lr_decay: 0.95
-  epochs: 100
-  batch_size: 1
-  train_node_pairs: 128
-  overlap_threshold: 0.0375
-  seed: 0
-  circle_normalize: true
-  circle_overlap_weighting: sqrt
-  fine_reduction: mean
-data:
-  kind: synthetic-indoor
-  train_pairs: 4000
-  val_pairs: 12
-  seed: 21
-  options: {overlap_range: [0.1, 1.0]}
-run:
-  cache_frames: false
-  out_dir: runs/compare-ppf-sign-free
-  pool_dir: runs/pool
-  checkpoint_every: 100
-  keep_checkpoints: 10
-  val_every: 0
-  max_steps: 400
-  num_workers: 1
-  augment_rotation: true
-  rotation_max_deg: 360.0
-  rr_threshold: 0.2
-  ir_threshold: 0.1
-  fmr_threshold: 0.05
-  val_estimator: lgr
+extends: compare-ppf-signed.yaml   # everything not named below is as there
+network: {ppf_encoding: sign-free}
+run: {out_dir: runs/compare-ppf-sign-free}

@@ -23,14 +23,13 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import yaml
 
 from riga.evaluation.metrics import ranking_auc
 from riga.model.matching import NodePairs
 from riga.model.weights import load_weights
 from riga.training.losses import circle_loss
 from riga.model.targets import node_overlap
-from riga.training.config import set_option, setup_from_dict
+from riga.training.config import read_train_yaml, set_option, setup_from_dict
 from riga.training.datasets import build_datasets
 from riga.training.trainer import Trainer
 
@@ -44,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--val-pairs", type=int, default=10)
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
-    raw = yaml.safe_load(Path(args.config).read_text())
+    raw = read_train_yaml(args.config)
     for item in args.set:
         set_option(raw, item)
     setup = setup_from_dict(raw)

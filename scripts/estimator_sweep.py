@@ -71,10 +71,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sc2-max-correspondences", type=int, default=None,
                     help="estimator.sc2_max_correspondences (default: the preset's)")
     ap.add_argument("--json", default=None, help="also write every pair's RMSE and num_inliers here")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override the config, e.g. network.neighborhood_nodes=32 for weights with Ψn")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     torch.set_num_threads(1)
-    setup = load_train_config(args.config)
+    setup = load_train_config(args.config, args.set)
     try:
         _, val = held_out_sets(setup.data, args.first + args.pairs, args.val_overlap)
     except InputError as e:

@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     import yaml
 
     from riga.errors import RigaError
-    from riga.training.config import load_train_config
+    from riga.training.config import load_train_config, read_train_yaml
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     except RigaError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    raw = yaml.safe_load(Path(args.config).read_text())
+    raw = read_train_yaml(args.config)
     raw.setdefault("run", {})
     raw["run"]["pool_dir"] = str(out / "pool")
     raw["run"]["out_dir"] = str(out / "run")

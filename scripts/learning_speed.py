@@ -23,10 +23,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import yaml
 
 from riga.evaluation.node_matching import NodeHitRate, mean_node_hit_rate
-from riga.training.config import set_option, setup_from_dict
+from riga.training.config import read_train_yaml, set_option, setup_from_dict
 from riga.training.datasets import build_datasets
 from riga.training.trainer import Trainer
 
@@ -54,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--save", type=Path, default=None, help="write the trained model here (safetensors)")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
-    raw = yaml.safe_load(Path(args.config).read_text())
+    raw = read_train_yaml(args.config)
     for item in args.set:
         set_option(raw, item)
     raw.setdefault("data", {}).update(train_pairs=args.train_pairs, val_pairs=args.val_pairs, seed=args.data_seed)

@@ -39,11 +39,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("config")
     ap.add_argument("weights", nargs="+")
     ap.add_argument("--pairs", type=int, default=6)
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override the config, e.g. network.neighborhood_nodes=32 for weights with Ψn")
     ap.add_argument("--val-overlap", type=float, nargs=2, default=None, metavar=("LO", "HI"),
                     help="draw the validation pairs in this overlap range (e.g. 0.1 0.3, 3DLoMatch's)")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
-    setup = load_train_config(args.config)
+    setup = load_train_config(args.config, args.set)
     try:
         train_set, val_set = held_out_sets(setup.data, args.pairs, args.val_overlap)
     except InputError as e:

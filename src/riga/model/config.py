@@ -237,15 +237,7 @@ class RigaConfig:
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> "RigaConfig":
-        p = Path(path)
-        if not p.is_file():
-            raise InputError(f"config file not found: {p}")
-        try:
-            data = yaml.safe_load(p.read_text())
-        except yaml.YAMLError as e:
-            raise InputError(f"config file {p} is not valid YAML: {e}") from e
-        if not isinstance(data, dict):
-            raise InputError(f"config file {p} must hold a mapping")
+        data = read_config_yaml(path)
         base = data.pop("base", None)
         if base is not None:
             merged = deep_merge(preset_dict(base), data)
@@ -369,12 +361,45 @@ def available_presets() -> list[str]:
     return sorted(p.stem for p in PRESET_DIR.glob("*.yaml"))
 
 
+def read_config_yaml(path: str | Path, what: str = "config file") -> dict[str, Any]:
+    """The mapping of a YAML config with ``extends:`` resolved.
+
+    ``extends: other.yaml`` (a path relative to the file) starts from that file's own resolved
+    mapping, and this file's keys override it section by section (nested mappings merge;
+    everything else, lists included, replaces). ``base:`` stays the preset the sections build
+    on, and comes from the extended file unless this one names its own. So a comparison or a
+    further training stage says only what it changes."""
+    return _read_config_yaml(Path(path), what, ())
+
+
+def _read_config_yaml(p: Path, what: str, chain: tuple[Path, ...]) -> dict[str, Any]:
+    if not p.is_file():
+        if chain:
+            raise InputError(f"{what} {chain[-1]} extends {p}, which does not exist")
+        raise InputError(f"{what} not found: {p}")
+    if p.resolve() in chain:
+        loop = " -> ".join(str(c) for c in (*chain, p.resolve()))
+        raise InputError(f"{what}s extend each other in a loop: {loop}")
+    try:
+        data = yaml.safe_load(p.read_text()) or {}
+    except yaml.YAMLError as e:
+        raise InputError(f"{what} {p} is not valid YAML: {e}") from e
+    if not isinstance(data, dict):
+        raise InputError(f"{what} {p} must hold a mapping")
+    parent = data.pop("extends", None)
+    if parent is None:
+        return data
+    if not isinstance(parent, str) or not parent:
+        raise InputError(f"{what} {p}: extends must be the path of another YAML file, got {parent!r}")
+    return deep_merge(_read_config_yaml(p.parent / parent, what, (*chain, p.resolve())), data)
+
+
 def yaml_base_presets(path: str | Path) -> list[str]:
     """The presets a YAML config builds on, nearest first (its ``base``, that preset's
     ``base``, ...); empty when it names none. The file is assumed readable (``from_yaml``)."""
-    data = yaml.safe_load(Path(path).read_text()) or {}
+    data = read_config_yaml(path)
     chain: list[str] = []
-    base = data.get("base") if isinstance(data, dict) else None
+    base = data.get("base")
     while base and base not in chain:
         chain.append(str(base))
         p = PRESET_DIR / f"{base}.yaml"

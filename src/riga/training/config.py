@@ -4,13 +4,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import yaml
 
 from riga.errors import InputError
-from riga.model.config import RigaConfig, build_dataclass, deep_merge, preset_dict
+from riga.model.config import RigaConfig, build_dataclass, deep_merge, preset_dict, read_config_yaml
 
 
 LOSS_KEYS = ("node_pair_weighting", "circle_overlap_weighting", "circle_normalize", "fine_reduction", "coarse_loss",
@@ -118,18 +119,21 @@ class TrainSetup:
         return {**self.config.to_dict(), "data": asdict(self.data), "run": asdict(self.run)}
 
 
-def load_train_config(path: str | Path) -> TrainSetup:
+def read_train_yaml(path: str | Path) -> dict:
+    """The raw mapping of a training YAML, ``extends:`` resolved
+    (:func:`~riga.model.config.read_config_yaml`)."""
+    return read_config_yaml(path, "training config")
+
+
+def load_train_config(path: str | Path, overrides: Sequence[str] = ()) -> TrainSetup:
     """Read a training YAML: RigaConfig sections (optionally on a ``base:`` preset), plus
-    ``data:`` (:class:`DataConfig`) and ``run:`` (:class:`TrainRunConfig`)."""
+    ``data:`` (:class:`DataConfig`) and ``run:`` (:class:`TrainRunConfig`); ``extends:`` builds
+    on another training YAML (:func:`read_train_yaml`); ``overrides``: ``section.key=value``
+    items applied last (:func:`set_option`)."""
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"training config not found: {p}")
-    try:
-        raw = yaml.safe_load(p.read_text()) or {}
-    except yaml.YAMLError as e:
-        raise InputError(f"training config {p} is not valid YAML: {e}") from e
-    if not isinstance(raw, dict):
-        raise InputError(f"training config {p} must hold a mapping")
+    raw = read_train_yaml(p)
+    for item in overrides:
+        set_option(raw, item)
     from riga.training.checks import check_raw_yaml
 
     check_raw_yaml(raw, p)
