@@ -106,3 +106,8 @@ def test_a_mixed_pool_is_its_parts_pools(tmp_path, data_root):
     assert ("train", i) in pool_m and pool_m.get("train", i) is not None
     with pytest.raises(InputError, match="parts"):
         build_datasets(dataclasses.replace(mixed, options={}))
+    # an option beside the parts (say one a config extended from a single data set) is refused,
+    # not silently dropped
+    stray = dataclasses.replace(mixed, options={**mixed.options, "overlap_range": [0.1, 0.5]})
+    with pytest.raises(InputError, match="only options.parts.*overlap_range"):
+        build_datasets(stray)

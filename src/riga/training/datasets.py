@@ -132,6 +132,10 @@ def mixed_parts(data: DataConfig) -> list[tuple[DataConfig, float]]:
     ``{kind, share, root?, options?, val_options?}``; every part gets the mixed set's sizes and
     seeds, so a part is exactly the data set its own config would name (and shares its pool)."""
     parts = (data.options or {}).get("parts")
+    other = sorted(set(data.options or {}) - {"parts"})
+    if other:
+        raise InputError(f"data kind 'mixed' takes only options.parts (each part has its own options), "
+                         f"got options.{', options.'.join(other)}")
     if not isinstance(parts, list) or not parts:
         raise InputError("data kind 'mixed' needs options.parts: a list of {kind, share, options}")
     out = []
