@@ -78,6 +78,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="pose estimator (default: the preset's)")
     r.add_argument("--icp", action=argparse.BooleanOptionalAction, default=None,
                    help="refine with point-to-plane ICP (default: the preset's; indoor and outdoor do)")
+    r.add_argument("--restarts", type=int, default=None, metavar="R",
+                   help="register R times, each with its own node sampling, and keep the result with most "
+                        "inliers (about R times slower; default: the preset's, 1)")
     r.add_argument("--source-sensor", nargs=3, type=float, metavar=("X", "Y", "Z"),
                    help="sensor position in the source's frame (default: its origin)")
     r.add_argument("--target-sensor", nargs=3, type=float, metavar=("X", "Y", "Z"))
@@ -138,7 +141,7 @@ def cmd_register(args) -> int:
     progress = (lambda msg: print(f"riga: {msg}", file=sys.stderr, flush=True)) if large and not args.quiet else None
     result = register(
         src, tgt, preset=args.preset, progress=progress, weights=parse_weights(args.weights), estimator=args.estimator,
-        icp=args.icp, voxel_size=args.voxel_size, seed=args.seed,
+        icp=args.icp, voxel_size=args.voxel_size, seed=args.seed, restarts=args.restarts,
         source_sensor=args.source_sensor, target_sensor=args.target_sensor,
         use_file_normals=args.use_file_normals, keep_descriptors=bool(args.save_descriptors),
     )

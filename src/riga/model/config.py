@@ -180,6 +180,11 @@ class EstimatorConfig:
     icp_hypotheses: int = 0
     icp_hypothesis_points: int = 2000  # source points the candidates are refined on, before the winner gets all
     min_inliers: int = 20  # success indicator: at least this many inlier correspondences
+    # Multi-start (not in the paper): prepare, describe, match and estimate this many times, each
+    # with its own node sampling (FPS start, support subsets; seed, seed + 1 000 003, ...), and
+    # keep the result with most inlier correspondences. On borderline pairs whether a pair
+    # registers depends on the sampling (docs/presets.md, "Restarts"). Costs about R times one.
+    restarts: int = 1
 
     def icp_thresholds(self, voxel_size: float) -> list[float]:
         """ICP distance thresholds, coarse to fine: ``icp_threshold`` (default 2 x ``voxel_size``,
@@ -351,6 +356,8 @@ class RigaConfig:
              "estimator.icp_hypotheses must be an integer >= 0"),
             (isinstance(e.icp_hypothesis_points, int) and e.icp_hypothesis_points >= 3,
              "estimator.icp_hypothesis_points must be an integer >= 3"),
+            (isinstance(e.restarts, int) and not isinstance(e.restarts, bool) and e.restarts >= 1,
+             "estimator.restarts must be an integer >= 1"),
         ]
         for ok, msg in checks:
             if not ok:

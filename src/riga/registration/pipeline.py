@@ -72,11 +72,13 @@ class Registrator:
             :func:`~riga.registration.estimators.estimate_ransac`) and (untrained) weights;
             the caller's random generators are left as they were.
         voxel_size: overrides the config's voxel size (0 disables downsampling).
+        restarts: overrides ``estimator.restarts`` (register R times, each with its own node
+            sampling, and keep the result with most inlier correspondences).
     """
 
     def __init__(self, config: str | Path | RigaConfig = "indoor", weights: str | Path | None = "default",
                  device: str | torch.device = "cpu", dtype: torch.dtype = torch.float32, seed: int = 0,
-                 voxel_size: float | None = None):
+                 voxel_size: float | None = None, restarts: int | None = None):
         self.seed = validate.seed(seed)
         weights = _weights_value(weights)
         if not isinstance(config, (RigaConfig, str, Path)):
@@ -85,6 +87,9 @@ class Registrator:
             raise InputError(f"dtype must be torch.float32 or torch.float64, got {dtype!r}")
         voxel_size = validate.real(voxel_size, "voxel_size", minimum=0.0, allow_none=True)
         self.config, self.preset = resolve_config(config, voxel_size)
+        if restarts is not None:
+            restarts = validate.integer(restarts, "restarts", minimum=1)
+            self.config = self.config.replace(estimator={"restarts": restarts}).validate()
         self.device = torch.device(validate.torch_device(device))
         self.dtype = dtype
         self.estimator: Estimator = build_estimator(self.config, seed=self.seed)
@@ -136,12 +141,14 @@ class Registrator:
         return cls(cfg, weights=path, **kw)
 
     # ---- stages -----------------------------------------------------------------------
-    def prepare(self, cloud: PointCloud, name: str, use_file_normals: bool = False) -> PreparedFrame:
-        """:func:`~riga.model.frame.prepare_frame` under this config and seed (frame on the CPU, float64)."""
-        return prepare_frame(cloud, self.config, name, use_file_normals, self.seed)
+    def prepare(self, cloud: PointCloud, name: str, use_file_normals: bool = False,
+                seed: int | None = None) -> PreparedFrame:
+        """:func:`~riga.model.frame.prepare_frame` under this config and seed (or ``seed``;
+        frame on the CPU, float64)."""
+        return prepare_frame(cloud, self.config, name, use_file_normals, self.seed if seed is None else seed)
 
     def _prepare_both(self, source: PointCloud, target: PointCloud,
-                      use_file_normals: bool) -> tuple[PreparedFrame, PreparedFrame]:
+                      use_file_normals: bool, seed: int | None = None) -> tuple[PreparedFrame, PreparedFrame]:
         """:meth:`prepare` of both clouds; in two threads when torch may use more than one.
 
         The two preparations share nothing and are deterministic, so the frames are the same
@@ -149,10 +156,11 @@ class Registrator:
         run on the core the first leaves idle. An error is the source's first, as in sequence.
         """
         if torch.get_num_threads() < 2:
-            return self.prepare(source, "source", use_file_normals), self.prepare(target, "target", use_file_normals)
+            return (self.prepare(source, "source", use_file_normals, seed),
+                    self.prepare(target, "target", use_file_normals, seed))
         with ThreadPoolExecutor(2) as pool:
-            fs = pool.submit(self.prepare, source, "source", use_file_normals)
-            ft = pool.submit(self.prepare, target, "target", use_file_normals)
+            fs = pool.submit(self.prepare, source, "source", use_file_normals, seed)
+            ft = pool.submit(self.prepare, target, "target", use_file_normals, seed)
             return fs.result(), ft.result()  # the pool waits for both before an error leaves
 
     def estimator_for(self, method: str | None = None, icp: bool | None = None) -> Estimator:
@@ -200,10 +208,26 @@ class Registrator:
         if target_sensor is not None:
             tgt_cloud = tgt_cloud.with_sensor(target_sensor)
         timings.stages["load_s"] = time.perf_counter() - t0
+        restarts = self.config.estimator.restarts
+        if restarts == 1:
+            return self._register_once(src_cloud, tgt_cloud, est, use_file_normals, keep_descriptors, say, timings,
+                                       t0, self.seed)
+        runs = []
+        for k in range(restarts):
+            if k:
+                say(f"restart {k + 1} of {restarts}")
+            runs.append(self._register_once(src_cloud, tgt_cloud, est, use_file_normals, keep_descriptors, say,
+                                            Timings(stages=dict(timings.stages)) if k == 0 else Timings(),
+                                            time.perf_counter(), restart_seed(self.seed, k)))
+        return _best_restart(runs)
 
+    def _register_once(self, src_cloud: PointCloud, tgt_cloud: PointCloud, est: Estimator, use_file_normals: bool,
+                       keep_descriptors: bool, say, timings: Timings, t0: float, seed: int) -> RegistrationResult:
+        """:meth:`register` from the validated clouds on: one sampling (``seed``), description,
+        matching and estimation."""
         t = time.perf_counter()
         say(f"preprocessing source and target ({len(src_cloud)} + {len(tgt_cloud)} points): downsampling, normals, nodes")
-        sp, tp = self._prepare_both(src_cloud, tgt_cloud, use_file_normals)
+        sp, tp = self._prepare_both(src_cloud, tgt_cloud, use_file_normals, seed)
         sf, tf = sp.frame.to(self.device, self.dtype), tp.frame.to(self.device, self.dtype)
         timings.stages["preprocess_s"] = time.perf_counter() - t
 
@@ -258,7 +282,7 @@ class Registrator:
             source=src_cloud,
             target=tgt_cloud,
             info={"config": self.config.name, "num_source_points": len(sp.points),
-                  "num_target_points": len(tp.points), "seed": self.seed,
+                  "num_target_points": len(tp.points), "seed": seed,
                   "inlier_threshold": self.config.estimator.inlier_threshold,
                   "fpfh_matches": problem.num_correspondences - len(chosen.src_rows), **info},
             node_pair=problem.groups,
@@ -355,6 +379,37 @@ class Registrator:
         return self.config.estimator.icp_thresholds(self.config.sampling.voxel_size)
 
 
+def restart_seed(seed: int, k: int) -> int:
+    """The sampling seed of restart ``k`` (``estimator.restarts``); restart 0 is ``seed`` itself,
+    so one restart is exactly the plain registration."""
+    return int((seed + 1_000_003 * k) % 2**32)
+
+
+def _best_restart(runs: list[RegistrationResult]) -> RegistrationResult:
+    """Of the restarts' results, the one with most inlier correspondences, on a tie the higher
+    fitness (then the first), with the summed timings of all and, in ``info["restarts"]``, each
+    one's seed, inliers and fitness.
+
+    Inliers first, not the fitness: on the 90 real posed tuning pairs, with 3 restarts each, the
+    inlier count kept a right pose on 62–65 pairs, the fitness alone on 59–60 (two draws of
+    seeds; docs/presets.md, "Restarts")."""
+    def key(i: int):
+        fit = runs[i].fitness
+        return runs[i].num_inliers, fit if np.isfinite(fit) else -1.0, -i
+
+    k = max(range(len(runs)), key=key)
+    best = runs[k]
+    stages: dict[str, float] = {}
+    for r in runs:
+        for name, v in r.timings.stages.items():
+            stages[name] = stages.get(name, 0.0) + v
+    timings = Timings(sum(r.timings.description_s for r in runs), sum(r.timings.registration_s for r in runs), stages)
+    info = {**best.info, "restarts": [{"seed": r.info["seed"], "num_inliers": r.num_inliers, "fitness": r.fitness}
+                                      for r in runs],
+            "restart_chosen": k}
+    return replace(best, timings=timings, info=info)
+
+
 def _weights_value(weights):
     """'default', None or a path; anything else is refused at the door."""
     if weights is None or weights == "default":
@@ -434,7 +489,8 @@ def _descriptors(prep: PreparedFrame, d) -> Descriptors:
 def register(source, target, *, preset: str = "indoor", weights: str | Path | None = "default",
              estimator: str | None = None, icp: bool | None = None, voxel_size: float | None = None,
              seed: int = 0, source_sensor=None, target_sensor=None, use_file_normals: bool = False,
-             keep_descriptors: bool = False, device: str = "cpu", progress=None) -> RegistrationResult:
+             keep_descriptors: bool = False, device: str = "cpu", progress=None,
+             restarts: int | None = None) -> RegistrationResult:
     """Register two point clouds with RIGA (one call; a :class:`Registrator` keeps the model
     loaded for many pairs).
 
@@ -444,12 +500,13 @@ def register(source, target, *, preset: str = "indoor", weights: str | Path | No
         preset: ``indoor`` (metres, 2.5 cm voxels), ``object`` (unit sphere), ``outdoor``,
             ``paper-3dmatch``, ``paper-modelnet``, or a YAML path.
         voxel_size: override the preset's voxel size (0 disables downsampling).
+        restarts: override ``estimator.restarts`` (:class:`Registrator`).
     Returns:
         RegistrationResult; ``result.transformation`` maps source into target.
     """
     if not isinstance(preset, (str, Path)):
         raise InputError(f"preset must be a preset name or a YAML path, got {preset!r}")
-    reg = Registrator(preset, weights=weights, device=device, seed=seed, voxel_size=voxel_size)
+    reg = Registrator(preset, weights=weights, device=device, seed=seed, voxel_size=voxel_size, restarts=restarts)
     return reg.register(source, target, source_sensor=source_sensor, target_sensor=target_sensor,
                         estimator=estimator, icp=icp, use_file_normals=use_file_normals,
                         keep_descriptors=keep_descriptors, progress=progress)
