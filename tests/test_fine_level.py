@@ -21,31 +21,15 @@ from riga.model.frame import group, point_neighbors, with_point_neighbors
 from riga.model.riga import RIGA
 from riga.model.weights import load_weights, save_weights
 
-ROOT = Path(__file__).resolve().parents[1]
-TINY = ROOT / "configs" / "train-tiny.yaml"
-
-
-def _tiny_config() -> RigaConfig:
-    from riga.training.config import load_train_config
-
-    return load_train_config(TINY).config
+from _shapes import TINY, bumpy_sphere, tiny_config
 
 
 def _ppf_config(base: RigaConfig, k: int = 8) -> RigaConfig:
     return base.replace(sampling={"point_neighbors": k}, network={"point_features": "interpolated+ppf"}).validate()
 
 
-def _cloud(n: int = 400, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Points on a bumpy sphere with outward normals (a closed, curved surface)."""
-    rng = np.random.default_rng(seed)
-    d = rng.normal(size=(n, 3))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    r = 1.0 + 0.15 * np.sin(3 * d[:, 0]) * np.cos(2 * d[:, 1])
-    return d * r[:, None], d
-
-
 def test_point_neighbors_exclude_self_and_move_with_the_cloud():
-    pts, _ = _cloud(300)
+    pts, _ = bumpy_sphere(300)
     idx = point_neighbors(pts, 8)
     assert idx.shape == (300, 8)
     assert not (idx == np.arange(300)[:, None]).any()
@@ -64,28 +48,28 @@ def test_point_neighbors_exclude_self_and_move_with_the_cloud():
 
 
 def test_point_features_need_neighbourhoods():
-    base = _tiny_config()
+    base = tiny_config()
     with pytest.raises(InputError, match="point_neighbors"):
         base.replace(network={"point_features": "interpolated+ppf"}).validate()
     with pytest.raises(InputError, match="point_features"):
         base.replace(network={"point_features": "ppf-only"}).validate()
     cfg = _ppf_config(base)
     model = RIGA.from_config(cfg)
-    pts, nrm = _cloud()
+    pts, nrm = bumpy_sphere()
     bare = group(pts, nrm, base.sampling, base.matching)  # grouped without point neighbours
     with pytest.raises(InputError, match="point_neighbors"):
         model.describe(bare, bare)
 
 
 def test_point_features_are_invariant_and_start_as_the_paper_path():
-    base = _tiny_config()
+    base = tiny_config()
     cfg = _ppf_config(base)
     torch.manual_seed(0)
     paper = RIGA.from_config(base).double()
     torch.manual_seed(0)
     model = RIGA.from_config(cfg).double()
     model.load_state_dict(paper.state_dict(), strict=False)
-    pts, nrm = _cloud()
+    pts, nrm = bumpy_sphere()
     f = group(pts, nrm, cfg.sampling, cfg.matching, dtype=torch.float64)
     assert f.point_neighbor_index is not None and f.point_neighbor_index.shape == (len(pts), 8)
     with torch.no_grad():
@@ -102,7 +86,7 @@ def test_point_features_are_invariant_and_start_as_the_paper_path():
 
 
 def test_weights_without_point_net_grow_into_it(tmp_path):
-    base = _tiny_config()
+    base = tiny_config()
     cfg = _ppf_config(base)
     torch.manual_seed(0)
     paper = RIGA.from_config(base)
@@ -111,7 +95,7 @@ def test_weights_without_point_net_grow_into_it(tmp_path):
     with pytest.raises(WeightsError):
         load_weights(grown, path, cfg)  # not without asking
     load_weights(grown, path, cfg, allow_new_blocks=True)
-    pts, nrm = _cloud()
+    pts, nrm = bumpy_sphere()
     f = group(pts, nrm, cfg.sampling, cfg.matching)
     with torch.no_grad():
         assert torch.equal(paper.describe(f, f)[0].point_proj, grown.describe(f, f)[0].point_proj)
@@ -170,7 +154,7 @@ class _Crops:
         if i != 0:
             raise IndexError(i)
         rng = np.random.default_rng(5)
-        P, _ = _cloud(1500, seed=5)
+        P, _ = bumpy_sphere(1500, seed=5)
         src, tgt = P[P[:, 0] > -0.4], P[P[:, 0] < 0.4]
         T = np.eye(4)
         T[:3, :3] = random_rotation(rng)

@@ -4,8 +4,6 @@ motion, grows from weights without it, and a file with it refuses a model withou
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 import torch
@@ -17,36 +15,20 @@ from riga.model.inputs import neighborhood_inputs
 from riga.model.riga import RIGA
 from riga.model.weights import load_weights, save_weights
 
-ROOT = Path(__file__).resolve().parents[1]
-TINY = ROOT / "configs" / "train-tiny.yaml"
-
-
-def _tiny_config():
-    from riga.training.config import load_train_config
-
-    return load_train_config(TINY).config
-
-
-def _cloud(n: int = 400, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Points on a bumpy sphere with outward normals."""
-    rng = np.random.default_rng(seed)
-    d = rng.normal(size=(n, 3))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    r = 1.0 + 0.15 * np.sin(3 * d[:, 0]) * np.cos(2 * d[:, 1])
-    return d * r[:, None], d
+from _shapes import bumpy_sphere, tiny_config
 
 
 def test_neighborhood_nodes_is_validated():
-    base = _tiny_config()
+    base = tiny_config()
     for bad in (-1, 2.5, True):
         with pytest.raises(InputError, match="neighborhood_nodes"):
             base.replace(network={"neighborhood_nodes": bad}).validate()
 
 
 def test_neighborhood_inputs_read_the_k_nearest_nodes():
-    base = _tiny_config()
+    base = tiny_config()
     cfg = base.replace(network={"neighborhood_nodes": 6}).validate()
-    pts, nrm = _cloud()
+    pts, nrm = bumpy_sphere()
     f = group(pts, nrm, cfg.sampling, cfg.matching, dtype=torch.float64)
     assert neighborhood_inputs(f, base.network) is None  # off in the paper's model
     x = neighborhood_inputs(f, cfg.network)
@@ -60,13 +42,13 @@ def test_neighborhood_inputs_read_the_k_nearest_nodes():
 
 
 def test_neighborhood_starts_as_the_paper_model_and_is_invariant():
-    base = _tiny_config()
+    base = tiny_config()
     cfg = base.replace(network={"neighborhood_nodes": 8}).validate()
     torch.manual_seed(0)
     paper = RIGA.from_config(base).double()
     model = RIGA.from_config(cfg).double()
     model.load_state_dict(paper.state_dict(), strict=False)
-    pts, nrm = _cloud()
+    pts, nrm = bumpy_sphere()
     f = group(pts, nrm, cfg.sampling, cfg.matching, dtype=torch.float64)
     with torch.no_grad():
         a, _ = paper.describe(f, f)
@@ -85,7 +67,7 @@ def test_neighborhood_starts_as_the_paper_model_and_is_invariant():
 
 
 def test_weights_without_neighborhood_grow_into_it(tmp_path):
-    base = _tiny_config()
+    base = tiny_config()
     cfg = base.replace(network={"neighborhood_nodes": 8}).validate()
     torch.manual_seed(0)
     paper = RIGA.from_config(base)
@@ -94,7 +76,7 @@ def test_weights_without_neighborhood_grow_into_it(tmp_path):
     with pytest.raises(WeightsError, match="neighborhood_nodes"):
         load_weights(grown, path, cfg)  # not without asking (training only)
     load_weights(grown, path, cfg, allow_new_blocks=True)
-    pts, nrm = _cloud()
+    pts, nrm = bumpy_sphere()
     f = group(pts, nrm, cfg.sampling, cfg.matching)
     with torch.no_grad():
         assert torch.equal(paper.describe(f, f)[0].node_proj, grown.describe(f, f)[0].node_proj)

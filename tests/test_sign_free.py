@@ -18,6 +18,8 @@ from riga.geometry.se3 import random_rotation
 from riga.model.frame import prepare_frame
 from riga.model.riga import RIGA
 
+from _shapes import bumpy_sphere
+
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "configs" / "train-tiny.yaml"
 
@@ -67,10 +69,7 @@ def _config(encoding: str):
 
 
 def _cloud(n: int = 500, seed: int = 0) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    d = rng.normal(size=(n, 3))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    return d * (1.0 + 0.15 * np.sin(3 * d[:, 0]) * np.cos(2 * d[:, 1]))[:, None]
+    return bumpy_sphere(n, seed)[0]
 
 
 def _node_descriptors(model, cfg, points: np.ndarray) -> torch.Tensor:

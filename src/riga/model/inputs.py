@@ -71,8 +71,7 @@ def global_inputs(frame: Frame, cfg: NetworkConfig) -> torch.Tensor | None:
     if kind == "none":
         return None
     if kind == "ppf":
-        sig = global_ppf_signature(nodes, frame.normals[frame.node_index], structural_partners(frame, cfg))
-        return encode_ppf(sig, cfg.global_distance_scale, cfg.ppf_encoding)
+        return _node_signature(frame, cfg, structural_partners(frame, cfg))
     if kind == "xyz":
         return nodes.unsqueeze(1)
     if kind == "relative-xyz":
@@ -88,9 +87,12 @@ def neighborhood_inputs(frame: Frame, cfg: NetworkConfig) -> torch.Tensor | None
     k = cfg.neighborhood_nodes
     if k == 0:
         return None
-    nodes = frame.node_points
-    partners = nearest_partner_index(nodes, min(k, len(nodes) - 1))
-    sig = global_ppf_signature(nodes, frame.normals[frame.node_index], partners)
+    return _node_signature(frame, cfg, nearest_partner_index(frame.node_points, min(k, len(frame.node_points) - 1)))
+
+
+def _node_signature(frame: Frame, cfg: NetworkConfig, partners: torch.Tensor) -> torch.Tensor:
+    """(N', M, D) encoded PPFs of each node to its (N', M) ``partners`` (Eq. 6)."""
+    sig = global_ppf_signature(frame.node_points, frame.normals[frame.node_index], partners)
     return encode_ppf(sig, cfg.global_distance_scale, cfg.ppf_encoding)
 
 

@@ -124,6 +124,11 @@ def weights_config(path: str | Path) -> RigaConfig | None:
     return RigaConfig.from_dict(json.loads(meta["riga_config"]))
 
 
+# Parts a checkpoint without them grows into (zero-initialised last layers), with the network
+# settings that bring them in: Ψf and Ψn.
+GROWABLE_PARTS = {"point_net.": ("point_features", "point_widths"), "neighborhood_net.": ("neighborhood_nodes",)}
+
+
 def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | None = None,
                  allow_new_blocks: bool = False) -> dict[str, str]:
     """Load ``path`` into ``model``; WeightsError when it does not fit.
@@ -140,24 +145,20 @@ def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | 
     """
     state, meta = read_weights(path)
     grown: list[str] = []
-    grown_blocks, grown_point, grown_neighborhood = False, [], []
+    grown_keys: tuple[str, ...] = ()  # network settings the grown parts may change
     if allow_new_blocks:
         stored_blocks = {int(k.split(".")[2]) for k in state if k.startswith("context.blocks.")}
         first_new = max(stored_blocks) + 1 if stored_blocks else 0
         grown = [k for k in model.state_dict() if k.startswith("context.blocks.") and k not in state
                  and int(k.split(".")[2]) >= first_new]
-        new_point_net = not any(k.startswith("point_net.") for k in state)
-        grown_point = [k for k in model.state_dict() if k.startswith("point_net.")] if new_point_net else []
-        new_neighborhood = not any(k.startswith("neighborhood_net.") for k in state)
-        grown_neighborhood = ([k for k in model.state_dict() if k.startswith("neighborhood_net.")]
-                              if new_neighborhood else [])
-        grown_blocks, grown = bool(grown), grown + grown_point + grown_neighborhood
+        grown_keys = ("num_blocks", "attention_centering") if grown else ()
+        for prefix, keys in GROWABLE_PARTS.items():  # a whole part the file lacks
+            part = [k for k in model.state_dict() if k.startswith(prefix)]
+            if part and not any(k.startswith(prefix) for k in state):
+                grown, grown_keys = grown + part, grown_keys + keys
     if config is not None and "riga_config" in meta:
         stored = json.loads(meta["riga_config"]).get("network", {})
         mine = config.to_dict()["network"]
-        grown_keys = (("num_blocks", "attention_centering") if grown_blocks else ()) + (
-            ("point_features", "point_widths") if grown_point else ()) + (
-            ("neighborhood_nodes",) if grown_neighborhood else ())
         keys = [k for k in ARCHITECTURE_KEYS if k not in grown_keys]
         diff = [k for k in keys if k in stored and k in mine and _norm(stored[k]) != _norm(mine[k])]
         if diff:
