@@ -76,6 +76,11 @@ def build_datasets(data: DataConfig) -> tuple[Any, Any]:
         train = Pairs(root=data.root, n=200 if data.train_pairs is None else int(data.train_pairs), seed=data.seed,
                       **opts)
         return train, Pairs(root=data.root, n=int(data.val_pairs or 0), seed=vseed, **vopts)
+    if kind == "real-views":
+        Pairs = _lazy("riga.data.real_views", "RealViewPairs", kind)
+        train = Pairs(root=data.root, n=200 if data.train_pairs is None else int(data.train_pairs), seed=data.seed,
+                      **opts)
+        return train, Pairs(root=data.root, n=int(data.val_pairs or 0), seed=data.validation_seed, **vopts)
     if kind == "real-posed":
         Pairs = _lazy("riga.data.posed_frames", "PosedFramePairs", kind)
         train = Pairs(root=data.root, n=30 if data.train_pairs is None else int(data.train_pairs), seed=data.seed,
