@@ -75,7 +75,9 @@ def read_labels(path: str | Path) -> list[dict]:
 
 def _shares(covered_s: np.ndarray, covered_t: np.ndarray, keep_s: np.ndarray, keep_t: np.ndarray,
             nn_s: np.ndarray, nn_t: np.ndarray) -> float:
-    """min over the two clouds of the share of kept points whose partner is kept."""
+    """min over the two clouds of the share of kept points whose nearest partner is kept (a
+    lower bound of the overlap, cheap enough to bisect on: another partner within the radius
+    may survive the cut where the nearest does not)."""
     ns, nt = int(keep_s.sum()), int(keep_t.sum())
     if ns == 0 or nt == 0:
         return 0.0
@@ -93,7 +95,9 @@ def cut_view_pair(source: np.ndarray, target: np.ndarray, T: np.ndarray, rng: np
         source: (N, 3) in its own frame; target: (M, 3); T: (4, 4) source -> target.
         overlap: the wished overlap r in (0, 1].
     Returns:
-        source points (in the source's frame), target points, and the overlap reached.
+        source points (in the source's frame), target points, and the overlap reached (the
+        smaller of the two shares of points with a partner within ``overlap_radius``, measured
+        on the cut clouds; the bisection's cheaper bound puts it 0-0.02 above the wish).
     Raises:
         InputError: the views do not overlap, or no cut keeps ``min_points`` in both after 20 tries.
     """
@@ -134,9 +138,10 @@ def cut_view_pair(source: np.ndarray, target: np.ndarray, T: np.ndarray, rng: np
         keep_s, keep_t = xs <= c + h, xt >= c - h
         if keep_s.sum() < min_points or keep_t.sum() < min_points:
             continue
-        ov = _shares(cov_s, cov_t, keep_s, keep_t, nn_s, nn_t)
-        src = source[np.flatnonzero(in_s)[keep_s]]
-        return src, Tg[keep_t], float(ov)
+        S, Tg = S[keep_s], Tg[keep_t]
+        ov = min(np.isfinite(cKDTree(Tg).query(S, distance_upper_bound=overlap_radius)[0]).mean(),
+                 np.isfinite(cKDTree(S).query(Tg, distance_upper_bound=overlap_radius)[0]).mean())
+        return source[np.flatnonzero(in_s)[keep_s]], Tg, float(ov)
     raise InputError(f"real-views: no cut with {min_points} points in both clouds within {region_radius:g} m")
 
 
