@@ -1,14 +1,16 @@
 """Relative poses of unposed real views, labelled by two independent registrations that agree.
 
-    .venv/bin/python scripts/self_labelled_pairs.py [--folder pcl-pairwise-kinect] [--out poses.json]
+    .venv/bin/python scripts/self_labelled_pairs.py [--folder pcl-pairwise-kinect ...] [--out labels.json]
 
-For every pair of clouds in a folder of ``train-real/`` (never ``3dmatch/`` or ``rgbd/``), RIGA
+For every pair of clouds in each folder of ``train-real/`` (never ``3dmatch/`` or ``rgbd/``), RIGA
 (``indoor``, 3 restarts) and FPFH + SC² each register the pair, ICP refines both poses at
 10, 5 and 2 cm on 2 cm voxels, and the pair keeps a label only when the two refined poses agree
 (RMS distance over the source points below ``--agree`` metres). The overlap under the label is
 printed beside it. Such pairs are seen from different viewpoints, with their own occlusions,
-which crops of one view (``data.kind: real-crops``) are not: training data a real second
-viewpoint would add (docs/training.md, "Real views"). Nothing here trains; it writes the labels.
+which crops of one view (``data.kind: real-crops``) are not. The file ``--out`` writes is the
+labels file of ``data.kind: real-views`` (paths relative to train-real/); the shipped one,
+``src/riga/data/train_real_views.json``, is ``--folder pcl-pairwise-kinect pcl-grabber-kinect
+pcl-room-scans``. Nothing here trains; it writes the labels.
 """
 
 from __future__ import annotations
@@ -35,40 +37,45 @@ def main(argv: list[str] | None = None) -> int:
     from riga.registration.pipeline import Registrator
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--folder", default="pcl-pairwise-kinect", help="a folder of train-real/")
+    ap.add_argument("--folder", nargs="+", default=["pcl-pairwise-kinect"], help="folders of train-real/")
     ap.add_argument("--data-root", type=Path, default=None, help="real-data folder (default $RIGA_DATA or ../shared/data)")
     ap.add_argument("--agree", type=float, default=0.005, help="largest RMS distance between the two poses (m)")
     ap.add_argument("--out", type=Path, default=None, help="write the agreed labels here (JSON)")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
-    folder = (args.data_root or data_root()) / "train-real" / args.folder
-    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".pcd", ".ply")) if folder.is_dir() else []
-    if len(files) < 2:
-        raise SystemExit(f"{folder}: needs at least two .pcd or .ply clouds")
-    clouds = [load_cloud(p) for p in files]
+    root = (args.data_root or data_root()) / "train-real"
     reg = Registrator("indoor", restarts=3)
-    labels = []
+    labels, tried = [], 0
     print("| source | target | RIGA inliers | poses apart (m) | overlap (3 cm) | label |\n|---|---|---:|---:|---:|---|")
-    for a, b in itertools.combinations(range(len(files)), 2):
-        s, t = clouds[a], clouds[b]
-        tv = t.points[voxel_downsample(t.points, 0.02)]
-        tn = estimate_normals(tv)
-        sv = s.points[voxel_downsample(s.points, 0.02)]
-        riga = reg.register(s, t)
-        poses = [refine_icp(sv, tv, tn, T, (0.1, 0.05, 0.02))
-                 for T in (riga.transformation, fpfh_sc2(s, t).transformation)]
-        d = point_distances(poses[0], poses[1], sv)
-        apart = float(np.sqrt(np.mean(d * d)))
-        ov = overlap_ratio(sv, tv, poses[0], 0.03)
-        ok = apart < args.agree
-        print(f"| {files[a].name} | {files[b].name} | {riga.num_inliers} | {apart:.4f} | {ov:.2f} | "
-              f"{'kept' if ok else 'dropped'} |", flush=True)
-        if ok:
-            labels.append({"source": files[a].name, "target": files[b].name, "transform": poses[0].tolist(),
-                           "poses_apart_m": apart, "overlap": ov})
+    for name in args.folder:
+        folder = root / name
+        files = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".pcd", ".ply")) if folder.is_dir() else []
+        if len(files) < 2:
+            raise SystemExit(f"{folder}: needs at least two .pcd or .ply clouds")
+        clouds = [load_cloud(p) for p in files]
+        for a, b in itertools.combinations(range(len(files)), 2):
+            tried += 1
+            s, t = clouds[a], clouds[b]
+            tv = t.points[voxel_downsample(t.points, 0.02)]
+            tn = estimate_normals(tv)
+            sv = s.points[voxel_downsample(s.points, 0.02)]
+            riga = reg.register(s, t)
+            poses = [refine_icp(sv, tv, tn, T, (0.1, 0.05, 0.02))
+                     for T in (riga.transformation, fpfh_sc2(s, t).transformation)]
+            d = point_distances(poses[0], poses[1], sv)
+            apart = float(np.sqrt(np.mean(d * d)))
+            ov = overlap_ratio(sv, tv, poses[0], 0.03)
+            ok = apart < args.agree
+            print(f"| {name}/{files[a].name} | {files[b].name} | {riga.num_inliers} | {apart:.4f} | {ov:.2f} | "
+                  f"{'kept' if ok else 'dropped'} |", flush=True)
+            if ok:
+                labels.append({"source": f"{name}/{files[a].name}", "target": f"{name}/{files[b].name}",
+                               "transform": poses[0].tolist(), "poses_apart_m": round(apart, 6),
+                               "overlap": round(ov, 3)})
     if args.out:
-        args.out.write_text(json.dumps({"folder": args.folder, "agree_m": args.agree, "pairs": labels}, indent=1))
-    print(f"{len(labels)} of {len(files) * (len(files) - 1) // 2} pairs labelled", file=sys.stderr)
+        made_by = f"scripts/self_labelled_pairs.py --folder {' '.join(args.folder)} --agree {args.agree:g}"
+        args.out.write_text(json.dumps({"made_by": made_by, "agree_m": args.agree, "pairs": labels}, indent=1))
+    print(f"{len(labels)} of {tried} pairs labelled", file=sys.stderr)
     return 0
 
 
