@@ -68,6 +68,14 @@ def _yaml(text: str, *extra):
     return argv
 
 
+def _labels_yaml(labels: str):
+    """A training YAML of data kind real-views whose labels file holds ``labels``."""
+    def argv(d: Path):
+        (d / "labels.json").write_text(labels)
+        return _yaml(f"base: object\ndata:\n  kind: real-views\n  options: {{labels: {d / 'labels.json'}}}\n")(d)
+    return argv
+
+
 def _train(*extra):
     return lambda d: ["train", "--config", str(TINY), "--out", str(d / "run"), *extra]
 
@@ -203,6 +211,12 @@ CASES = [
          _yaml("extends: train.yaml\nbase: object\n"), r"training configs extend each other in a loop: .*train.yaml"),
     Case("train-extends-missing", "refused", "`extends: nowhere.yaml`",
          _yaml("extends: nowhere.yaml\n"), r"training config .*train.yaml extends .*nowhere.yaml, which does not exist"),
+    Case("train-labels-not-rigid", "refused", "a real-views labels file whose transform is scaled by 2",
+         _labels_yaml('{"pairs": [{"source": "a.pcd", "target": "b.pcd", "transform": '
+                      '[[2, 0, 0, 0], [0, 2, 0, 0], [0, 0, 2, 0], [0, 0, 0, 1]]}]}'),
+         r"real-views: pair 0 of .*labels.json \(a.pcd -> b.pcd\): transform is not a 4x4 rigid motion"),
+    Case("train-labels-truncated", "refused", "a truncated real-views labels file",
+         _labels_yaml('{"pairs": [{"source": "a.pcd", '), r"real-views: cannot read the labels file .*labels.json"),
     Case("register-restarts-0", "refused", "`riga register --restarts 0`", _reg("--restarts", "0"),
          r"restarts must be >= 1, got 0"),
     Case("evaluate-rmse-negative", "refused", "`riga evaluate --rmse-threshold -1`",
