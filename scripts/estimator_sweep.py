@@ -27,7 +27,7 @@ import torch
 
 from riga.errors import InputError, RigaError
 from riga.evaluation.metrics import rmse_rms
-from riga.registration.pipeline import Registrator
+from riga.registration.pipeline import Registrator, restart_seed
 from riga.training.config import load_train_config
 from riga.training.datasets import held_out_sets
 
@@ -67,6 +67,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--first", type=int, default=0,
                     help="index of the first validation pair (pairs --first .. --first+--pairs-1)")
     ap.add_argument("--val-overlap", type=float, nargs=2, default=None, metavar=("LO", "HI"))
+    ap.add_argument("--sampling-draw", type=int, default=0,
+                    help="pair i is sampled with the seed restart k of estimator.restarts would use "
+                         "(riga.registration.pipeline.restart_seed(i, k); 0: seed i, as before)")
     ap.add_argument("--rr", type=float, default=None)
     ap.add_argument("--sc2-max-correspondences", type=int, default=None,
                     help="estimator.sc2_max_correspondences (default: the preset's)")
@@ -74,6 +77,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="override the config, e.g. network.neighborhood_nodes=32 for weights with Ψn")
     args = ap.parse_args(argv)
+    if args.sampling_draw < 0:
+        ap.error("--sampling-draw must be >= 0")
     warnings.simplefilter("ignore")
     torch.set_num_threads(1)
     setup = load_train_config(args.config, args.set)
@@ -114,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
             described = None  # one description per pair; every setting re-estimates from it
             for est, thr, it, sc in itertools.product(args.estimators, thresholds, iters, icps):
                 reg = regs[(thr, it, sc, est == "sc2-groups")]
-                reg.seed = i  # seeds FPS, support subsets and RANSAC per pair
+                reg.seed = restart_seed(i, args.sampling_draw)  # seeds FPS, support subsets and RANSAC per pair
                 if described is None:
                     described = reg.register(pair.source, pair.target, icp=False)
                     # correspondence count and IR (0.1 m) under the true pose
