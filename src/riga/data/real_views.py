@@ -79,6 +79,7 @@ def _shares(covered_s: np.ndarray, covered_t: np.ndarray, keep_s: np.ndarray, ke
     lower bound of the overlap, cheap enough to bisect on: another partner within the radius
     may survive the cut where the nearest does not)."""
     ns, nt = int(keep_s.sum()), int(keep_t.sum())
+    # a point without a partner has index len(other) from cKDTree; clamped, and masked by covered
     if ns == 0 or nt == 0:
         return 0.0
     a = np.count_nonzero(keep_s & covered_s & keep_t[np.minimum(nn_s, len(keep_t) - 1)]) / ns
@@ -106,7 +107,7 @@ def cut_view_pair(source: np.ndarray, target: np.ndarray, T: np.ndarray, rng: np
     if not 0.0 < overlap <= 1.0:
         raise InputError(f"overlap must be in (0, 1], got {overlap}")
     moved = source @ T[:3, :3].T + T[:3, 3]
-    d_s, nn_s_all = cKDTree(target).query(moved, distance_upper_bound=overlap_radius)
+    d_s, _ = cKDTree(target).query(moved, distance_upper_bound=overlap_radius)
     anchors = np.flatnonzero(np.isfinite(d_s))
     if len(anchors) == 0:
         raise InputError("real-views: the two views do not overlap under their label")
