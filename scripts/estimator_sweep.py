@@ -67,9 +67,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--first", type=int, default=0,
                     help="index of the first validation pair (pairs --first .. --first+--pairs-1)")
     ap.add_argument("--val-overlap", type=float, nargs=2, default=None, metavar=("LO", "HI"))
-    ap.add_argument("--sampling-draw", type=int, default=0,
-                    help="pair i is sampled with the seed restart k of estimator.restarts would use "
-                         "(riga.registration.pipeline.restart_seed(i, k); 0: seed i, as before)")
+    ap.add_argument("--sampling-draw", type=int, nargs="+", default=[0], metavar="K",
+                    help="pair i is sampled with the seed restart K of estimator.restarts would use "
+                         "(riga.registration.pipeline.restart_seed(i, K); 0: seed i, as before); several K "
+                         "register every pair once per draw and pool them in RR and IR")
     ap.add_argument("--rr", type=float, default=None)
     ap.add_argument("--sc2-max-correspondences", type=int, default=None,
                     help="estimator.sc2_max_correspondences (default: the preset's)")
@@ -77,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="override the config, e.g. network.neighborhood_nodes=32 for weights with Ψn")
     args = ap.parse_args(argv)
-    if args.sampling_draw < 0:
+    if min(args.sampling_draw) < 0:
         ap.error("--sampling-draw must be >= 0")
     warnings.simplefilter("ignore")
     torch.set_num_threads(1)
@@ -116,23 +117,25 @@ def main(argv: list[str] | None = None) -> int:
             except RigaError as e:  # the generator could not make this pair: skipped, as training does
                 print(f"pair {i} skipped: {e}", file=sys.stderr, flush=True)
                 continue
-            described = None  # one description per pair; every setting re-estimates from it
-            for est, thr, it, sc in itertools.product(args.estimators, thresholds, iters, icps):
-                reg = regs[(thr, it, sc, est == "sc2-groups")]
-                reg.seed = restart_seed(i, args.sampling_draw)  # seeds FPS, support subsets and RANSAC per pair
-                if described is None:
-                    described = reg.register(pair.source, pair.target, icp=False)
-                    # correspondence count and IR (0.1 m) under the true pose
-                    gt_in = np.linalg.norm(described.source_points @ pair.transform[:3, :3].T + pair.transform[:3, 3]
-                                           - described.target_points, axis=1) < 0.1
-                    counts.setdefault((nn, k, mpr, fm), []).append((len(gt_in), float(gt_in.mean()) if len(gt_in) else 0.0))
-                res = reg.reestimate(described, "sc2" if est == "sc2-groups" else est, icp=sc is not None)
-                err = rmse_rms(pair.source.points, pair.transform, res.transformation)
-                rows.setdefault((est, nn, k, mpr, fm, thr, it, sc), []).append((err, res.num_inliers))
+            for draw in args.sampling_draw:  # each draw is one more registration of the pair
+                described = None  # one description per pair and draw; every setting re-estimates from it
+                for est, thr, it, sc in itertools.product(args.estimators, thresholds, iters, icps):
+                    reg = regs[(thr, it, sc, est == "sc2-groups")]
+                    reg.seed = restart_seed(i, draw)  # seeds FPS, support subsets and RANSAC per pair
+                    if described is None:
+                        described = reg.register(pair.source, pair.target, icp=False)
+                        # correspondence count and IR (0.1 m) under the true pose
+                        gt_in = np.linalg.norm(described.source_points @ pair.transform[:3, :3].T + pair.transform[:3, 3]
+                                               - described.target_points, axis=1) < 0.1
+                        counts.setdefault((nn, k, mpr, fm), []).append((len(gt_in), float(gt_in.mean()) if len(gt_in) else 0.0))
+                    res = reg.reestimate(described, "sc2" if est == "sc2-groups" else est, icp=sc is not None)
+                    err = rmse_rms(pair.source.points, pair.transform, res.transformation)
+                    rows.setdefault((est, nn, k, mpr, fm, thr, it, sc), []).append((err, res.num_inliers))
             print(f"nodes {nn}, node pairs {k}, FPFH matches {fm}: pair {i + 1 - args.first}/{args.pairs} done", file=sys.stderr,
                   flush=True)
     ov = f", overlap {args.val_overlap[0]:g}-{args.val_overlap[1]:g}" if args.val_overlap else ""
     ov += f", from pair {args.first}" if args.first else ""
+    ov += f", sampling draws {' '.join(map(str, args.sampling_draw))} pooled" if args.sampling_draw != [0] else ""
     print(f"| estimator | nodes | node pairs | matches per row | FPFH matches | mean correspondences | IR (%) | RANSAC threshold | "
           f"RANSAC iterations | ICP (threshold multipliers) | ICP hypotheses | RR (%) | median RMSE | AUC num_inliers |  "
           f"({args.pairs} pairs{ov}, RR: RMSE < {rr_thr})")
@@ -151,7 +154,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {est} | {nn} | {k} | {mpr} | {fm} | {cnt[:, 0].mean():.0f} | {100 * cnt[:, 1].mean():.1f} | {thr:g} | {it} | "
               f"{name} | {h} | {100 * np.mean(e < rr_thr):.1f} | {np.median(e):.3f} | {auc:.2f} |")
     if args.json:
-        Path(args.json).write_text(json.dumps({"rr_threshold": rr_thr, "first": args.first, "rows": dump}, indent=1))
+        Path(args.json).write_text(json.dumps({"rr_threshold": rr_thr, "first": args.first,
+                                               "sampling_draws": args.sampling_draw, "rows": dump}, indent=1))
     return 0
 
 
