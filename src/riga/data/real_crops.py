@@ -44,6 +44,27 @@ DEFAULT_VIEWS = (
 VALIDATION_VIEWS = ("pcl-single-views/office1.pcd",)
 
 
+def overlap_range(value) -> tuple[float, float]:
+    """``(lo, hi)`` as floats, refused unless 0 < lo <= hi <= 1 (the overlap ranges of real pairs)."""
+    lo, hi = (float(v) for v in value)
+    if not 0.0 < lo <= hi <= 1.0:
+        raise InputError(f"overlap_range must satisfy 0 < lo <= hi <= 1, got {value}")
+    return lo, hi
+
+
+def read_view(path: Path, voxel: float) -> np.ndarray:
+    """(N, 3) points of one real view of train-real/, thinned to ``voxel`` (0: every point)."""
+    import warnings
+
+    from riga.geometry.io import load_cloud
+    from riga.geometry.sampling import voxel_downsample
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # organised clouds drop their NaN pixels, as they should
+        pts = load_cloud(path).points
+    return pts[voxel_downsample(pts, voxel)] if voxel > 0 else pts
+
+
 def crop_pair(points: np.ndarray, rng: np.random.Generator, overlap: float, region_radius: float = 2.5,
               jitter: float = 0.003, translation: float = 1.0,
               min_points: int = 5000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -112,10 +133,7 @@ class RealCropPairs:
 
         self.root = Path(self.root) if self.root is not None else data_root() / "train-real"
         self.views = tuple(self.views)
-        lo, hi = (float(v) for v in self.overlap_range)
-        if not 0.0 < lo <= hi <= 1.0:
-            raise InputError(f"overlap_range must satisfy 0 < lo <= hi <= 1, got {self.overlap_range}")
-        self.overlap_range = (lo, hi)
+        self.overlap_range = overlap_range(self.overlap_range)
         if not self.views:
             raise InputError("real-crops needs at least one view")
         missing = [v for v in self.views if not (self.root / v).is_file()]
@@ -128,15 +146,7 @@ class RealCropPairs:
     def view(self, name: str) -> np.ndarray:
         """(N, 3) points of one view, thinned to ``preload_voxel`` (read once)."""
         if name not in self._cache:
-            import warnings
-
-            from riga.geometry.io import load_cloud
-            from riga.geometry.sampling import voxel_downsample
-
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # organised clouds drop their NaN pixels, as they should
-                pts = load_cloud(self.root / name).points
-            self._cache[name] = pts[voxel_downsample(pts, self.preload_voxel)] if self.preload_voxel > 0 else pts
+            self._cache[name] = read_view(self.root / name, self.preload_voxel)
         return self._cache[name]
 
     def __getitem__(self, i: int):
@@ -192,5 +202,5 @@ class MixedPairs:
         return self.parts[self.part_of(i)][int(i)]
 
 
-__all__ = ["DEFAULT_VIEWS", "VALIDATION_VIEWS", "crop_pair", "RealCropPairs", "MixedPairs", "mixed_part",
+__all__ = ["DEFAULT_VIEWS", "VALIDATION_VIEWS", "crop_pair", "read_view", "overlap_range", "RealCropPairs", "MixedPairs", "mixed_part",
            "normalised_shares"]

@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from riga.data.real_crops import overlap_range, read_view
 from riga.errors import InputError
 
 LABELS_NAME = "train_real_views.json"
@@ -174,10 +175,7 @@ class RealViewPairs:
 
         self.root = Path(self.root) if self.root is not None else data_root() / "train-real"
         self.labels = Path(self.labels) if self.labels is not None else default_labels()
-        lo, hi = (float(v) for v in self.overlap_range)
-        if not 0.0 < lo <= hi <= 1.0:
-            raise InputError(f"overlap_range must satisfy 0 < lo <= hi <= 1, got {self.overlap_range}")
-        self.overlap_range = (lo, hi)
+        self.overlap_range = overlap_range(self.overlap_range)
         self.pairs = read_labels(self.labels)
         missing = sorted({v for p in self.pairs for v in (p["source"], p["target"]) if not (self.root / v).is_file()})
         if missing:
@@ -189,15 +187,7 @@ class RealViewPairs:
     def view(self, name: str) -> np.ndarray:
         """(N, 3) points of one view, thinned to ``preload_voxel`` (read once)."""
         if name not in self._cache:
-            import warnings
-
-            from riga.geometry.io import load_cloud
-            from riga.geometry.sampling import voxel_downsample
-
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # organised clouds drop their NaN pixels, as they should
-                pts = load_cloud(self.root / name).points
-            self._cache[name] = pts[voxel_downsample(pts, self.preload_voxel)] if self.preload_voxel > 0 else pts
+            self._cache[name] = read_view(self.root / name, self.preload_voxel)
         return self._cache[name]
 
     def __getitem__(self, i: int):
