@@ -53,12 +53,15 @@ def main(argv: list[str] | None = None) -> int:
         if len(files) < 2:
             raise SystemExit(f"{folder}: needs at least two .pcd or .ply clouds")
         clouds = [load_cloud(p) for p in files]
+        voxels = [c.points[voxel_downsample(c.points, 0.02)] for c in clouds]  # ICP's clouds, once per file
+        normals: dict[int, np.ndarray] = {}
         for a, b in itertools.combinations(range(len(files)), 2):
             tried += 1
             s, t = clouds[a], clouds[b]
-            tv = t.points[voxel_downsample(t.points, 0.02)]
-            tn = estimate_normals(tv)
-            sv = s.points[voxel_downsample(s.points, 0.02)]
+            sv, tv = voxels[a], voxels[b]
+            if b not in normals:
+                normals[b] = estimate_normals(tv)
+            tn = normals[b]
             riga = reg.register(s, t)
             poses = [refine_icp(sv, tv, tn, T, (0.1, 0.05, 0.02))
                      for T in (riga.transformation, fpfh_sc2(s, t).transformation)]
