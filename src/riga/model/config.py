@@ -99,6 +99,10 @@ class NetworkConfig:
     # any rigid motion of a cloud given without its sensor position.
     ppf_encoding: str = "signed"
     point_widths: tuple[int, ...] = (32, 64)  # Ψf's per-point layers
+    # MLP_o (not in the paper; Predator's overlap score on nodes): logits, from d~, that a node has
+    # a partner in the other frame, trained with training.overlap_loss_weight and read by the
+    # node-pair ranking through matching.overlap_weight. Its last layer starts at zero.
+    overlap_head: bool = False
     point_distance_scale: float = 0.1  # Ψf's PPF distances divided by this (metres at indoor scale)
 
 
@@ -139,6 +143,10 @@ class MatchingConfig:
     # FPFH matches of the prepared clouds (Lowe's ratio; riga.geometry.fpfh), each its own
     # group, for the consensus estimators; not in the paper (docs/presets.md, "FPFH matches")
     fpfh_matches: int = 0
+    # w >= 0: the node-pair ranking (distance or hub) adds w * (log σ(o_x) + log σ(o_y)), the overlap
+    # head's log-probabilities that both nodes lie in the overlap (network.overlap_head); 0: the
+    # ranking ignores the head (riga.model.matching.overlap_prior; not in the paper)
+    overlap_weight: float = 0.0
 
 
 @dataclass
@@ -223,6 +231,10 @@ class TrainingConfig:
     # which parameters learn: "all" (end to end, the paper) or "fine": only the fine level (Ψf,
     # MLP_f and the slack), the node descriptors stay as loaded (--init-weights)
     trainable: str = "all"
+    # weight of the overlap head's loss (network.overlap_head): binary cross-entropy of each node's
+    # logit against "its vicinity overlaps the other frame's at all" (r_ij > 0 for some j), mean
+    # over both frames' nodes, added to L; 0: the head does not learn (not in the paper)
+    overlap_loss_weight: float = 0.0
     seed: int = 0
 
 
@@ -344,6 +356,15 @@ class RigaConfig:
             (isinstance(m.consensus_arbiter, bool),
              f"matching.consensus_arbiter must be true or false, got {m.consensus_arbiter!r}"),
             (m.matches_per_row >= 0, "matching.matches_per_row must be >= 0"),
+            (isinstance(n.overlap_head, bool), f"network.overlap_head must be true or false, got {n.overlap_head!r}"),
+            (isinstance(m.overlap_weight, (int, float)) and fin(m.overlap_weight) and m.overlap_weight >= 0,
+             f"matching.overlap_weight must be a number >= 0, got {m.overlap_weight!r}"),
+            (m.overlap_weight == 0 or n.overlap_head,
+             "matching.overlap_weight > 0 needs network.overlap_head: true (and weights with the head)"),
+            (isinstance(t.overlap_loss_weight, (int, float)) and fin(t.overlap_loss_weight) and t.overlap_loss_weight >= 0,
+             f"training.overlap_loss_weight must be a number >= 0, got {t.overlap_loss_weight!r}"),
+            (t.overlap_loss_weight == 0 or n.overlap_head,
+             "training.overlap_loss_weight > 0 needs network.overlap_head: true"),
             (isinstance(m.fpfh_matches, int) and m.fpfh_matches >= 0, "matching.fpfh_matches must be an integer >= 0"),
             (m.fpfh_matches == 0 or s.voxel_size > 0,
              "matching.fpfh_matches needs sampling.voxel_size > 0 (the FPFH radius is 5 voxels)"),

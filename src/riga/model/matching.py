@@ -25,16 +25,18 @@ class NodePairs(NamedTuple):
     score: torch.Tensor
 
 
-def top_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, k: int) -> NodePairs:
+def top_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, k: int, prior: torch.Tensor | None = None) -> NodePairs:
     """The K node pairs of highest similarity 1/‖d̂x_i − d̂y_j‖ over all N'×M' pairs.
 
     Args:
         desc_x: (N', c), desc_y: (M', c) projected node descriptors.
         k: number of pairs (clipped to N'·M').
+        prior: optional (N', M') term added to −‖d̂x_i − d̂y_j‖ for the ranking only
+            (:func:`overlap_prior`); the scores stay 1/‖d̂x_i − d̂y_j‖.
     """
     dist = torch.cdist(desc_x, desc_y)  # (N', M')
-    src, tgt, neg = _best_pairs(-dist, k)
-    return NodePairs(src, tgt, 1.0 / (-neg).clamp_min(1e-12))
+    src, tgt, _ = _best_pairs(-dist if prior is None else prior - dist, k)
+    return NodePairs(src, tgt, 1.0 / dist[src, tgt].clamp_min(1e-12))
 
 
 def _best_pairs(score: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -44,7 +46,8 @@ def _best_pairs(score: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor
     return flat // m, flat % m, val
 
 
-def hub_corrected_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, k: int, neighbors: int) -> NodePairs:
+def hub_corrected_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, k: int, neighbors: int,
+                             prior: torch.Tensor | None = None) -> NodePairs:
     """The K node pairs of lowest hub-corrected distance (CSLS, Conneau et al. 2018):
 
         c_ij = 2‖d̂x_i − d̂y_j‖ − r_x(i) − r_y(j),
@@ -57,34 +60,53 @@ def hub_corrected_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, k: int,
     Args:
         desc_x: (N', c), desc_y: (M', c) projected node descriptors.
         k: number of pairs (clipped to N'·M'); neighbors: clipped to the frame sizes.
+        prior: optional (N', M') term added to −c_ij (:func:`overlap_prior`).
     Returns:
-        NodePairs with score −c_ij (larger is better).
+        NodePairs with score −c_ij (+ prior; larger is better).
     """
     dist = torch.cdist(desc_x, desc_y)  # (N', M')
     rx = dist.topk(min(int(neighbors), dist.shape[1]), 1, largest=False).values.mean(1, keepdim=True)  # (N', 1)
     ry = dist.topk(min(int(neighbors), dist.shape[0]), 0, largest=False).values.mean(0, keepdim=True)  # (1, M')
-    return NodePairs(*_best_pairs(rx + ry - 2.0 * dist, k))  # score −c
+    score = rx + ry - 2.0 * dist  # −c
+    return NodePairs(*_best_pairs(score if prior is None else score + prior, k))
 
 
-def ranked_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, cfg, k: int | None = None) -> NodePairs:
+def overlap_prior(overlap_x: torch.Tensor | None, overlap_y: torch.Tensor | None, weight: float) -> torch.Tensor | None:
+    """w · (log σ(o_x,i) + log σ(o_y,j)): (N', M') ranking term from the overlap head's logits
+    (``network.overlap_head``, ``matching.overlap_weight`` w), or None when w is 0 or a frame
+    has no logits. A node pair whose nodes the head places outside the overlap ranks lower.
+    Not in the paper (Predator's overlap scores, used on node pairs).
+
+    Args:
+        overlap_x: (N',) logits, overlap_y: (M',) logits (``FrameDescriptors.overlap``).
+    """
+    if not weight or overlap_x is None or overlap_y is None:
+        return None
+    f = torch.nn.functional.logsigmoid
+    return weight * (f(overlap_x)[:, None] + f(overlap_y)[None, :])
+
+
+def ranked_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, cfg, k: int | None = None,
+                      prior: torch.Tensor | None = None) -> NodePairs:
     """The ``k`` (default ``num_node_pairs``) best node pairs by a
     :class:`~riga.model.config.MatchingConfig`'s ranking alone, ``distance`` or ``hub``, best
-    first; no node consensus."""
+    first; no node consensus. ``prior``: an (N', M') term added to the ranking score
+    (:func:`overlap_prior`)."""
     k = cfg.num_node_pairs if k is None else int(k)
     if cfg.node_selection == "hub":
-        return hub_corrected_node_pairs(desc_x, desc_y, k, cfg.hub_neighbors)
-    return top_node_pairs(desc_x, desc_y, k)
+        return hub_corrected_node_pairs(desc_x, desc_y, k, cfg.hub_neighbors, prior)
+    return top_node_pairs(desc_x, desc_y, k, prior)
 
 
 def select_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, cfg, nodes_x: torch.Tensor | None = None,
-                      nodes_y: torch.Tensor | None = None) -> NodePairs:
+                      nodes_y: torch.Tensor | None = None, prior: torch.Tensor | None = None) -> NodePairs:
     """Test-time node pairs under a :class:`~riga.model.config.MatchingConfig`: ``distance``
     (the paper: :func:`top_node_pairs`) or ``hub`` (:func:`hub_corrected_node_pairs`); with
     ``consensus_candidates`` > 0, that many are ranked, the best (1 − ``consensus_share``) ·
     ``num_node_pairs`` stay and :func:`node_consensus` chooses the rest among the others
-    (needs the (N', 3) / (M', 3) node positions)."""
+    (needs the (N', 3) / (M', 3) node positions). ``prior``: as :func:`ranked_node_pairs`."""
     k = cfg.num_node_pairs
-    pairs = ranked_node_pairs(desc_x, desc_y, cfg, max(k, cfg.consensus_candidates))
+    pairs = ranked_node_pairs(desc_x, desc_y, cfg, max(k, cfg.consensus_candidates), prior)
     if cfg.consensus_candidates <= 0 or len(pairs.src) <= k:
         return pairs
     if nodes_x is None or nodes_y is None:

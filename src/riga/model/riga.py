@@ -19,7 +19,7 @@ from riga.model.frame import Frame
 from riga.model.inputs import (global_input_dim, global_inputs, local_input_dim, local_inputs, neighborhood_inputs,
                                point_inputs, ppf_dim)
 from riga.model.interpolation import interpolate_descriptors, inverse_distance_weights
-from riga.model.matching import Matches, NodePairs, SlackMatcher, fine_matches, select_node_pairs
+from riga.model.matching import Matches, NodePairs, SlackMatcher, fine_matches, overlap_prior, select_node_pairs
 from riga.model.pointnet import PointNet
 
 
@@ -47,7 +47,8 @@ class FrameDescriptors:
     local: (N', c) g; structural: (N', c) s or None (ablation "none");
     node: (N', c) d~; point: (N, c) dense d~; node_proj: (N', 32) d̂ (L2-normalised);
     point_proj: (N, 32) d̂ of points; neighborhood: (N', c) n or None
-    (``network.neighborhood_nodes`` 0).
+    (``network.neighborhood_nodes`` 0); overlap: (N',) logits of the overlap head
+    (σ = the probability that a node lies in the overlap) or None (``network.overlap_head`` off).
     """
 
     local: torch.Tensor
@@ -57,6 +58,24 @@ class FrameDescriptors:
     node_proj: torch.Tensor
     point_proj: torch.Tensor
     neighborhood: torch.Tensor | None = None
+    overlap: torch.Tensor | None = None
+
+
+class OverlapHead(nn.Module):
+    """MLP_o: d~ (N', c) -> (N',) logits that a node has a partner in the other frame (Predator's
+    overlap score, on nodes; not in the paper). d~ has passed the cross-attention, so it can know
+    the other frame. Its last layer starts at zero: every node at σ = ½, and a model grown from
+    weights without the head ranks node pairs exactly as they did."""
+
+    def __init__(self, in_dim: int, width: int = 64):
+        super().__init__()
+        self.mlp = ProjectionHead(in_dim, (width, 1))
+        last = self.mlp.mlp[-1]
+        nn.init.zeros_(last.weight)
+        nn.init.zeros_(last.bias)
+
+    def forward(self, d: torch.Tensor) -> torch.Tensor:
+        return self.mlp(d).squeeze(-1)
 
 
 @dataclass
@@ -105,6 +124,7 @@ class RIGA(nn.Module):
                                       pool=network.pointnet_pool)
             nn.init.zeros_(self.point_net.out.weight)  # starts as the paper's path: d~_u unchanged
             nn.init.zeros_(self.point_net.out.bias)
+        self.overlap_head = OverlapHead(c) if network.overlap_head else None  # MLP_o (not in the paper)
         self.node_head = ProjectionHead(c, network.head_widths)  # MLP_c
         self.point_head = ProjectionHead(c, network.head_widths)  # MLP_f
         self.matcher = SlackMatcher(matching.slack_init, matching.sinkhorn_iterations, matching.sinkhorn_mode)
@@ -153,8 +173,13 @@ class RIGA(nn.Module):
             if extra is not None:
                 point = point + extra
             node_proj = nn.functional.normalize(self.node_head(d), dim=-1)
-            out.append(FrameDescriptors(g, s, d, point, node_proj, self.point_head(point), n))
+            overlap = None if self.overlap_head is None else self.overlap_head(d)
+            out.append(FrameDescriptors(g, s, d, point, node_proj, self.point_head(point), n, overlap))
         return out[0], out[1]
+
+    def node_prior(self, ds: FrameDescriptors, dt: FrameDescriptors) -> torch.Tensor | None:
+        """The (N', M') overlap term of the node-pair ranking (``matching.overlap_weight``), or None."""
+        return overlap_prior(ds.overlap, dt.overlap, self.matching_cfg.overlap_weight)
 
     # ---- matching -------------------------------------------------------------------
     def match(self, src: Frame, tgt: Frame, ds: FrameDescriptors, dt: FrameDescriptors,
@@ -168,7 +193,8 @@ class RIGA(nn.Module):
                 pairs during training.
         """
         if node_pairs is None:
-            node_pairs = select_node_pairs(ds.node_proj, dt.node_proj, self.matching_cfg, src.node_points, tgt.node_points)
+            node_pairs = select_node_pairs(ds.node_proj, dt.node_proj, self.matching_cfg, src.node_points, tgt.node_points,
+                                           self.node_prior(ds, dt))
         vx = src.vicinity_index[node_pairs.src]  # (P, V)
         mx = src.vicinity_mask[node_pairs.src]
         vy = tgt.vicinity_index[node_pairs.tgt]

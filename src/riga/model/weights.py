@@ -27,7 +27,7 @@ SHIPPED_WEIGHTS = {"indoor": "riga-indoor", "outdoor": "riga-indoor", "object": 
 # are input units, not architecture: a model may be run at a rescaled resolution.
 ARCHITECTURE_KEYS = ("descriptor_dim", "pointnet_widths", "pointnet_norm", "pointnet_pool", "num_blocks", "num_heads",
                      "head_widths", "local_input", "global_input", "sequential_cross", "attention_centering",
-                     "point_features", "point_widths", "ppf_encoding", "neighborhood_nodes")
+                     "point_features", "point_widths", "ppf_encoding", "neighborhood_nodes", "overlap_head")
 
 
 # Settings a model's tensors were trained to read, beside the architecture: how normals are
@@ -125,8 +125,9 @@ def weights_config(path: str | Path) -> RigaConfig | None:
 
 
 # Parts a checkpoint without them grows into (zero-initialised last layers), with the network
-# settings that bring them in: Ψf and Ψn.
-GROWABLE_PARTS = {"point_net.": ("point_features", "point_widths"), "neighborhood_net.": ("neighborhood_nodes",)}
+# settings that bring them in: Ψf, Ψn and the overlap head MLP_o.
+GROWABLE_PARTS = {"point_net.": ("point_features", "point_widths"), "neighborhood_net.": ("neighborhood_nodes",),
+                  "overlap_head.": ("overlap_head",)}
 
 
 def load_weights(model: torch.nn.Module, path: str | Path, config: RigaConfig | None = None,

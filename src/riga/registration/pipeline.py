@@ -247,7 +247,7 @@ class Registrator:
             if arbiter and refined:  # (consensus, ranking)
                 matched = self._match_both(sf, tf, ds, dt)
             elif arbiter:  # without ICP the arbiter keeps the ranking's pose (_arbitrated)
-                ranked = ranked_node_pairs(ds.node_proj, dt.node_proj, m)
+                ranked = ranked_node_pairs(ds.node_proj, dt.node_proj, m, prior=self.model.node_prior(ds, dt))
                 matched = (_Matched.of(self.model.match(sf, tf, ds, dt, ranked)),)
             else:
                 matched = (_Matched.of(self.model.match(sf, tf, ds, dt)),)
@@ -299,8 +299,9 @@ class Registrator:
         (``matching.consensus_arbiter``), from one fine matching of their union: a node pair's
         matches depend on that pair only, so each set's are exactly those of its own matching."""
         m = self.config.matching
-        cons = select_node_pairs(ds.node_proj, dt.node_proj, m, sf.node_points, tf.node_points)
-        ranked = ranked_node_pairs(ds.node_proj, dt.node_proj, m)
+        prior = self.model.node_prior(ds, dt)
+        cons = select_node_pairs(ds.node_proj, dt.node_proj, m, sf.node_points, tf.node_points, prior)
+        ranked = ranked_node_pairs(ds.node_proj, dt.node_proj, m, prior=prior)
         n = int(tf.node_points.shape[0])
         key_r, key_c = ranked.src * n + ranked.tgt, cons.src * n + cons.tgt
         union = NodePairs(*(torch.cat([a, b[~torch.isin(key_c, key_r)]]) for a, b in zip(ranked, cons)))

@@ -5,6 +5,8 @@
   softmax``, not the paper's): cross-entropy of a softmax over the other frame's nodes.
 * :func:`fine_nll` -- negative log-likelihood of the slack-augmented confidence matrices
   (Eq. 20), averaged over the node pairs.
+* :func:`overlap_loss` -- binary cross-entropy of the overlap head's node logits
+  (``network.overlap_head``, not the paper's), weighted by ``training.overlap_loss_weight``.
 * :func:`total_loss` -- both together.
 
 Both are finite with finite gradients in every degenerate case (no positives, no
@@ -179,12 +181,38 @@ def fine_nll(log_z: torch.Tensor, targets, reduction: str = "sum") -> torch.Tens
     return -picked.sum() / P
 
 
+def overlap_labels(overlap) -> tuple[torch.Tensor, torch.Tensor]:
+    """(N',), (M',) bool: a node's vicinity overlaps some vicinity of the other frame (r > 0)."""
+    ratio = getattr(overlap, "ratio", overlap)
+    ratio = torch.as_tensor(np.asarray(ratio) if not isinstance(ratio, torch.Tensor) else ratio)
+    return ratio.amax(1) > 0, ratio.amax(0) > 0
+
+
+def overlap_loss(logits_x: torch.Tensor, logits_y: torch.Tensor, overlap) -> torch.Tensor:
+    """Mean binary cross-entropy of the overlap head's logits over both frames' nodes.
+
+    Label of node i of X: 1 when its vicinity overlaps some vicinity of Y under the ground truth
+    (r_ij > 0 for some j, :func:`overlap_labels`), else 0; the same for Y. Not in the paper
+    (Predator trains overlap scores the same way, on points).
+
+    Args:
+        logits_x: (N',), logits_y: (M',) (``FrameDescriptors.overlap``); overlap: (N', M') ratios.
+    Returns:
+        scalar tensor.
+    """
+    yx, yy = overlap_labels(overlap)
+    logits = torch.cat([logits_x, logits_y])
+    target = torch.cat([yx, yy]).to(device=logits.device, dtype=logits.dtype)
+    return F.binary_cross_entropy_with_logits(logits, target)
+
+
 class LossTerms(NamedTuple):
-    """total = coarse + λ·fine (scalar tensors)."""
+    """total = coarse + λ·fine (+ w·overlap with the overlap head; scalar tensors)."""
 
     total: torch.Tensor
     coarse: torch.Tensor
     fine: torch.Tensor
+    overlap: torch.Tensor | None = None
 
 
 def total_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, log_z: torch.Tensor, targets,

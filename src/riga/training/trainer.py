@@ -58,12 +58,13 @@ from riga.training.checkpoint import global_rng_state, set_global_rng_state
 from riga.training.config import DataConfig, TrainRunConfig, TrainSetup, load_train_config
 from riga.training.datasets import RotateSource, build_datasets, prepare_training_pair, training_order
 from riga.training.distributed import init_distributed
-from riga.training.losses import LossTerms, coarse_loss, fine_nll
+from riga.training.losses import LossTerms, coarse_loss, fine_nll, overlap_labels, overlap_loss
 from riga.model.targets import fine_targets, node_overlap, sample_node_pairs
 
 
 LOG_FIELDS = ("kind", "step", "epoch", "loss", "coarse", "fine", "lr", "num_pairs", "node_pairs", "time_s",
-              "val_loss", "val_coarse", "val_fine", "val_ir", "val_fmr", "val_rr", "val_rmse")
+              "val_loss", "val_coarse", "val_fine", "val_ir", "val_fmr", "val_rr", "val_rmse",
+              "overlap", "val_overlap_auc")  # the last two with network.overlap_head
 
 
 # ============================================================================ trainer
@@ -271,8 +272,13 @@ class Trainer:
         fine = fine_nll(out.log_z, ft.assignment.to(dev), tc.fine_reduction)
         if P == 0:
             fine = fine * 0.0
-        coarse = coarse_loss(out.src.node_proj, out.tgt.node_proj, torch.as_tensor(ov.ratio, device=dev), tc)
-        return LossTerms(coarse + tc.fine_weight * fine, coarse, fine), P
+        ratio = torch.as_tensor(ov.ratio, device=dev)
+        coarse = coarse_loss(out.src.node_proj, out.tgt.node_proj, ratio, tc)
+        total = coarse + tc.fine_weight * fine
+        if tc.overlap_loss_weight > 0:  # the overlap head (validated: network.overlap_head)
+            ovl = overlap_loss(out.src.overlap, out.tgt.overlap, ratio)
+            return LossTerms(total + tc.overlap_loss_weight * ovl, coarse, fine, ovl), P
+        return LossTerms(total, coarse, fine), P
 
     def _train_frames(self, index: int, epoch: int) -> tuple[Frame, Frame, np.ndarray, np.random.Generator]:
         p = self.prepared_pair("train", index, epoch)
@@ -287,7 +293,7 @@ class Trainer:
         self.model.train()
         self.optimizer.zero_grad(set_to_none=True)
         n = len(indices)
-        sums = torch.zeros(3, dtype=torch.float64)
+        sums = torch.zeros(4, dtype=torch.float64)
         node_pairs = 0
         for k, idx in enumerate(indices):
             sync = (not self.dist.enabled) or k == n - 1
@@ -296,7 +302,9 @@ class Trainer:
                 src, tgt, T, rng = self._train_frames(int(idx), epoch)
                 terms, P = self.pair_loss(src, tgt, T, rng)
                 (terms.total / n).backward()
-            sums += torch.stack([t.detach().double().cpu() for t in terms])
+            sums += torch.stack([t.detach().double().cpu() for t in terms[:3]]
+                                + [torch.zeros((), dtype=torch.float64) if terms.overlap is None
+                                   else terms.overlap.detach().double().cpu()])
             node_pairs += P
         if self.run.grad_clip:
             torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.run.grad_clip)
@@ -308,8 +316,11 @@ class Trainer:
             t = stats.to(self.device if self.device.type == "cuda" else "cpu")
             dist.all_reduce(t)
             stats = t.cpu() / self.dist.world
-        return {"loss": float(stats[0]), "coarse": float(stats[1]), "fine": float(stats[2]),
-                "node_pairs": float(stats[3]), "num_pairs": n * self.dist.world}
+        row = {"loss": float(stats[0]), "coarse": float(stats[1]), "fine": float(stats[2]),
+               "node_pairs": float(stats[4]), "num_pairs": n * self.dist.world}
+        if self.config.training.overlap_loss_weight > 0:
+            row["overlap"] = float(stats[3])
+        return row
 
     # ------------------------------------------------------------------ epochs
     def epoch_order(self, epoch: int) -> list[int]:
@@ -439,7 +450,8 @@ class Trainer:
         Registrator on top of the descriptors, so validation measures the descriptors the same
         way whether a preset uses them or not."""
         ds, dt = model.describe(src, tgt)
-        return model.match(src, tgt, ds, dt, ranked_node_pairs(ds.node_proj, dt.node_proj, self.config.matching))
+        return model.match(src, tgt, ds, dt, ranked_node_pairs(ds.node_proj, dt.node_proj, self.config.matching,
+                                                               prior=model.node_prior(ds, dt)))
 
     def _validate(self) -> dict:
         from riga.evaluation.metrics import feature_match_recall, inlier_ratio, rmse_rms
@@ -447,7 +459,7 @@ class Trainer:
         model = self.model
         was_training = model.training
         model.eval()
-        irs, rr, rmses, losses = [], [], [], []
+        irs, rr, rmses, losses, aucs = [], [], [], [], []
         try:
             for i in range(len(self.val_set)):
                 try:
@@ -458,7 +470,9 @@ class Trainer:
                 src, tgt = p.src.to(self.device), p.tgt.to(self.device)
                 if self.run.val_loss:
                     terms, _ = self.pair_loss(src, tgt, p.T, np.random.default_rng([self.seed, i, 0x7A1]), net=model)
-                    losses.append([float(t) for t in terms])
+                    losses.append([float(t) for t in terms[:3]])
+                if model.overlap_head is not None:
+                    aucs.append(self._overlap_auc(model, src, tgt, p.T))
                 out = self._validation_matches(model, src, tgt)
                 sp = src.points.double().cpu().numpy()
                 tp = tgt.points.double().cpu().numpy()
@@ -478,7 +492,24 @@ class Trainer:
         if losses:
             m = np.mean(np.asarray(losses), 0)
             res.update(val_loss=float(m[0]), val_coarse=float(m[1]), val_fine=float(m[2]))
+        if aucs and np.isfinite(aucs).any():
+            res["val_overlap_auc"] = float(np.nanmean(aucs))
         return res
+
+    def _overlap_auc(self, model, src, tgt, T) -> float:
+        """ROC AUC of the overlap head's logits against the nodes' overlap labels (NaN if one class)."""
+        from scipy.stats import rankdata
+
+        tc = self.config.training
+        ds, dt = model.describe(src, tgt)
+        yx, yy = overlap_labels(node_overlap(src, tgt, T, tc.overlap_threshold, tc.positive_overlap))
+        y = torch.cat([yx, yy]).numpy()
+        score = torch.cat([ds.overlap, dt.overlap]).double().cpu().numpy()
+        npos, nneg = int(y.sum()), int((~y).sum())
+        if npos == 0 or nneg == 0:
+            return float("nan")
+        ranks = rankdata(score)
+        return float((ranks[y].sum() - npos * (npos + 1) / 2) / (npos * nneg))
 
     # ------------------------------------------------------------------ logging
     def _log(self, row: dict) -> None:
@@ -488,8 +519,12 @@ class Trainer:
         path = self.out_dir / "train_log.csv"
         self.out_dir.mkdir(parents=True, exist_ok=True)
         new = not path.exists()
+        fields = LOG_FIELDS
+        if not new:  # a log begun by an older riga keeps its own columns
+            with open(path, newline="") as f:
+                fields = tuple(next(csv.reader(f), LOG_FIELDS)) or LOG_FIELDS
         with open(path, "a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=LOG_FIELDS, extrasaction="ignore")
+            w = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
             if new:
                 w.writeheader()
             w.writerow({k: (f"{v:.8g}" if isinstance(v, float) else v) for k, v in row.items()})
