@@ -7,5 +7,5 @@
 #   riga train --config configs/train-indoor-stage6-overlap.yaml --init-weights src/riga/weights/riga-indoor.safetensors
 extends: train-indoor-stage5-lo.yaml   # everything not named below is as there
 network: {overlap_head: true}
-training: {overlap_loss_weight: 1.0}
+training: {overlap_loss_weight: 1.0, overlap_head_lr: 1.5e-3}   # the head at 10x the rest
 run: {out_dir: runs/train-indoor-stage6-overlap}

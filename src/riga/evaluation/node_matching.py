@@ -30,15 +30,44 @@ def node_hit_rate(model, src: Frame, tgt: Frame, T: np.ndarray, overlap_threshol
 
     src, tgt: frames on the model's device and dtype; T: (4, 4) ground truth source -> target;
     overlap_threshold: τ_p of the vicinity overlap; positive: overlap ratio of a positive pair.
+    With an overlap head and ``matching.overlap_weight`` w > 0, both rankings subtract the
+    model's overlap prior from the distance (:meth:`~riga.model.riga.RIGA.node_prior`), as the
+    distance ranking of the node pairs does.
     """
     r = node_overlap(src, tgt, T, overlap_threshold).ratio
     ds, dt = model.describe(src, tgt)
-    D = torch.cdist(ds.node_proj, dt.node_proj).double().cpu().numpy()
+    D = torch.cdist(ds.node_proj, dt.node_proj)
+    prior = model.node_prior(ds, dt)
+    D = (D if prior is None else D - prior).double().cpu().numpy()
     has = r.max(1) > positive
     nn = D.argmin(1)
     i_top, j_top = np.unravel_index(np.argsort(D, axis=None)[:top], D.shape)
     hit = float((r[np.arange(len(nn)), nn] > 0)[has].mean()) if has.any() else float("nan")
     return NodeHitRate(hit, float((r[i_top, j_top] > 0).mean()))
+
+
+def roc_auc(score: np.ndarray, label: np.ndarray) -> float:
+    """ROC AUC of scores against bool labels (ties count half; Mann-Whitney U); NaN with one class."""
+    from scipy.stats import rankdata
+
+    label = np.asarray(label, dtype=bool)
+    npos, nneg = int(label.sum()), int((~label).sum())
+    if npos == 0 or nneg == 0:
+        return float("nan")
+    ranks = rankdata(np.asarray(score, dtype=np.float64))
+    return float((ranks[label].sum() - npos * (npos + 1) / 2) / (npos * nneg))
+
+
+@torch.no_grad()
+def overlap_auc(model, src: Frame, tgt: Frame, T: np.ndarray, overlap_threshold: float) -> float:
+    """ROC AUC of the overlap head's node logits (``network.overlap_head``) against "the node's
+    vicinity overlaps the other frame's" over both frames' nodes; NaN without a head or with one class."""
+    ds, dt = model.describe(src, tgt)
+    if ds.overlap is None:
+        return float("nan")
+    r = node_overlap(src, tgt, T, overlap_threshold).ratio
+    label = np.concatenate([r.max(1) > 0, r.max(0) > 0])
+    return roc_auc(torch.cat([ds.overlap, dt.overlap]).double().cpu().numpy(), label)
 
 
 def mean_node_hit_rate(model, pairs: Iterable[tuple[Frame, Frame, np.ndarray]], overlap_threshold: float,
@@ -48,4 +77,4 @@ def mean_node_hit_rate(model, pairs: Iterable[tuple[Frame, Frame, np.ndarray]], 
     return NodeHitRate(*(float(v) for v in np.nanmean(np.asarray(rates, dtype=np.float64), 0)))
 
 
-__all__ = ["NodeHitRate", "node_hit_rate", "mean_node_hit_rate"]
+__all__ = ["NodeHitRate", "node_hit_rate", "mean_node_hit_rate", "overlap_auc", "roc_auc"]

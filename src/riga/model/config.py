@@ -235,6 +235,9 @@ class TrainingConfig:
     # logit against "its vicinity overlaps the other frame's at all" (r_ij > 0 for some j), mean
     # over both frames' nodes, added to L; 0: the head does not learn (not in the paper)
     overlap_loss_weight: float = 0.0
+    # the overlap head's own learning rate (0: training.learning_rate): a head that starts at zero
+    # learns its first logits faster than the fine-tuning rate of the rest lets it
+    overlap_head_lr: float = 0.0
     seed: int = 0
 
 
@@ -363,6 +366,8 @@ class RigaConfig:
              "matching.overlap_weight > 0 needs network.overlap_head: true (and weights with the head)"),
             (isinstance(t.overlap_loss_weight, (int, float)) and fin(t.overlap_loss_weight) and t.overlap_loss_weight >= 0,
              f"training.overlap_loss_weight must be a number >= 0, got {t.overlap_loss_weight!r}"),
+            (isinstance(t.overlap_head_lr, (int, float)) and fin(t.overlap_head_lr) and t.overlap_head_lr >= 0,
+             f"training.overlap_head_lr must be a number >= 0, got {t.overlap_head_lr!r}"),
             (t.overlap_loss_weight == 0 or n.overlap_head,
              "training.overlap_loss_weight > 0 needs network.overlap_head: true"),
             (isinstance(m.fpfh_matches, int) and m.fpfh_matches >= 0, "matching.fpfh_matches must be an integer >= 0"),

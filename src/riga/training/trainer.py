@@ -58,7 +58,7 @@ from riga.training.checkpoint import global_rng_state, set_global_rng_state
 from riga.training.config import DataConfig, TrainRunConfig, TrainSetup, load_train_config
 from riga.training.datasets import RotateSource, build_datasets, prepare_training_pair, training_order
 from riga.training.distributed import init_distributed
-from riga.training.losses import LossTerms, coarse_loss, fine_nll, overlap_labels, overlap_loss
+from riga.training.losses import LossTerms, coarse_loss, fine_nll, overlap_loss
 from riga.model.targets import fine_targets, node_overlap, sample_node_pairs
 
 
@@ -159,8 +159,13 @@ class Trainer:
 
             ids = [self.device.index] if self.device.type == "cuda" else None
             self.net = DDP(self.model, device_ids=ids, find_unused_parameters=True)
-        params = [p for p in self.model.parameters() if p.requires_grad]
-        self.optimizer = torch.optim.Adam(params, lr=tc.learning_rate)
+        head = {id(p) for p in self.model.overlap_head.parameters()} if self.model.overlap_head is not None else set()
+        params = [p for p in self.model.parameters() if p.requires_grad and id(p) not in head]
+        groups = [{"params": params}]
+        head_params = [p for p in self.model.overlap_head.parameters() if p.requires_grad] if head else []
+        if head_params:  # training.overlap_head_lr (0: the shared rate); the scheduler decays both
+            groups.append({"params": head_params, "lr": tc.overlap_head_lr or tc.learning_rate})
+        self.optimizer = torch.optim.Adam(groups, lr=tc.learning_rate)
         self.scheduler = torch.optim.lr_scheduler.ExponentialLR(self.optimizer, gamma=tc.lr_decay)
 
         if augment is None:
@@ -455,6 +460,7 @@ class Trainer:
 
     def _validate(self) -> dict:
         from riga.evaluation.metrics import feature_match_recall, inlier_ratio, rmse_rms
+        from riga.evaluation.node_matching import overlap_auc
 
         model = self.model
         was_training = model.training
@@ -472,7 +478,7 @@ class Trainer:
                     terms, _ = self.pair_loss(src, tgt, p.T, np.random.default_rng([self.seed, i, 0x7A1]), net=model)
                     losses.append([float(t) for t in terms[:3]])
                 if model.overlap_head is not None:
-                    aucs.append(self._overlap_auc(model, src, tgt, p.T))
+                    aucs.append(overlap_auc(model, src, tgt, p.T, self.config.training.overlap_threshold))
                 out = self._validation_matches(model, src, tgt)
                 sp = src.points.double().cpu().numpy()
                 tp = tgt.points.double().cpu().numpy()
@@ -495,21 +501,6 @@ class Trainer:
         if aucs and np.isfinite(aucs).any():
             res["val_overlap_auc"] = float(np.nanmean(aucs))
         return res
-
-    def _overlap_auc(self, model, src, tgt, T) -> float:
-        """ROC AUC of the overlap head's logits against the nodes' overlap labels (NaN if one class)."""
-        from scipy.stats import rankdata
-
-        tc = self.config.training
-        ds, dt = model.describe(src, tgt)
-        yx, yy = overlap_labels(node_overlap(src, tgt, T, tc.overlap_threshold, tc.positive_overlap))
-        y = torch.cat([yx, yy]).numpy()
-        score = torch.cat([ds.overlap, dt.overlap]).double().cpu().numpy()
-        npos, nneg = int(y.sum()), int((~y).sum())
-        if npos == 0 or nneg == 0:
-            return float("nan")
-        ranks = rankdata(score)
-        return float((ranks[y].sum() - npos * (npos + 1) / 2) / (npos * nneg))
 
     # ------------------------------------------------------------------ logging
     def _log(self, row: dict) -> None:
