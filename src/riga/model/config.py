@@ -229,7 +229,8 @@ class TrainingConfig:
     coarse_loss: str = "circle"
     coarse_temperature: float = 0.1
     # which parameters learn: "all" (end to end, the paper) or "fine": only the fine level (Ψf,
-    # MLP_f and the slack), the node descriptors stay as loaded (--init-weights)
+    # MLP_f and the slack), the node descriptors stay as loaded (--init-weights); "overlap": only
+    # the overlap head (network.overlap_head), so descriptors and matches stay exactly as loaded
     trainable: str = "all"
     # weight of the overlap head's loss (network.overlap_head): binary cross-entropy of each node's
     # logit against "its vicinity overlaps the other frame's at all" (r_ij > 0 for some j), mean
@@ -299,7 +300,9 @@ class RigaConfig:
             (t.coarse_loss in ("circle", "softmax"), "training.coarse_loss: circle|softmax"),
             (isinstance(t.coarse_temperature, (int, float)) and fin(t.coarse_temperature)
              and t.coarse_temperature > 0, "training.coarse_temperature must be a number > 0"),
-            (t.trainable in ("all", "fine"), "training.trainable: all|fine"),
+            (t.trainable in ("all", "fine", "overlap"), "training.trainable: all|fine|overlap"),
+            (t.trainable != "overlap" or (n.overlap_head and t.overlap_loss_weight > 0),
+             "training.trainable 'overlap' needs network.overlap_head: true and training.overlap_loss_weight > 0"),
             (n.ppf_encoding in PPF_ENCODINGS, f"network.ppf_encoding must be one of {PPF_ENCODINGS}"),
             (n.point_features in POINT_FEATURES, f"network.point_features must be one of {POINT_FEATURES}"),
             (n.point_features == "interpolated" or s.point_neighbors >= 3,

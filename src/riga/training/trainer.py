@@ -153,6 +153,9 @@ class Trainer:
         if tc.trainable == "fine":  # only the fine level learns; the node descriptors stay as loaded
             for name, p in self.model.named_parameters():
                 p.requires_grad_(name.startswith(FINE_LEVEL_PARTS))
+        elif tc.trainable == "overlap":  # only the overlap head learns: descriptors and matches stay as loaded
+            for name, p in self.model.named_parameters():
+                p.requires_grad_(name.startswith("overlap_head."))
         self.net = self.model
         if self.dist.enabled:
             from torch.nn.parallel import DistributedDataParallel as DDP
