@@ -109,3 +109,37 @@ def test_roc_auc_hand_values():
     assert roc_auc(np.array([0.1, 0.4, 0.35, 0.8]), np.array([0, 0, 1, 1], bool)) == pytest.approx(0.75)
     assert roc_auc(np.array([1.0, 1.0]), np.array([0, 1], bool)) == pytest.approx(0.5)
     assert math.isnan(roc_auc(np.array([1.0, 2.0]), np.array([1, 1], bool)))
+
+
+def test_trainable_overlap_moves_the_head_alone(tmp_path):
+    from riga.training.trainer import Trainer
+
+    s = tiny_setup()
+    cfg = s.config.replace(network={"overlap_head": True},
+                           training={"learning_rate": 3e-3, "overlap_loss_weight": 1.0, "trainable": "overlap"})
+    tr = Trainer(cfg, Toy(2, seed=7), None, out_dir=tmp_path / "head", run=s.run, augment=False, quiet=True)
+    before = {k: v.clone() for k, v in tr.model.state_dict().items()}
+    for _ in range(3):
+        tr.train_step([0, 1], 0)
+    after = tr.model.state_dict()
+    moved = {k for k in before if not torch.equal(before[k], after[k])}
+    assert moved and all(k.startswith("overlap_head.") for k in moved), sorted(moved)[:3]
+    with pytest.raises(InputError, match="trainable 'overlap'"):
+        s.config.replace(training={"trainable": "overlap"}).validate()
+
+
+def test_a_log_begun_without_the_overlap_columns_keeps_its_own(tmp_path):
+    import csv
+
+    from riga.training.trainer import LOG_FIELDS, Trainer
+
+    s = tiny_setup()
+    cfg = s.config.replace(network={"overlap_head": True}, training={"overlap_loss_weight": 1.0})
+    out = tmp_path / "old"
+    out.mkdir()
+    old = [f for f in LOG_FIELDS if f not in ("overlap", "val_overlap_auc")]
+    (out / "train_log.csv").write_text(",".join(old) + "\n")
+    tr = Trainer(cfg, Toy(2, seed=7), None, out_dir=out, run=s.run, augment=False, quiet=True)
+    tr._log({"kind": "train", "step": 1, "loss": 1.5, "overlap": 0.7})
+    rows = list(csv.reader(open(out / "train_log.csv")))
+    assert rows[0] == old and len(rows[1]) == len(old) and rows[1][old.index("loss")] == "1.5"
