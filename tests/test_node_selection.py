@@ -98,6 +98,9 @@ def test_a_yaml_on_a_shipped_preset_gets_its_weights_when_they_fit(tmp_path):
         reg = riga.Registrator(other)
     assert reg.weights_path is None
     assert any("num_blocks: file 2 vs config 0" in str(m.message) for m in w)
+    # and the fallback says no shipped weights fit this file, not that none are shipped for 'indoor'
+    assert any(f"no shipped weights fit {other}: using untrained" in str(m.message) for m in w)
+    assert not any("no trained weights are shipped" in str(m.message) for m in w)
 
 
 # --------------------------------------------------------------------------- node consensus

@@ -97,13 +97,16 @@ class Registrator:
             torch.manual_seed(self.seed)
             self.model = RIGA.from_config(self.config)
         self.weights_path: Path | None = None
+        self._base_mismatch = False  # set when a YAML's base preset ships weights that do not fit it
         if weights == "default":
             weights = shipped_weights(self.preset) if self.preset else None
             if weights is None and self.preset is None:
                 self.weights_path = self._load_base_weights(config)
             if weights is None and self.weights_path is None:
-                warnings.warn(f"no trained weights are shipped for {self.config.name!r}: using untrained "
-                              f"(seeded random) weights; descriptors are rotation invariant but not learned")
+                what = (f"no shipped weights fit {config}" if self._base_mismatch
+                        else f"no trained weights are shipped for {self.config.name!r}")
+                warnings.warn(f"{what}: using untrained (seeded random) weights; descriptors are rotation "
+                              f"invariant but not learned (pass weights trained for this network)")
         if weights is not None:
             load_weights(self.model, weights, self.config)
             self.weights_path = Path(weights)
@@ -124,6 +127,7 @@ class Registrator:
                 load_weights(self.model, path, self.config)
             except WeightsError as e:
                 warnings.warn(f"{config}: the weights shipped for its base preset {name!r} do not fit it ({e})")
+                self._base_mismatch = True
                 return None
             return path
         return None
