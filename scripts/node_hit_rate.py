@@ -53,16 +53,13 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     setup = load_train_config(args.config, args.set)
-    try:
-        train_set, val_set = held_out_sets(setup.data, args.pairs, args.val_overlap)
-    except InputError as e:
-        raise SystemExit(str(e)) from None
+    head = setup.config.network.overlap_head
+    if args.overlap_weight is not None and not head:
+        raise InputError("--overlap-weight needs weights with an overlap head: --set network.overlap_head=true")
+    train_set, val_set = held_out_sets(setup.data, args.pairs, args.val_overlap)  # InputError: exit 2, one line
     with tempfile.TemporaryDirectory() as tmp:
         trainer = Trainer(setup.config, train_set, val_set, out_dir=tmp, run=setup.run, data=setup.data)
         initial = {k: v.clone() for k, v in trainer.model.state_dict().items()}
-        head = setup.config.network.overlap_head
-        if args.overlap_weight is not None and not head:
-            raise SystemExit("--overlap-weight needs weights with an overlap head: --set network.overlap_head=true")
         ws = args.overlap_weight if args.overlap_weight is not None else [setup.config.matching.overlap_weight]
         print("| weights | overlap_weight | hit | top-128 |" + (" overlap AUC |" if head else "")
               + "\n|---|---:|---:|---:|" + ("---:|" if head else ""))
