@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from riga.model.frame import Frame
-from riga.model.targets import node_overlap
+from riga.model.targets import node_overlap, overlap_labels
 
 
 class NodeHitRate(NamedTuple):
@@ -58,16 +58,23 @@ def roc_auc(score: np.ndarray, label: np.ndarray) -> float:
     return float((ranks[label].sum() - npos * (npos + 1) / 2) / (npos * nneg))
 
 
+def descriptors_overlap_auc(ds, dt, overlap) -> float:
+    """ROC AUC of described frames' overlap logits (``FrameDescriptors.overlap``) against
+    :func:`~riga.model.targets.overlap_labels` of ``overlap`` (a NodeOverlap or its ratios), over
+    both frames' nodes; NaN without a head or with one class."""
+    if ds.overlap is None:
+        return float("nan")
+    label = np.concatenate(overlap_labels(overlap))
+    return roc_auc(torch.cat([ds.overlap, dt.overlap]).double().cpu().numpy(), label)
+
+
 @torch.no_grad()
 def overlap_auc(model, src: Frame, tgt: Frame, T: np.ndarray, overlap_threshold: float) -> float:
-    """ROC AUC of the overlap head's node logits (``network.overlap_head``) against "the node's
-    vicinity overlaps the other frame's" over both frames' nodes; NaN without a head or with one class."""
+    """:func:`descriptors_overlap_auc` of ``model`` on one pair (T: (4, 4) ground truth)."""
     ds, dt = model.describe(src, tgt)
     if ds.overlap is None:
         return float("nan")
-    r = node_overlap(src, tgt, T, overlap_threshold).ratio
-    label = np.concatenate([r.max(1) > 0, r.max(0) > 0])
-    return roc_auc(torch.cat([ds.overlap, dt.overlap]).double().cpu().numpy(), label)
+    return descriptors_overlap_auc(ds, dt, node_overlap(src, tgt, T, overlap_threshold))
 
 
 def mean_node_hit_rate(model, pairs: Iterable[tuple[Frame, Frame, np.ndarray]], overlap_threshold: float,
@@ -77,4 +84,4 @@ def mean_node_hit_rate(model, pairs: Iterable[tuple[Frame, Frame, np.ndarray]], 
     return NodeHitRate(*(float(v) for v in np.nanmean(np.asarray(rates, dtype=np.float64), 0)))
 
 
-__all__ = ["NodeHitRate", "node_hit_rate", "mean_node_hit_rate", "overlap_auc", "roc_auc"]
+__all__ = ["NodeHitRate", "node_hit_rate", "mean_node_hit_rate", "overlap_auc", "descriptors_overlap_auc", "roc_auc"]

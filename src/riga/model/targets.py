@@ -29,6 +29,14 @@ def _np(x) -> np.ndarray:
     return x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else np.asarray(x)
 
 
+def overlap_labels(overlap) -> tuple:
+    """(N',), (M',) bool: a node's vicinity overlaps some vicinity of the other frame (r > 0), the
+    overlap head's labels. ``overlap``: a :class:`NodeOverlap` or its (N', M') ratios, an array
+    or a tensor (the labels come back as the same kind)."""
+    hit = getattr(overlap, "ratio", overlap) > 0
+    return hit.any(1), hit.any(0)
+
+
 @dataclass
 class NodeOverlap:
     """Overlap of the vicinities of every node pair.

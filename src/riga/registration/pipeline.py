@@ -97,13 +97,13 @@ class Registrator:
             torch.manual_seed(self.seed)
             self.model = RIGA.from_config(self.config)
         self.weights_path: Path | None = None
-        self._base_mismatch = False  # set when a YAML's base preset ships weights that do not fit it
         if weights == "default":
             weights = shipped_weights(self.preset) if self.preset else None
+            misfit = False  # a YAML's base preset ships weights that do not fit it
             if weights is None and self.preset is None:
-                self.weights_path = self._load_base_weights(config)
+                self.weights_path, misfit = self._load_base_weights(config)
             if weights is None and self.weights_path is None:
-                what = (f"no shipped weights fit {config}" if self._base_mismatch
+                what = (f"no shipped weights fit {config}" if misfit
                         else f"no trained weights are shipped for {self.config.name!r}")
                 warnings.warn(f"{what}: using untrained (seeded random) weights; descriptors are rotation "
                               f"invariant but not learned (pass weights trained for this network)")
@@ -112,13 +112,13 @@ class Registrator:
             self.weights_path = Path(weights)
         self.model.to(device=self.device, dtype=self.dtype).eval()
 
-    def _load_base_weights(self, config) -> Path | None:
+    def _load_base_weights(self, config) -> tuple[Path | None, bool]:
         """For a YAML config: load the shipped weights of the nearest preset it builds on
-        (``base``) that ships weights, if they fit its network and inputs, and return their
-        path; else None, with a warning that names what does not fit (``load_weights`` refuses
-        before it changes the model)."""
+        (``base``) that ships weights, if they fit its network and inputs. Returns (their path,
+        False); (None, True) with a warning that names what does not fit when they do not
+        (``load_weights`` refuses before it changes the model); (None, False) when no base ships any."""
         if isinstance(config, RigaConfig):
-            return None
+            return None, False
         for name in yaml_base_presets(config):
             path = shipped_weights(name)
             if path is None:
@@ -127,10 +127,9 @@ class Registrator:
                 load_weights(self.model, path, self.config)
             except WeightsError as e:
                 warnings.warn(f"{config}: the weights shipped for its base preset {name!r} do not fit it ({e})")
-                self._base_mismatch = True
-                return None
-            return path
-        return None
+                return None, True
+            return path, False
+        return None, False
 
     @property
     def weights_sha256(self) -> str | None:

@@ -21,6 +21,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from riga.model.targets import overlap_labels
+
 _NEG = -1e4  # masked logits: exp() is exactly 0, no inf arithmetic anywhere
 
 
@@ -181,18 +183,11 @@ def fine_nll(log_z: torch.Tensor, targets, reduction: str = "sum") -> torch.Tens
     return -picked.sum() / P
 
 
-def overlap_labels(overlap) -> tuple[torch.Tensor, torch.Tensor]:
-    """(N',), (M',) bool: a node's vicinity overlaps some vicinity of the other frame (r > 0)."""
-    ratio = getattr(overlap, "ratio", overlap)
-    ratio = torch.as_tensor(np.asarray(ratio) if not isinstance(ratio, torch.Tensor) else ratio)
-    return ratio.amax(1) > 0, ratio.amax(0) > 0
-
-
 def overlap_loss(logits_x: torch.Tensor, logits_y: torch.Tensor, overlap) -> torch.Tensor:
     """Mean binary cross-entropy of the overlap head's logits over both frames' nodes.
 
     Label of node i of X: 1 when its vicinity overlaps some vicinity of Y under the ground truth
-    (r_ij > 0 for some j, :func:`overlap_labels`), else 0; the same for Y. Not in the paper
+    (r_ij > 0 for some j, :func:`riga.model.targets.overlap_labels`), else 0; the same for Y. Not in the paper
     (Predator trains overlap scores the same way, on points).
 
     Args:
@@ -200,7 +195,7 @@ def overlap_loss(logits_x: torch.Tensor, logits_y: torch.Tensor, overlap) -> tor
     Returns:
         scalar tensor.
     """
-    yx, yy = overlap_labels(overlap)
+    yx, yy = overlap_labels(_overlap_ratio(overlap, logits_x))
     logits = torch.cat([logits_x, logits_y])
     target = torch.cat([yx, yy]).to(device=logits.device, dtype=logits.dtype)
     return F.binary_cross_entropy_with_logits(logits, target)

@@ -163,11 +163,11 @@ class Trainer:
             ids = [self.device.index] if self.device.type == "cuda" else None
             self.net = DDP(self.model, device_ids=ids, find_unused_parameters=True)
         head = {id(p) for p in self.model.overlap_head.parameters()} if self.model.overlap_head is not None else set()
-        params = [p for p in self.model.parameters() if p.requires_grad and id(p) not in head]
-        groups = [{"params": params}]
-        head_params = [p for p in self.model.overlap_head.parameters() if p.requires_grad] if head else []
-        if head_params:  # training.overlap_head_lr (0: the shared rate); the scheduler decays both
-            groups.append({"params": head_params, "lr": tc.overlap_head_lr or tc.learning_rate})
+        learning = [p for p in self.model.parameters() if p.requires_grad]
+        groups = [{"params": [p for p in learning if id(p) not in head]},  # training.overlap_head_lr (0: the
+                  {"params": [p for p in learning if id(p) in head],      # shared rate); the scheduler decays both
+                   "lr": tc.overlap_head_lr or tc.learning_rate}]
+        groups = [g for g in groups if g["params"]]
         self.optimizer = torch.optim.Adam(groups, lr=tc.learning_rate)
         self.scheduler = torch.optim.lr_scheduler.ExponentialLR(self.optimizer, gamma=tc.lr_decay)
 
@@ -182,6 +182,7 @@ class Trainer:
         self._futures: dict[tuple[str, int, int], Future] = {}
         self._pool = ThreadPoolExecutor(self.run.num_workers) if self.run.num_workers > 0 else None
         self._bad: set[int] = set()
+        self._log_fields: tuple[str, ...] | None = None  # train_log.csv's columns, once known
         self.pool = None
         if self.run.pool_dir:
             if data is None:
@@ -452,18 +453,17 @@ class Trainer:
             dist.barrier()
         return res
 
-    def _validation_matches(self, model, src, tgt):
+    def _validation_matches(self, model, src, tgt, ds, dt):
         """The model's test-time matching, with node pairs by the config's ranking alone: node
         consensus (``matching.consensus_candidates``) and its arbiter are test-time choices of the
         Registrator on top of the descriptors, so validation measures the descriptors the same
         way whether a preset uses them or not."""
-        ds, dt = model.describe(src, tgt)
         return model.match(src, tgt, ds, dt, ranked_node_pairs(ds.node_proj, dt.node_proj, self.config.matching,
                                                                prior=model.node_prior(ds, dt)))
 
     def _validate(self) -> dict:
         from riga.evaluation.metrics import feature_match_recall, inlier_ratio, rmse_rms
-        from riga.evaluation.node_matching import overlap_auc
+        from riga.evaluation.node_matching import descriptors_overlap_auc
 
         model = self.model
         was_training = model.training
@@ -480,9 +480,11 @@ class Trainer:
                 if self.run.val_loss:
                     terms, _ = self.pair_loss(src, tgt, p.T, np.random.default_rng([self.seed, i, 0x7A1]), net=model)
                     losses.append([float(t) for t in terms[:3]])
+                ds, dt = model.describe(src, tgt)  # once, for the head's AUC and the matches
                 if model.overlap_head is not None:
-                    aucs.append(overlap_auc(model, src, tgt, p.T, self.config.training.overlap_threshold))
-                out = self._validation_matches(model, src, tgt)
+                    ov = node_overlap(src, tgt, p.T, self.config.training.overlap_threshold)
+                    aucs.append(descriptors_overlap_auc(ds, dt, ov))
+                out = self._validation_matches(model, src, tgt, ds, dt)
                 sp = src.points.double().cpu().numpy()
                 tp = tgt.points.double().cpu().numpy()
                 xs, ys = sp[out.src_rows.cpu().numpy()], tp[out.tgt_rows.cpu().numpy()]
@@ -513,12 +515,13 @@ class Trainer:
         path = self.out_dir / "train_log.csv"
         self.out_dir.mkdir(parents=True, exist_ok=True)
         new = not path.exists()
-        fields = LOG_FIELDS
-        if not new:  # a log begun by an older riga keeps its own columns
+        if new:
+            self._log_fields = LOG_FIELDS
+        elif self._log_fields is None:  # a log begun by an older riga keeps its own columns (read once)
             with open(path, newline="") as f:
-                fields = tuple(next(csv.reader(f), LOG_FIELDS)) or LOG_FIELDS
+                self._log_fields = tuple(next(csv.reader(f), LOG_FIELDS)) or LOG_FIELDS
         with open(path, "a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
+            w = csv.DictWriter(f, fieldnames=self._log_fields, extrasaction="ignore")
             if new:
                 w.writeheader()
             w.writerow({k: (f"{v:.8g}" if isinstance(v, float) else v) for k, v in row.items()})
@@ -535,6 +538,7 @@ class Trainer:
             w = csv.DictWriter(f, fieldnames=LOG_FIELDS, extrasaction="ignore")
             w.writeheader()
             w.writerows(keep)
+        self._log_fields = LOG_FIELDS
 
     def _setup_dict(self) -> dict:
         d = self.config.to_dict()
