@@ -143,6 +143,16 @@ class MatchingConfig:
     # FPFH matches of the prepared clouds (Lowe's ratio; riga.geometry.fpfh), each its own
     # group, for the consensus estimators; not in the paper (docs/presets.md, "FPFH matches")
     fpfh_matches: int = 0
+    # λ >= 0: the FPFH matches are mutual nearest neighbours of [FPFH/‖FPFH‖, λ·d̂/‖d̂‖], d̂ RIGA's node
+    # descriptor interpolated at each point (riga.registration.fusion); 0: FPFH alone. Not in the paper
+    # (docs/presets.md, "FPFH fused with RIGA")
+    fpfh_fusion: float = 0.0
+    # points of each prepared cloud that take part in the FPFH matching (a draw of the Registrator's
+    # seed; the features use all points); 0: all
+    fpfh_points: int = 0
+    # false: skip the coarse-to-fine matching; the estimator gets the FPFH matches alone
+    # (needs fpfh_matches > 0); true: RIGA's correspondences (the paper), plus any FPFH matches
+    coarse_to_fine: bool = True
     # w >= 0: the node-pair ranking (distance or hub) adds w * (log σ(o_x) + log σ(o_y)), the overlap
     # head's log-probabilities that both nodes lie in the overlap (network.overlap_head); 0: the
     # ranking ignores the head (riga.model.matching.overlap_prior; not in the paper)
@@ -376,6 +386,17 @@ class RigaConfig:
             (isinstance(m.fpfh_matches, int) and m.fpfh_matches >= 0, "matching.fpfh_matches must be an integer >= 0"),
             (m.fpfh_matches == 0 or s.voxel_size > 0,
              "matching.fpfh_matches needs sampling.voxel_size > 0 (the FPFH radius is 5 voxels)"),
+            (isinstance(m.fpfh_fusion, (int, float)) and not isinstance(m.fpfh_fusion, bool)
+             and fin(m.fpfh_fusion) and m.fpfh_fusion >= 0,
+             f"matching.fpfh_fusion must be a number >= 0, got {m.fpfh_fusion!r}"),
+            (m.fpfh_fusion == 0 or m.fpfh_matches > 0,
+             "matching.fpfh_fusion > 0 needs matching.fpfh_matches > 0 (the fused features are the FPFH matches')"),
+            (isinstance(m.fpfh_points, int) and not isinstance(m.fpfh_points, bool) and m.fpfh_points >= 0,
+             f"matching.fpfh_points must be an integer >= 0, got {m.fpfh_points!r}"),
+            (isinstance(m.coarse_to_fine, bool),
+             f"matching.coarse_to_fine must be true or false, got {m.coarse_to_fine!r}"),
+            (m.coarse_to_fine or m.fpfh_matches > 0,
+             "matching.coarse_to_fine: false needs matching.fpfh_matches > 0 (else nothing is matched)"),
             (isinstance(e.icp_scales, (list, tuple)) and len(e.icp_scales) >= 1
              and all(isinstance(x, (int, float)) and x > 0 for x in e.icp_scales),
              "estimator.icp_scales must be a non-empty list of positive numbers"),

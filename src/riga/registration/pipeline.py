@@ -21,7 +21,7 @@ import torch
 from riga import validate
 from riga.errors import InputError, WeightsError
 from riga.geometry.cloud import PointCloud
-from riga.geometry.fpfh import fpfh_correspondences
+from riga.geometry.fpfh import fpfh_correspondences, fpfh_features
 from riga.geometry.overlap import correspondence_inliers, overlap_ratio
 from riga.geometry.se3 import point_distances
 from riga.model.config import RigaConfig, yaml_base_presets
@@ -31,6 +31,7 @@ from riga.model.riga import RIGA
 from riga.model.weights import file_sha256, load_weights, shipped_weights, weights_config
 from riga.registration.arbiter import arbitrate
 from riga.registration.estimators import Estimator, PoseEstimate, PoseProblem, Refined, build_estimator
+from riga.registration.fusion import fused_features, mutual_nearest, point_node_descriptors
 from riga.registration.result import Descriptors, RegistrationResult, Timings
 
 
@@ -104,6 +105,8 @@ class Registrator:
                 self.weights_path, misfit = self._load_base_weights(config)
             if weights is None and self.weights_path is None:
                 what = (f"no shipped weights fit {config}" if misfit
+                        else f"a RigaConfig object ({self.config.name!r}) gets no shipped weights by default"
+                        if isinstance(config, RigaConfig)
                         else f"no trained weights are shipped for {self.config.name!r}")
                 warnings.warn(f"{what}: using untrained (seeded random) weights; descriptors are rotation "
                               f"invariant but not learned (pass weights trained for this network)")
@@ -244,10 +247,12 @@ class Registrator:
         t1 = time.perf_counter()
         say("matching coarse to fine")
         m = self.config.matching
-        arbiter = m.consensus_arbiter and m.consensus_candidates > 0
+        arbiter = m.consensus_arbiter and m.consensus_candidates > 0 and m.coarse_to_fine
         refined = isinstance(est, Refined)
         with torch.no_grad():
-            if arbiter and refined:  # (consensus, ranking)
+            if not m.coarse_to_fine:  # the FPFH matches alone (below)
+                matched = (_Matched.empty(sf.node_points.device),)
+            elif arbiter and refined:  # (consensus, ranking)
                 matched = self._match_both(sf, tf, ds, dt)
             elif arbiter:  # without ICP the arbiter keeps the ranking's pose (_arbitrated)
                 ranked = ranked_node_pairs(ds.node_proj, dt.node_proj, m, prior=self.model.node_prior(ds, dt))
@@ -257,10 +262,10 @@ class Registrator:
         timings.stages["matching_s"] = time.perf_counter() - t1
         fpfh = None
         if m.fpfh_matches > 0:
-            say("FPFH matches")
+            say("FPFH matches" + (f" fused with RIGA's (λ = {m.fpfh_fusion:g})" if m.fpfh_fusion > 0 else ""))
             t = time.perf_counter()
-            fpfh = fpfh_correspondences(sp.points, sp.normals, tp.points, tp.normals,
-                                        self.config.sampling.voxel_size, m.fpfh_matches)
+            with torch.no_grad():
+                fpfh = self._fpfh_matches(sp, tp, sf, tf, ds, dt, seed)
             timings.stages["fpfh_s"] = time.perf_counter() - t
         problems = [_pose_problem(sp, tp, x, fpfh) for x in matched]
 
@@ -296,6 +301,30 @@ class Registrator:
             result.source_descriptors = _descriptors(sp, ds)
             result.target_descriptors = _descriptors(tp, dt)
         return result
+
+    def _fpfh_matches(self, sp, tp, sf, tf, ds, dt, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(src rows, tgt rows, Lowe ratio) of the ``matching.fpfh_matches`` most distinctive mutual
+        matches: of FPFH alone (:func:`~riga.geometry.fpfh.fpfh_correspondences`) or, with
+        ``matching.fpfh_fusion`` λ > 0, of FPFH fused with RIGA's d̂ (:mod:`riga.registration.fusion`),
+        among ``matching.fpfh_points`` points of each cloud when that is > 0."""
+        m, voxel = self.config.matching, self.config.sampling.voxel_size
+        if m.fpfh_fusion == 0 and m.fpfh_points == 0:
+            return fpfh_correspondences(sp.points, sp.normals, tp.points, tp.normals, voxel, m.fpfh_matches)
+        feats = []
+        for k, (prep, fr, d) in enumerate(((sp, sf, ds), (tp, tf, dt))):
+            dev = d.node_proj.device
+            rows = torch.arange(len(prep.points), device=dev)
+            if 0 < m.fpfh_points < len(rows):
+                gen = torch.Generator().manual_seed(int(seed) * 2 + k)
+                rows = torch.sort(torch.randperm(len(rows), generator=gen)[:m.fpfh_points]).values.to(dev)
+            f = torch.as_tensor(fpfh_features(prep.points, prep.normals, voxel), device=dev)[rows]
+            r = point_node_descriptors(d.node_proj, fr.interp_index, fr.interp_distance)[rows]
+            feats.append((fused_features(f, r, m.fpfh_fusion), rows))
+        si, ti, ratio = mutual_nearest(feats[0][0], feats[1][0])
+        if len(si) > m.fpfh_matches:  # the most distinctive, back in source-row order
+            keep = torch.sort(torch.argsort(-ratio, stable=True)[:m.fpfh_matches]).values
+            si, ti, ratio = si[keep], ti[keep], ratio[keep]
+        return (feats[0][1][si].cpu().numpy(), feats[1][1][ti].cpu().numpy(), ratio.double().cpu().numpy())
 
     def _match_both(self, sf, tf, ds, dt) -> tuple["_Matched", "_Matched"]:
         """The correspondences of the consensus's node pairs and of the ranking's alone
@@ -431,6 +460,12 @@ class _Matched(NamedTuple):
     tgt_rows: torch.Tensor
     confidence: torch.Tensor
     pair: torch.Tensor
+
+    @classmethod
+    def empty(cls, device) -> "_Matched":
+        """No correspondences (``matching.coarse_to_fine: false``)."""
+        z = torch.zeros(0, dtype=torch.long, device=device)
+        return cls(z, z, torch.zeros(0, dtype=torch.float64, device=device), z)
 
     @classmethod
     def of(cls, out, pairs: torch.Tensor | None = None) -> "_Matched":

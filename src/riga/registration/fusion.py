@@ -1,0 +1,79 @@
+"""FPFH fused with RIGA's descriptors, and mutual nearest neighbours in the fused space.
+
+Not in the paper (``matching.fpfh_fusion``; docs/presets.md, "FPFH fused with RIGA"). Each
+point p of a prepared cloud gets
+
+    f(p) = [ FPFH(p) / ‖FPFH(p)‖ ,  λ · d̂(p) / ‖d̂(p)‖ ]
+
+where d̂(p) is RIGA's node descriptor d̂ interpolated at p from its nearest nodes (the same
+inverse-distance weights as the dense descriptors, paper Eq. 10). FPFH describes the 5-voxel
+neighbourhood of p; d̂ the node's support area and, through Ψs and the attention, where it lies
+in the whole cloud. λ = 0 is FPFH alone; large λ is RIGA's coarse level alone, blurred between
+nodes. Matching is exact mutual nearest neighbours by one chunked product (a KD-tree in 65
+dimensions degenerates to worse than brute force: 124 s against 7.5 s on a 25 k × 21 k pair
+here).
+"""
+
+from __future__ import annotations
+
+import torch
+
+from riga.errors import InputError
+from riga.model.interpolation import interpolate_descriptors, inverse_distance_weights
+
+
+def fused_features(fpfh: torch.Tensor, riga: torch.Tensor, weight: float) -> torch.Tensor:
+    """(N, 33 + c) features [fpfh/‖fpfh‖, weight · riga/‖riga‖] of fpfh (N, 33) and riga (N, c).
+
+    A zero row (FPFH of an isolated point) stays zero in its block.
+    """
+    if fpfh.ndim != 2 or riga.ndim != 2 or len(fpfh) != len(riga):
+        raise InputError(f"fused features need (N, a) FPFH and (N, b) RIGA rows, got {tuple(fpfh.shape)} and "
+                         f"{tuple(riga.shape)}")
+    if not weight >= 0:
+        raise InputError(f"the RIGA weight of the fused features must be >= 0, got {weight}")
+    a = torch.nn.functional.normalize(fpfh.float(), dim=1)
+    b = torch.nn.functional.normalize(riga.float(), dim=1)
+    return torch.cat([a, float(weight) * b], 1)
+
+
+def point_node_descriptors(node_proj: torch.Tensor, interp_index: torch.Tensor,
+                           interp_distance: torch.Tensor) -> torch.Tensor:
+    """(N, c) d̂ at every point: node_proj (N', c) interpolated with interp_index / interp_distance
+    (N, k) (a :class:`~riga.model.frame.Frame`'s), by inverse distance."""
+    return interpolate_descriptors(node_proj, interp_index, inverse_distance_weights(interp_distance))
+
+
+def mutual_nearest(fs: torch.Tensor, ft: torch.Tensor, chunk: int = 1024
+                   ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Mutual nearest neighbours by Euclidean distance.
+
+    fs: (N, c), ft: (M, c) -> (src rows (K,), tgt rows (K,), ratio (K,)) in source-row order;
+    ``ratio`` is Lowe's 1 − d₁/d₂ of each kept source row (0: its two nearest are equally
+    near). Exact; memory ``chunk`` × M floats at a time. M < 2 or N = 0 gives no matches.
+    """
+    if fs.ndim != 2 or ft.ndim != 2 or fs.shape[1] != ft.shape[1]:
+        raise InputError(f"mutual matches need (N, c) and (M, c) features, got {tuple(fs.shape)} and "
+                         f"{tuple(ft.shape)}")
+    empty = torch.zeros(0, dtype=torch.long, device=fs.device)
+    if len(fs) == 0 or len(ft) < 2:
+        return empty, empty, torch.zeros(0, dtype=fs.dtype, device=fs.device)
+    bb = (ft * ft).sum(1)
+    near = torch.empty(len(fs), 2, dtype=fs.dtype, device=fs.device)
+    st = torch.empty(len(fs), dtype=torch.long, device=fs.device)
+    col_best = torch.full((len(ft),), float("inf"), dtype=fs.dtype, device=fs.device)
+    col_arg = torch.zeros(len(ft), dtype=torch.long, device=fs.device)
+    for i in range(0, len(fs), chunk):
+        a = fs[i:i + chunk]
+        d = torch.addmm(bb[None], a, ft.T, alpha=-2.0)  # ‖b‖² − 2ab
+        d.add_((a * a).sum(1)[:, None])  # ‖a − b‖²
+        v2, j2 = d.topk(2, dim=1, largest=False)
+        near[i:i + chunk], st[i:i + chunk] = v2, j2[:, 0]
+        v, j = d.min(0)
+        better = v < col_best
+        col_best = torch.where(better, v, col_best)
+        col_arg = torch.where(better, j + i, col_arg)
+    rows = torch.nonzero(col_arg[st] == torch.arange(len(fs), device=fs.device)).squeeze(1)
+    d1, d2 = near[rows, 0].clamp_min(0).sqrt(), near[rows, 1].clamp_min(0).sqrt()
+    ratio = torch.where(d2 > 0, 1.0 - d1 / d2.clamp_min(1e-12), torch.zeros_like(d2))
+    return rows, st[rows], ratio
