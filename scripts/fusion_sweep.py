@@ -49,6 +49,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-points", type=int, default=10000,
                     help="points per cloud that take part in the matching (a random subset, the same for "
                          "every λ; features are computed on all points); 0: all")
+    ap.add_argument("--one-way", type=int, default=0, metavar="K",
+                    help="instead of mutual matches: each source point's nearest target, the K with the "
+                         "largest Lowe ratio")
     ap.add_argument("--json", default=None)
     ap.add_argument("--set", action="append", default=[])
     args = ap.parse_args(argv)
@@ -90,7 +93,11 @@ def main(argv: list[str] | None = None) -> int:
                 feats.append((fp[keep], r[keep], keep.numpy()))
             R, t = pair.transform[:3, :3], pair.transform[:3, 3]
             for lam in lams:
-                si, ti, _ = mutual_nearest(fused_features(*feats[0][:2], lam), fused_features(*feats[1][:2], lam))
+                si, ti, ratio = mutual_nearest(fused_features(*feats[0][:2], lam), fused_features(*feats[1][:2], lam),
+                                               mutual=args.one_way == 0)
+                if 0 < args.one_way < len(si):
+                    keep = torch.sort(torch.argsort(-ratio, stable=True)[:args.one_way]).values
+                    si, ti = si[keep], ti[keep]
                 si, ti = si.numpy(), ti.numpy()
                 si, ti = feats[0][2][si], feats[1][2][ti]
                 a, b = sp.points[si], tp.points[ti]
@@ -113,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
             total = len(args.draws) * args.pairs
             summary = " ".join(f"λ{lam}:{sum(rows[lam]['ok'])}" for lam in lams)
             print(f"[{done}/{total}] {el:.0f}s  RR so far {summary}", file=sys.stderr, flush=True)
-    print(f"{args.config}  riga={args.riga}  pairs={args.pairs} draws={args.draws} overlap={args.val_overlap}")
+    print(f"{args.config}  riga={args.riga}  one-way={args.one_way}  pairs={args.pairs} draws={args.draws} overlap={args.val_overlap}")
     print("| λ | matches | IR | RR (SC²) | RR (SC² + ICP) |")
     print("|---:|---:|---:|---:|---:|")
     out = {}

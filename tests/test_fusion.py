@@ -39,6 +39,17 @@ def test_mutual_nearest_equals_the_kd_tree_matches():
     assert np.allclose(r.numpy(), ratio, atol=1e-5)
 
 
+def test_one_way_nearest_gives_every_source_row_its_nearest_target():
+    rng = np.random.default_rng(1)
+    fs, ft = torch.as_tensor(rng.normal(size=(300, 6))), torch.as_tensor(rng.normal(size=(200, 6)))
+    a, b, r = mutual_nearest(fs, ft, chunk=64, mutual=False)
+    d = torch.cdist(fs, ft)
+    two = d.topk(2, dim=1, largest=False).values
+    assert torch.equal(a, torch.arange(300)) and torch.equal(b, d.argmin(1))
+    assert torch.allclose(r, 1 - two[:, 0] / two[:, 1], atol=1e-9)
+    assert len(mutual_nearest(fs, ft)[0]) < 300  # the mutual ones are fewer
+
+
 def test_mutual_nearest_of_too_few_rows_is_empty_and_bad_shapes_are_refused():
     a, b, r = mutual_nearest(torch.zeros(0, 4), torch.ones(5, 4))
     assert len(a) == len(b) == len(r) == 0

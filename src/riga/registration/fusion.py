@@ -44,13 +44,14 @@ def point_node_descriptors(node_proj: torch.Tensor, interp_index: torch.Tensor,
     return interpolate_descriptors(node_proj, interp_index, inverse_distance_weights(interp_distance))
 
 
-def mutual_nearest(fs: torch.Tensor, ft: torch.Tensor, chunk: int = 1024
+def mutual_nearest(fs: torch.Tensor, ft: torch.Tensor, chunk: int = 1024, mutual: bool = True
                    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Mutual nearest neighbours by Euclidean distance.
 
     fs: (N, c), ft: (M, c) -> (src rows (K,), tgt rows (K,), ratio (K,)) in source-row order;
     ``ratio`` is Lowe's 1 − d₁/d₂ of each kept source row (0: its two nearest are equally
     near). Exact; memory ``chunk`` × M floats at a time. M < 2 or N = 0 gives no matches.
+    ``mutual=False``: every source row with its nearest target row (K = N).
     """
     if fs.ndim != 2 or ft.ndim != 2 or fs.shape[1] != ft.shape[1]:
         raise InputError(f"mutual matches need (N, c) and (M, c) features, got {tuple(fs.shape)} and "
@@ -73,7 +74,8 @@ def mutual_nearest(fs: torch.Tensor, ft: torch.Tensor, chunk: int = 1024
         better = v < col_best
         col_best = torch.where(better, v, col_best)
         col_arg = torch.where(better, j + i, col_arg)
-    rows = torch.nonzero(col_arg[st] == torch.arange(len(fs), device=fs.device)).squeeze(1)
+    rows = (torch.nonzero(col_arg[st] == torch.arange(len(fs), device=fs.device)).squeeze(1) if mutual
+            else torch.arange(len(fs), device=fs.device))
     d1, d2 = near[rows, 0].clamp_min(0).sqrt(), near[rows, 1].clamp_min(0).sqrt()
     ratio = torch.where(d2 > 0, 1.0 - d1 / d2.clamp_min(1e-12), torch.zeros_like(d2))
     return rows, st[rows], ratio
