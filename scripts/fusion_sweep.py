@@ -52,6 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--one-way", type=int, default=0, metavar="K",
                     help="instead of mutual matches: each source point's nearest target, the K with the "
                          "largest Lowe ratio")
+    ap.add_argument("--union-fpfh", action="store_true",
+                    help="add FPFH's own mutual matches (λ = 0) to each λ's, without repeats")
     ap.add_argument("--json", default=None)
     ap.add_argument("--set", action="append", default=[])
     args = ap.parse_args(argv)
@@ -99,6 +101,11 @@ def main(argv: list[str] | None = None) -> int:
                     keep = torch.sort(torch.argsort(-ratio, stable=True)[:args.one_way]).values
                     si, ti = si[keep], ti[keep]
                 si, ti = si.numpy(), ti.numpy()
+                if args.union_fpfh and lam > 0:
+                    s0, t0, _ = mutual_nearest(fused_features(*feats[0][:2], 0.0), fused_features(*feats[1][:2], 0.0))
+                    both = np.unique(np.stack([np.concatenate([si, s0.numpy()]), np.concatenate([ti, t0.numpy()])], 1),
+                                     axis=0)
+                    si, ti = both[:, 0], both[:, 1]
                 si, ti = feats[0][2][si], feats[1][2][ti]
                 a, b = sp.points[si], tp.points[ti]
                 res = np.linalg.norm(a @ R.T + t - b, axis=1)
@@ -120,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
             total = len(args.draws) * args.pairs
             summary = " ".join(f"λ{lam}:{sum(rows[lam]['ok'])}" for lam in lams)
             print(f"[{done}/{total}] {el:.0f}s  RR so far {summary}", file=sys.stderr, flush=True)
-    print(f"{args.config}  riga={args.riga}  one-way={args.one_way}  pairs={args.pairs} draws={args.draws} overlap={args.val_overlap}")
+    print(f"{args.config}  riga={args.riga}  one-way={args.one_way}  union-fpfh={args.union_fpfh}  pairs={args.pairs} draws={args.draws} overlap={args.val_overlap}")
     print("| λ | matches | IR | RR (SC²) | RR (SC² + ICP) |")
     print("|---:|---:|---:|---:|---:|")
     out = {}
