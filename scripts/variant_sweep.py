@@ -25,7 +25,7 @@ import numpy as np
 import torch
 import yaml
 
-from riga.errors import RigaError
+from riga.errors import InputError, RigaError
 from riga.evaluation.metrics import rmse_rms
 from riga.registration.pipeline import Registrator
 from riga.training.config import load_train_config
@@ -39,8 +39,8 @@ def parse_variant(text: str) -> tuple[str, dict]:
     for item in filter(None, rest.split(",")):
         key, eq, value = item.partition("=")
         section, dot, field = key.partition(".")
-        if not (eq and dot and name):
-            raise SystemExit(f"bad --variant {text!r}: want NAME:section.key=value,...")
+        if not (eq and dot and name and section and field):
+            raise InputError(f"bad --variant {text!r}: want NAME:section.key=value,...")
         out.setdefault(section, {})[field] = yaml.safe_load(value)
     return name, out
 
@@ -60,8 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     torch.set_num_threads(args.threads)
-    variants = [parse_variant(v) for v in (args.variant or ["preset:"])]
     try:
+        variants = [parse_variant(v) for v in (args.variant or ["preset:"])]
         setup = load_train_config(args.config, args.set)
         _, val = held_out_sets(setup.data, args.first + args.pairs, args.val_overlap)
         regs = {name: Registrator(setup.config.replace(**changes) if changes else setup.config, weights=args.weights)

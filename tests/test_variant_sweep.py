@@ -1,0 +1,55 @@
+"""scripts/variant_sweep.py: preset variants parsed from the command line, bad ones refused with
+exit 2 and one line, and one real end-to-end registration per variant."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+from riga.errors import InputError
+
+_ROOT = Path(__file__).resolve().parents[1]
+
+
+def _mod():
+    spec = importlib.util.spec_from_file_location("variant_sweep", _ROOT / "scripts" / "variant_sweep.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_variants_are_parsed_with_yaml_values():
+    parse = _mod().parse_variant
+    assert parse("preset:") == ("preset", {})
+    assert parse("f:matching.fpfh_matches=2500,matching.coarse_to_fine=false,estimator.inlier_threshold=0.1") == (
+        "f", {"matching": {"fpfh_matches": 2500, "coarse_to_fine": False}, "estimator": {"inlier_threshold": 0.1}})
+    for bad in (":matching.a=1", "f:matching.a", "f:fpfh_matches=1", "f:.a=1"):
+        with pytest.raises(InputError, match="bad --variant"):
+            parse(bad)
+
+
+def test_bad_variants_exit_2_with_one_line(capsys):
+    main = _mod().main
+    cfg = str(_ROOT / "configs" / "train-tiny.yaml")
+    assert main([cfg, "default", "--variant", "f:matching"]) == 2
+    assert main([cfg, "default", "--variant", "f:matching.fpfh_fusion=0.5"]) == 2  # needs fpfh_matches
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "bad --variant" in err[0] and "fpfh_fusion" in err[1]
+
+
+def test_one_pair_end_to_end(tmp_path, capsys):
+    out = tmp_path / "v.json"
+    cfg = str(_ROOT / "configs" / "compare-attention-k2c.yaml")
+    weights = str(_ROOT / "src" / "riga" / "weights" / "riga-indoor.safetensors")
+    assert _mod().main([cfg, weights, "--pairs", "1", "--variant", "preset:",
+                        "--variant", "fused:matching.fpfh_matches=300,matching.fpfh_fusion=0.5,"
+                        "matching.coarse_to_fine=false", "--json", str(out)]) == 0
+    table = capsys.readouterr().out
+    assert "| preset |" in table and "| fused |" in table
+    rows = json.loads(out.read_text())["rows"]
+    assert len(rows["preset"]["ok"]) == len(rows["fused"]["ok"]) == 1
+    assert 0 < rows["fused"]["n"][0] <= 300
+    assert 0 <= rows["fused"]["inl"][0] <= rows["fused"]["n"][0]
