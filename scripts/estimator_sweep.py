@@ -25,11 +25,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from riga.errors import InputError, RigaError
+from riga.errors import InputError
 from riga.evaluation.metrics import rmse_rms
 from riga.registration.pipeline import Registrator, restart_seed
 from riga.training.config import load_train_config
-from riga.training.datasets import held_out_sets
+from riga.training.datasets import held_out_pairs, held_out_sets
 
 
 def _auc(pos: np.ndarray, neg: np.ndarray) -> float:
@@ -111,12 +111,7 @@ def main(argv: list[str] | None = None) -> int:
                     "inlier_threshold": thr, "ransac_iterations": it, "icp_scales": list(sc[0] if sc else (1.0,)),
                     "icp_hypotheses": sc[1] if sc else 0, "sc2_distinct_groups": g}), weights=args.weights)
                 for thr in thresholds for it in iters for sc in icps for g in groupings}
-        for i in range(args.first, args.first + args.pairs):
-            try:
-                pair = val[i]
-            except RigaError as e:  # the generator could not make this pair: skipped, as training does
-                print(f"pair {i} skipped: {e}", file=sys.stderr, flush=True)
-                continue
+        for i, pair in held_out_pairs(val, args.first, args.pairs):
             for draw in args.sampling_draw:  # each draw is one more registration of the pair
                 described = None  # one description per pair and draw; every setting re-estimates from it
                 for est, thr, it, sc in itertools.product(args.estimators, thresholds, iters, icps):

@@ -23,15 +23,15 @@ import warnings
 import numpy as np
 import torch
 
-from riga.errors import InputError, RigaError
+from riga.errors import RigaError
 from riga.evaluation.metrics import rmse_rms
-from riga.geometry.fpfh import fpfh_features
+from riga.geometry.fpfh import fpfh_features, most_distinctive
 from riga.registration.estimators import refine_icp
 from riga.registration.fusion import fused_features, mutual_nearest, point_node_descriptors
 from riga.registration.pipeline import Registrator
 from riga.registration.sc2 import sc2_consensus
 from riga.training.config import load_train_config
-from riga.training.datasets import held_out_sets
+from riga.training.datasets import held_out_pairs, held_out_sets
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -72,13 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     rows = {lam: {"n": [], "inl": [], "ok": [], "ok_icp": []} for lam in lams}
     t_start = time.perf_counter()
     done = 0
-    for draw in args.draws:
-        for i in range(args.first, args.first + args.pairs):
-            try:
-                pair = val[i]
-            except RigaError as e:  # the generator could not make this pair: skipped, as training does
-                print(f"pair {i} skipped: {e}", file=sys.stderr, flush=True)
-                continue
+    for i, pair in held_out_pairs(val, args.first, args.pairs):
+        for draw in args.draws:  # each draw is one more registration of the pair
             sp, tp = reg._prepare_both(pair.source, pair.target, False, draw)
             sf, tf = sp.frame.to(reg.device, reg.dtype), tp.frame.to(reg.device, reg.dtype)
             with torch.no_grad():
@@ -97,10 +92,7 @@ def main(argv: list[str] | None = None) -> int:
             for lam in lams:
                 si, ti, ratio = mutual_nearest(fused_features(*feats[0][:2], lam), fused_features(*feats[1][:2], lam),
                                                mutual=args.one_way == 0)
-                if 0 < args.one_way < len(si):
-                    keep = torch.sort(torch.argsort(-ratio, stable=True)[:args.one_way]).values
-                    si, ti = si[keep], ti[keep]
-                si, ti = si.numpy(), ti.numpy()
+                si, ti, _ = most_distinctive(si.numpy(), ti.numpy(), ratio.numpy(), args.one_way or None)
                 if args.union_fpfh and lam > 0:
                     s0, t0, _ = mutual_nearest(fused_features(*feats[0][:2], 0.0), fused_features(*feats[1][:2], 0.0))
                     both = np.unique(np.stack([np.concatenate([si, s0.numpy()]), np.concatenate([ti, t0.numpy()])], 1),

@@ -29,7 +29,7 @@ from riga.errors import InputError, RigaError
 from riga.evaluation.metrics import rmse_rms
 from riga.registration.pipeline import Registrator
 from riga.training.config import load_train_config
-from riga.training.datasets import held_out_sets
+from riga.training.datasets import held_out_pairs, held_out_sets
 
 
 def parse_variant(text: str) -> tuple[str, dict]:
@@ -72,13 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     rr_thr, ir_thr = setup.run.rr_threshold, setup.run.ir_threshold
     rows = {name: {"ok": [], "n": [], "inl": [], "s": [], "pair": []} for name in regs}
     t0, done, total = time.perf_counter(), 0, len(args.draws) * args.pairs
-    for draw in args.draws:
-        for i in range(args.first, args.first + args.pairs):
-            try:
-                pair = val[i]
-            except RigaError as e:  # the generator could not make this pair: skipped, as training does
-                print(f"pair {i} skipped: {e}", file=sys.stderr, flush=True)
-                continue
+    for i, pair in held_out_pairs(val, args.first, args.pairs):
+        for draw in args.draws:  # each draw is one more registration of the pair
             R, t = pair.transform[:3, :3], pair.transform[:3, 3]
             for name, reg in regs.items():
                 reg.seed = draw

@@ -61,6 +61,13 @@ def fpfh_correspondences(src_points: np.ndarray, src_normals: np.ndarray, tgt_po
     row order."""
     si, ti, ratio = mutual_matches(fpfh_features(src_points, src_normals, voxel_size),
                                    fpfh_features(tgt_points, tgt_normals, voxel_size))
+    return most_distinctive(si, ti, ratio, max_matches)
+
+
+def most_distinctive(si: np.ndarray, ti: np.ndarray, ratio: np.ndarray, max_matches: int | None
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ``max_matches`` matches (K,) with the largest ``ratio`` (ties: the earlier first), in
+    their given order; all of them when there are no more than that or ``max_matches`` is None."""
     if max_matches is not None and len(si) > max_matches:
         keep = np.sort(np.argsort(-ratio, kind="stable")[:int(max_matches)])
         si, ti, ratio = si[keep], ti[keep], ratio[keep]

@@ -21,7 +21,7 @@ import torch
 from riga import validate
 from riga.errors import InputError, WeightsError
 from riga.geometry.cloud import PointCloud
-from riga.geometry.fpfh import fpfh_correspondences, fpfh_features
+from riga.geometry.fpfh import fpfh_correspondences, fpfh_features, most_distinctive
 from riga.geometry.overlap import correspondence_inliers, overlap_ratio
 from riga.geometry.se3 import point_distances
 from riga.model.config import RigaConfig, yaml_base_presets
@@ -318,13 +318,11 @@ class Registrator:
                 gen = torch.Generator().manual_seed(int(seed) * 2 + k)
                 rows = torch.sort(torch.randperm(len(rows), generator=gen)[:m.fpfh_points]).values.to(dev)
             f = torch.as_tensor(fpfh_features(prep.points, prep.normals, voxel), device=dev)[rows]
-            r = point_node_descriptors(d.node_proj, fr.interp_index, fr.interp_distance)[rows]
-            feats.append((fused_features(f, r, m.fpfh_fusion), rows))
-        si, ti, ratio = mutual_nearest(feats[0][0], feats[1][0])
-        if len(si) > m.fpfh_matches:  # the most distinctive, back in source-row order
-            keep = torch.sort(torch.argsort(-ratio, stable=True)[:m.fpfh_matches]).values
-            si, ti, ratio = si[keep], ti[keep], ratio[keep]
-        return (feats[0][1][si].cpu().numpy(), feats[1][1][ti].cpu().numpy(), ratio.double().cpu().numpy())
+            r = point_node_descriptors(d.node_proj, fr.interp_index[rows], fr.interp_distance[rows])
+            feats.append((fused_features(f, r, m.fpfh_fusion), rows.cpu().numpy()))
+        si, ti, ratio = (x.cpu().numpy() for x in mutual_nearest(feats[0][0], feats[1][0]))
+        si, ti, ratio = most_distinctive(feats[0][1][si], feats[1][1][ti], ratio.astype(np.float64), m.fpfh_matches)
+        return si, ti, ratio
 
     def _match_both(self, sf, tf, ds, dt) -> tuple["_Matched", "_Matched"]:
         """The correspondences of the consensus's node pairs and of the ranking's alone

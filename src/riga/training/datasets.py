@@ -5,13 +5,14 @@ that augments each step.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import replace as dc_replace
 from typing import Any
 
 import numpy as np
 import torch
 
-from riga.errors import InputError
+from riga.errors import InputError, RigaError
 from riga.model.config import RigaConfig
 from riga.model.frame import Frame, prepare_frame
 from riga.training.config import DataConfig, TrainRunConfig
@@ -130,6 +131,22 @@ def held_out_sets(data: DataConfig, n: int, val_overlap: tuple[float, float] | N
     if val_set is None or len(val_set) < n:
         raise InputError(f"the config has fewer than {n} validation pairs")
     return train_set, val_set
+
+
+def held_out_pairs(val_set, first: int, count: int, skipped=None):
+    """(i, pair) for pairs ``first`` … ``first + count − 1`` of ``val_set``; a pair its generator
+    cannot make (a RigaError) is skipped, as training skips it, and ``skipped(i, error)`` is told
+    (default: one line on stderr). For the measuring scripts."""
+    for i in range(first, first + count):
+        try:
+            pair = val_set[i]
+        except RigaError as e:
+            if skipped is None:
+                print(f"pair {i} skipped: {e}", file=sys.stderr, flush=True)
+            else:
+                skipped(i, e)
+            continue
+        yield i, pair
 
 
 def mixed_parts(data: DataConfig) -> list[tuple[DataConfig, float]]:
