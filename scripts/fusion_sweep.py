@@ -23,7 +23,7 @@ import warnings
 import numpy as np
 import torch
 
-from riga.errors import RigaError
+from riga.errors import InputError, RigaError
 from riga.evaluation.metrics import rmse_rms
 from riga.geometry.fpfh import fpfh_features, most_distinctive
 from riga.registration.estimators import refine_icp
@@ -60,6 +60,10 @@ def main(argv: list[str] | None = None) -> int:
     warnings.simplefilter("ignore")
     torch.set_num_threads(1)
     try:
+        bad = [f"{k} must be >= 0, got {v}" for k, v in (("--weights-fused", min(args.weights_fused)),
+                                                          ("--max-points", args.max_points), ("--one-way", args.one_way)) if v < 0]
+        if bad:
+            raise InputError("; ".join(bad))
         setup = load_train_config(args.config, args.set)
         _, val = held_out_sets(setup.data, args.first + args.pairs, args.val_overlap)
         reg = Registrator(setup.config, weights=args.weights)

@@ -1,5 +1,5 @@
-"""scripts/variant_sweep.py: preset variants parsed from the command line, bad ones refused with
-exit 2 and one line, and one real end-to-end registration per variant."""
+"""scripts/variant_sweep.py and scripts/fusion_sweep.py: preset variants parsed from the command line, bad
+ones and bad settings refused with exit 2 and one line, and one real end-to-end registration per variant."""
 
 from __future__ import annotations
 
@@ -53,3 +53,15 @@ def test_one_pair_end_to_end(tmp_path, capsys):
     assert len(rows["preset"]["ok"]) == len(rows["fused"]["ok"]) == 1
     assert 0 < rows["fused"]["n"][0] <= 300
     assert 0 <= rows["fused"]["inl"][0] <= rows["fused"]["n"][0]
+
+
+def test_fusion_sweep_refuses_negative_settings_with_exit_2(capsys):
+    spec = importlib.util.spec_from_file_location("fusion_sweep", _ROOT / "scripts" / "fusion_sweep.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    cfg = str(_ROOT / "configs" / "compare-attention-k2c.yaml")
+    assert mod.main([cfg, "default", "--weights-fused", "-1", "0.5", "--one-way", "-2"]) == 2
+    assert mod.main([str(_ROOT / "nope.yaml"), "default"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["error: --weights-fused must be >= 0, got -1.0; --one-way must be >= 0, got -2",
+                   f"error: training config not found: {_ROOT / 'nope.yaml'}"]
