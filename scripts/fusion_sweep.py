@@ -31,16 +31,12 @@ from riga.registration.fusion import fused_features, mutual_nearest, point_node_
 from riga.registration.pipeline import Registrator
 from riga.registration.sc2 import sc2_consensus
 from riga.training.config import load_train_config
-from riga.training.datasets import held_out_pairs, held_out_sets
+from riga.training.datasets import add_held_out_arguments, held_out_pairs, held_out_sets
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("config")
-    ap.add_argument("weights")
-    ap.add_argument("--pairs", type=int, default=30)
-    ap.add_argument("--first", type=int, default=0)
-    ap.add_argument("--val-overlap", type=float, nargs=2, default=None)
+    add_held_out_arguments(ap)
     ap.add_argument("--weights-fused", type=float, nargs="+", default=[0.0, 0.5, 1.0, 2.0])
     ap.add_argument("--riga", choices=["node", "point"], default="node")
     ap.add_argument("--threshold", type=float, default=0.1, help="SC² inlier threshold (m)")

@@ -29,7 +29,7 @@ from riga.errors import InputError, RigaError
 from riga.evaluation.metrics import rmse_rms
 from riga.registration.pipeline import Registrator
 from riga.training.config import load_train_config
-from riga.training.datasets import held_out_pairs, held_out_sets
+from riga.training.datasets import add_held_out_arguments, held_out_pairs, held_out_sets
 
 
 def parse_variant(text: str) -> tuple[str, dict]:
@@ -47,11 +47,7 @@ def parse_variant(text: str) -> tuple[str, dict]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("config")
-    ap.add_argument("weights")
-    ap.add_argument("--pairs", type=int, default=30)
-    ap.add_argument("--first", type=int, default=0)
-    ap.add_argument("--val-overlap", type=float, nargs=2, default=None)
+    add_held_out_arguments(ap)
     ap.add_argument("--variant", action="append", default=None, metavar="NAME:section.key=value,...")
     ap.add_argument("--draws", type=int, nargs="+", default=[0], help="sampling draws (Registrator seeds)")
     ap.add_argument("--threads", type=int, default=1)

@@ -133,6 +133,18 @@ def held_out_sets(data: DataConfig, n: int, val_overlap: tuple[float, float] | N
     return train_set, val_set
 
 
+def add_held_out_arguments(parser, pairs: int = 30) -> None:
+    """The arguments of a measuring script over held-out pairs (an ``argparse`` parser): the
+    training config and weights, ``--pairs`` (default ``pairs``), ``--first`` and
+    ``--val-overlap LO HI`` (for :func:`held_out_sets` and :func:`held_out_pairs`)."""
+    parser.add_argument("config", help="training YAML whose data: section gives the validation pairs")
+    parser.add_argument("weights", help="a .safetensors file, or 'default'")
+    parser.add_argument("--pairs", type=int, default=pairs)
+    parser.add_argument("--first", type=int, default=0)
+    parser.add_argument("--val-overlap", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+                        help="draw the validation pairs in this overlap range")
+
+
 def held_out_pairs(val_set, first: int, count: int, skipped=None):
     """(i, pair) for pairs ``first`` … ``first + count − 1`` of ``val_set``; a pair its generator
     cannot make (a RigaError) is skipped, as training skips it, and ``skipped(i, error)`` is told
