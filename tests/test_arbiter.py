@@ -78,6 +78,15 @@ def test_arbiter_switch_and_its_validation():
         RigaConfig.preset("indoor").replace(matching={"consensus_arbiter": 1}).validate()
 
 
+def _riga_only(cfg):
+    """A Registrator of ``cfg`` with the shipped indoor weights and without the second pose from FPFH
+    (``matching.fpfh_pose``, tests/test_fpfh_pose.py): the node-pair arbiter alone."""
+    from riga.model.weights import shipped_weights
+    from riga.registration.pipeline import Registrator
+
+    return Registrator(cfg.replace(matching={"fpfh_pose": False}), weights=shipped_weights("indoor"))
+
+
 def test_arbiter_in_the_pipeline_returns_the_pose_and_correspondences_it_chose():
     """The ``indoor`` preset against the two registrations it chooses between
     (``configs/indoor-ranking.yaml`` and ``configs/indoor-consensus.yaml``), shipped weights,
@@ -88,15 +97,14 @@ def test_arbiter_in_the_pipeline_returns_the_pose_and_correspondences_it_chose()
     scipy 1.17.1, Open3D 0.20.0) both are right and the ranking's wins, 33 against 23; in the
     setup before it the ranking's was wrong and the consensus's won. The test asserts the
     rule, not the winner.)"""
-    import riga
     from riga.demo import demo_pair
     from riga.evaluation.metrics import rmse_rms
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        plain = riga.Registrator(str(REPO / "configs" / "indoor-ranking.yaml"))
-        cons = riga.Registrator(str(REPO / "configs" / "indoor-consensus.yaml"))
-        arb = riga.Registrator("indoor")
+        plain = _riga_only(RigaConfig.from_yaml(REPO / "configs" / "indoor-ranking.yaml"))
+        cons = _riga_only(RigaConfig.from_yaml(REPO / "configs" / "indoor-consensus.yaml"))
+        arb = _riga_only(RigaConfig.preset("indoor"))
     assert arb.weights_sha256 == plain.weights_sha256
     arbitrated = []
     for seed in (0, 1):
@@ -131,13 +139,12 @@ def test_arbiter_in_the_pipeline_returns_the_pose_and_correspondences_it_chose()
 def test_without_icp_the_arbiter_keeps_the_rankings_pose():
     """Cross support on unrefined SC² poses chose right on 2 of 8 disagreeing tuning pairs, so
     with ``icp=False`` the arbiter hands back the ranking's pose and correspondences."""
-    import riga
     from riga.demo import demo_pair
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        plain = riga.Registrator(str(REPO / "configs" / "indoor-ranking.yaml"))
-        arb = riga.Registrator("indoor")
+        plain = _riga_only(RigaConfig.from_yaml(REPO / "configs" / "indoor-ranking.yaml"))
+        arb = _riga_only(RigaConfig.preset("indoor"))
     pair, _ = demo_pair("indoor", 0, True)
     p = plain.register(pair.source, pair.target, icp=False)
     a = arb.register(pair.source, pair.target, icp=False)

@@ -84,8 +84,8 @@ def test_fpfh_refuses_bad_input(scan):
 
 def test_registrator_adds_fpfh_matches_as_their_own_groups(scan):
     pair = scan[0]
-    base = Registrator(RigaConfig.preset("indoor"), weights=None)
-    cfg = RigaConfig.preset("indoor").replace(matching={"fpfh_matches": 300})
+    base = Registrator(RigaConfig.preset("indoor").replace(matching={"fpfh_pose": False}), weights=None)
+    cfg = RigaConfig.preset("indoor").replace(matching={"fpfh_matches": 300, "fpfh_pose": False})  # RIGA's poses
     reg = Registrator(cfg, weights=None)
     a = base.register(pair.source, pair.target, icp=False)
     b = reg.register(pair.source, pair.target, icp=False)

@@ -17,10 +17,9 @@ import numpy as np
 import pytest
 import torch
 
-from riga.data import synthetic as S
 from riga.errors import InputError
 from riga.geometry.fpfh import fpfh_features, mutual_matches
-from riga.geometry.se3 import make_transform, random_rotation, transform_points
+from riga.geometry.se3 import transform_points
 from riga.model.config import RigaConfig
 from riga.model.weights import shipped_weights
 from riga.registration.fusion import fused_features, mutual_nearest
@@ -70,16 +69,6 @@ def test_fused_features_weight_the_riga_block():
         fused_features(f, r, -1.0)
     with pytest.raises(InputError, match="rows"):
         fused_features(f, r[:1], 1.0)
-
-
-@pytest.fixture(scope="module")
-def moved_scan():
-    pair = S.make_indoor_pair(3, overlap_range=(0.5, 1.0), n_views=4, max_points=6000)
-    rng = np.random.default_rng(4)
-    T = make_transform(random_rotation(rng), rng.uniform(-1, 1, 3))
-    src = pair.source
-    tgt = type(src)(transform_points(T, src.points), sensor=transform_points(T, src.sensor[None])[0])
-    return src, tgt, T
 
 
 def _fused(**m):

@@ -51,6 +51,9 @@ def test_shipped_weights_load_and_register_a_builtin_pair(preset, capsys):
     if preset == "indoor":  # measured: RRE 0.33°, RTE 7.0 mm, 15-23 inliers within 10 cm (library versions)
         assert rep["rre_deg"] < 2.0 and rep["rte"] < 0.05 and res["num_inliers"] >= 10
         assert res["success"]  # min_inliers 12 (docs/results.md): a right pose like this one passes
+        second = res["fpfh_pose"]  # matching.fpfh_pose: below 50 inliers a second pose is estimated
+        assert second["estimated"] == (second["riga_inliers"] < 50)
+        assert ("second pose from FPFH matches" in rep["text"]) == second["estimated"]
     else:  # measured (SC² at 0.03): RRE 1.2°, RTE 0.014 (unit sphere); 2 correspondences within 0.03
         assert rep["rre_deg"] < 5.0 and rep["rte"] < 0.06
 

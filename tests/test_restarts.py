@@ -4,13 +4,23 @@ result with most inlier correspondences."""
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from riga.errors import InputError
 from riga.model.config import RigaConfig
+from riga.model.weights import shipped_weights
 from riga.registration.pipeline import Registrator, register, restart_seed
+
+# the restarts alone, without indoor's second pose from FPFH (tests/test_fpfh_pose.py)
+RIGA_ONLY = str(Path(__file__).resolve().parents[1] / "configs" / "indoor-riga-only.yaml")
+
+
+def _riga_only(**kw) -> Registrator:
+    cfg = RigaConfig.preset("indoor").replace(matching={"fpfh_pose": False})
+    return Registrator(cfg, weights=shipped_weights("indoor"), **kw)
 
 
 @pytest.fixture(scope="module")
@@ -32,8 +42,8 @@ def test_restarts_are_validated():
 
 
 def test_restarts_keep_the_run_with_most_inliers(pair):
-    one = Registrator("indoor", seed=3).register(pair.source, pair.target)
-    reg = Registrator("indoor", seed=3, restarts=3)
+    one = _riga_only(seed=3).register(pair.source, pair.target)
+    reg = _riga_only(seed=3, restarts=3)
     assert reg.config.estimator.restarts == 3
     many = reg.register(pair.source, pair.target)
     runs = many.info["restarts"]
@@ -54,7 +64,7 @@ def test_restarts_keep_the_run_with_most_inliers(pair):
 
 
 def test_restarts_from_the_one_call_api_and_the_cli(pair, tmp_path, capsys):
-    res = register(pair.source, pair.target, seed=1, restarts=2)
+    res = register(pair.source, pair.target, preset=RIGA_ONLY, seed=1, restarts=2)
     assert len(res.info["restarts"]) == 2
     from riga.cli import main
     from riga.geometry.io import save_cloud
@@ -62,7 +72,7 @@ def test_restarts_from_the_one_call_api_and_the_cli(pair, tmp_path, capsys):
     save_cloud(tmp_path / "s.ply", pair.source)
     save_cloud(tmp_path / "t.ply", pair.target)
     assert main(["register", str(tmp_path / "s.ply"), str(tmp_path / "t.ply"), "--restarts", "2", "--json",
-                 "--quiet"]) == 0
+                 "--preset", RIGA_ONLY, "--quiet"]) == 0
     assert '"restarts"' in capsys.readouterr().out
     assert main(["register", str(tmp_path / "s.ply"), str(tmp_path / "t.ply"), "--restarts", "0", "--quiet"]) == 2
     assert "restarts must be >= 1" in capsys.readouterr().err

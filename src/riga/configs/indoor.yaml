@@ -39,6 +39,16 @@ matching:
   consensus_radius: 0.15
   consensus_share: 0.5
   consensus_arbiter: true
+  # a second pose from FPFH's own mutual matches when RIGA's pose has fewer than 50 inlier
+  # correspondences (not in the paper; riga.registration.arbiter.fpfh_choice; docs/presets.md,
+  # "A second pose from FPFH"): Open3D FPFH of the prepared clouds, the same SC² and ICP, and the
+  # pose with more inliers over both correspondence sets is kept. Validation RR (posed frames 90,
+  # synthetic 10-30 % 40, real-scan crops 10-30 % 40): 58 / 19 / 13 -> 58 / 19 / 18. Rotated real
+  # pairs, seeds 0-2: 45 -> 45 of 45 (3DMatch), 19 -> 34 of 45 (3DLoMatch; FPFH + SC² 30). About
+  # 2.6 s more on a 3DMatch-size pair where it runs; the redkitchen runtime pair (60 inliers) skips it.
+  # configs/indoor-riga-only.yaml is the preset without it.
+  fpfh_pose: true
+  fpfh_pose_below: 50
 # SC² consensus at 10 cm (riga.registration.sc2), then point-to-plane ICP coarse to fine (0.2,
 # 0.1, 0.05 m) on its pose alone. Held-out synthetic pairs 72-87, per overlap range: RR 15/16 at
 # 30-100 % and 10/16 at 10-30 %; RANSAC + the same ICP with 5 node-pair poses 14/16 and 9/16

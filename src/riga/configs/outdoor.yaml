@@ -24,5 +24,6 @@ estimator:
   icp_threshold: 0.6
 matching:
   consensus_candidates: 0  # indoor's node consensus and arbiter are unmeasured outdoors
+  fpfh_pose: false  # so is indoor's second pose from FPFH
 training:
   overlap_threshold: 0.45

@@ -153,6 +153,14 @@ class MatchingConfig:
     # false: skip the coarse-to-fine matching; the estimator gets the FPFH matches alone
     # (needs fpfh_matches > 0); true: RIGA's correspondences (the paper), plus any FPFH matches
     coarse_to_fine: bool = True
+    # true: a second pose from FPFH's own mutual matches of the prepared clouds (each its own group,
+    # the preset's estimator and ICP), kept over RIGA's pose by riga.registration.arbiter.fpfh_choice;
+    # not in the paper (docs/presets.md, "A second pose from FPFH"). FPFH's radius is 5 voxels of
+    # sampling.voxel_size, or of estimator.inlier_threshold / 4 when the clouds are not downsampled
+    fpfh_pose: bool = False
+    # n > 0: the FPFH pose is estimated only when RIGA's pose has fewer than n inlier
+    # correspondences (within estimator.inlier_threshold); 0: always
+    fpfh_pose_below: int = 0
     # w >= 0: the node-pair ranking (distance or hub) adds w * (log σ(o_x) + log σ(o_y)), the overlap
     # head's log-probabilities that both nodes lie in the overlap (network.overlap_head); 0: the
     # ranking ignores the head (riga.model.matching.overlap_prior; not in the paper)
@@ -397,6 +405,9 @@ class RigaConfig:
              f"matching.coarse_to_fine must be true or false, got {m.coarse_to_fine!r}"),
             (m.coarse_to_fine or m.fpfh_matches > 0,
              "matching.coarse_to_fine: false needs matching.fpfh_matches > 0 (else nothing is matched)"),
+            (isinstance(m.fpfh_pose, bool), f"matching.fpfh_pose must be true or false, got {m.fpfh_pose!r}"),
+            (is_int(m.fpfh_pose_below) and m.fpfh_pose_below >= 0,
+             f"matching.fpfh_pose_below must be an integer >= 0, got {m.fpfh_pose_below!r}"),
             (isinstance(e.icp_scales, (list, tuple)) and len(e.icp_scales) >= 1
              and all(isinstance(x, (int, float)) and x > 0 for x in e.icp_scales),
              "estimator.icp_scales must be a non-empty list of positive numbers"),

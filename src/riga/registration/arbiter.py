@@ -1,4 +1,5 @@
-"""Choosing between the poses of two node-pair sets (``matching.consensus_arbiter``; not in the paper).
+"""Choosing between two poses (not in the paper): those of two node-pair sets
+(``matching.consensus_arbiter``), and RIGA's against FPFH's (``matching.fpfh_pose``).
 
 Node consensus (:func:`riga.model.matching.node_consensus`) raises the inlier ratio where the
 overlap is large, but at low overlap the largest length-consistent node-pair set is often a
@@ -12,6 +13,12 @@ self-agreement, so a wrong but consistent motion would win there.
 Chosen on 120 tuning pairs (docs/presets.md, "Node consensus"): registration recall 69 with
 either set alone, 72 with cross support, 71 counting both poses on the ranking's set, 71 on
 their own sets, 68 by fitness; 73 for an oracle.
+
+The second choice here is between RIGA's pose and a pose from FPFH's own matches
+(``matching.fpfh_pose``; :func:`fpfh_support`, :func:`fpfh_choice`). There the two sets differ in
+size and in kind (a few hundred coarse-to-fine correspondences against thousands of feature
+matches), and cross support loses at low overlap (:func:`fpfh_choice`), so the pose with more
+inliers over both sets together is kept.
 """
 
 from __future__ import annotations
@@ -48,3 +55,42 @@ def arbitrate(ranked_pose: np.ndarray, consensus_pose: np.ndarray, ranked: tuple
     a = int(correspondence_inliers(ranked_pose, *consensus, threshold).sum())
     b = int(correspondence_inliers(consensus_pose, *ranked, threshold).sum())
     return ArbiterChoice(b > a, a, b)
+
+
+class FpfhSupport(NamedTuple):
+    """Inlier counts (within the threshold) of RIGA's pose and the FPFH pose on RIGA's
+    correspondences and on FPFH's matches: riga_on_riga, riga_on_fpfh, fpfh_on_riga,
+    fpfh_on_fpfh; num_riga, num_fpfh: the two sets' sizes."""
+
+    riga_on_riga: int
+    riga_on_fpfh: int
+    fpfh_on_riga: int
+    fpfh_on_fpfh: int
+    num_riga: int
+    num_fpfh: int
+
+
+def fpfh_support(riga_pose: np.ndarray, fpfh_pose: np.ndarray, riga: tuple[np.ndarray, np.ndarray],
+                 fpfh: tuple[np.ndarray, np.ndarray], threshold: float) -> FpfhSupport:
+    """Both poses counted on both correspondence sets (each a pair of (C, 3) arrays)."""
+    count = lambda T, s: int(correspondence_inliers(T, *s, threshold).sum())  # noqa: E731
+    return FpfhSupport(count(riga_pose, riga), count(riga_pose, fpfh), count(fpfh_pose, riga),
+                       count(fpfh_pose, fpfh), len(riga[0]), len(fpfh[0]))
+
+
+def fpfh_choice(support: FpfhSupport, agree: bool) -> bool:
+    """Whether the FPFH pose replaces RIGA's (``matching.fpfh_pose``): never when the two poses
+    agree; otherwise when it has strictly more inliers among all the correspondences, RIGA's
+    and FPFH's together (SC²'s own rule between hypotheses). Ties keep RIGA's pose.
+
+    Chosen on three validation sets, 170 registrations with both poses recorded
+    (docs/presets.md, "A second pose from FPFH"): cross support (each pose counted on the
+    other's set, the consensus arbiter's rule) keeps RIGA's wrong pose at low overlap on real
+    scans, where RIGA's few right correspondences cannot outvote the chance inliers of
+    FPFH's thousands.
+    """
+    if agree:
+        return False
+    fpfh = support.fpfh_on_riga + support.fpfh_on_fpfh
+    riga = support.riga_on_riga + support.riga_on_fpfh
+    return fpfh > riga

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from riga import validate
-from riga.errors import InputError, WeightsError
+from riga.errors import DegenerateGeometryError, InputError, WeightsError
 from riga.geometry.cloud import PointCloud
 from riga.geometry.fpfh import fpfh_correspondences, fpfh_features, most_distinctive
 from riga.geometry.overlap import correspondence_inliers, overlap_ratio
@@ -29,7 +29,7 @@ from riga.model.frame import PreparedFrame, prepare_frame
 from riga.model.matching import NodePairs, ranked_node_pairs, select_node_pairs
 from riga.model.riga import RIGA
 from riga.model.weights import file_sha256, load_weights, shipped_weights, weights_config
-from riga.registration.arbiter import arbitrate
+from riga.registration.arbiter import arbitrate, fpfh_choice, fpfh_support
 from riga.registration.estimators import Estimator, PoseEstimate, PoseProblem, Refined, build_estimator
 from riga.registration.fusion import fused_features, mutual_nearest, point_node_descriptors
 from riga.registration.result import Descriptors, RegistrationResult, Timings
@@ -279,6 +279,14 @@ class Registrator:
                 info = {"node_pairs": "ranking", "arbiter": "no ICP", "arbiter_support": None}
         (problem, rows), chosen = problems[k], matched[k]
         timings.stages.update(pose.stages or {})
+        num_fpfh = problem.num_correspondences - len(chosen.src_rows)
+        if m.fpfh_pose:
+            t = time.perf_counter()
+            second, info["fpfh_pose"] = self._fpfh_pose(sp, tp, est, pose, problem, say)
+            timings.stages["fpfh_pose_s"] = time.perf_counter() - t
+            if second is not None:
+                pose, (problem, rows) = second
+                num_fpfh = problem.num_correspondences
         timings.registration_s = time.perf_counter() - t1
 
         result = RegistrationResult(
@@ -292,7 +300,7 @@ class Registrator:
             info={"config": self.config.name, "num_source_points": len(sp.points),
                   "num_target_points": len(tp.points), "seed": seed,
                   "inlier_threshold": self.config.estimator.inlier_threshold,
-                  "fpfh_matches": problem.num_correspondences - len(chosen.src_rows), **info},
+                  "fpfh_matches": num_fpfh, **info},
             node_pair=problem.groups,
             prepared=(sp, tp),
             **self._support(pose.transformation, problem),
@@ -323,6 +331,41 @@ class Registrator:
         si, ti, ratio = (x.cpu().numpy() for x in mutual_nearest(feats[0][0], feats[1][0]))
         si, ti, ratio = most_distinctive(feats[0][1][si], feats[1][1][ti], ratio.astype(np.float64), m.fpfh_matches)
         return si, ti, ratio
+
+    def _fpfh_pose(self, sp, tp, est: Estimator, pose: PoseEstimate, problem: PoseProblem, say):
+        """A second pose from FPFH's own mutual matches (``matching.fpfh_pose``) -> ((pose,
+        (problem, rows)) when it replaces RIGA's ``pose`` on ``problem``, else None; info).
+
+        The matches are :func:`~riga.geometry.fpfh.fpfh_correspondences` of the prepared clouds
+        (all mutual ones, Lowe's ratio as confidence, each its own group; FPFH's voxel is
+        ``sampling.voxel_size``, or ``estimator.inlier_threshold`` / 4 without downsampling), estimated by ``est``
+        (the preset's estimator and ICP). :func:`~riga.registration.arbiter.fpfh_choice` keeps one.
+        """
+        m, thr = self.config.matching, self.config.estimator.inlier_threshold
+        own = int(correspondence_inliers(pose.transformation, problem.src, problem.tgt, thr).sum())
+        if m.fpfh_pose_below and own >= m.fpfh_pose_below:
+            return None, {"estimated": False, "riga_inliers": own}
+        say("a second pose from FPFH matches")
+        voxel = self.config.sampling.voxel_size or thr / 4  # 2.5 cm at indoor's 10 cm, the baseline's ratio
+        fpfh = fpfh_correspondences(sp.points, sp.normals, tp.points, tp.normals, voxel)
+        if len(fpfh[0]) < 3:
+            return None, {"estimated": False, "riga_inliers": own, "fpfh_matches": len(fpfh[0])}
+        fproblem, frows = _pose_problem(sp, tp, _Matched.empty("cpu"), fpfh)
+        try:
+            fpose = est(fproblem)
+        except (InputError, DegenerateGeometryError) as e:  # degenerate FPFH matches: RIGA's pose stands
+            return None, {"estimated": False, "riga_inliers": own, "fpfh_matches": len(fpfh[0]), "error": str(e)}
+        support = fpfh_support(pose.transformation, fpose.transformation, (problem.src, problem.tgt),
+                               (fproblem.src, fproblem.tgt), thr)
+        apart = point_distances(pose.transformation, fpose.transformation, sp.points)
+        apart = float(np.sqrt(np.mean(apart * apart)))
+        use = fpfh_choice(support, apart < min(self.icp_thresholds))
+        info = {"estimated": True, "riga_inliers": own, "chosen": bool(use), "apart_m": apart,
+                "support": support._asdict(), "transformation": fpose.transformation.tolist(),
+                "riga_transformation": pose.transformation.tolist(),
+                "fitness": {"riga": overlap_ratio(sp.points, tp.points, pose.transformation, thr),
+                            "fpfh": overlap_ratio(sp.points, tp.points, fpose.transformation, thr)}}
+        return ((fpose, (fproblem, frows)) if use else None), info
 
     def _match_both(self, sf, tf, ds, dt) -> tuple["_Matched", "_Matched"]:
         """The correspondences of the consensus's node pairs and of the ranking's alone

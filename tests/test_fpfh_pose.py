@@ -1,0 +1,117 @@
+"""A second pose from FPFH's own matches (``matching.fpfh_pose``): the supports, the rule that
+keeps one of the two poses, the trigger ``matching.fpfh_pose_below`` and the settings' checks.
+
+Tolerances: on a scan against a moved copy of itself, poses within 1 cm / 0.01 of the truth
+(the shipped weights and FPFH both register it; tests/test_fusion.py asks the same); the
+supports are exact counts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from riga.errors import InputError
+from riga.geometry.se3 import make_transform, random_rotation, transform_points
+from riga.model.config import RigaConfig
+from riga.model.weights import shipped_weights
+from riga.registration.arbiter import FpfhSupport, fpfh_choice, fpfh_support
+from riga.registration.estimators import PoseEstimate, PoseProblem
+from riga.registration.pipeline import Registrator
+
+
+def test_fpfh_support_counts_each_pose_on_each_set():
+    rng = np.random.default_rng(0)
+    T = make_transform(random_rotation(rng), rng.uniform(-1, 1, 3))
+    a = rng.uniform(-2, 2, (40, 3))
+    riga = (a, transform_points(T, a))                    # all 40 right under T
+    b = rng.uniform(-2, 2, (25, 3))
+    fpfh = (b, np.concatenate([transform_points(T, b[:10]), b[10:]]))  # 10 right under T, 15 under I
+    s = fpfh_support(T, np.eye(4), riga, fpfh, 0.05)
+    assert s == FpfhSupport(riga_on_riga=40, riga_on_fpfh=10, fpfh_on_riga=0, fpfh_on_fpfh=15,
+                            num_riga=40, num_fpfh=25)
+
+
+def test_fpfh_choice_keeps_rigas_pose_unless_the_fpfh_pose_has_more_inliers_over_both_sets():
+    s = FpfhSupport(riga_on_riga=30, riga_on_fpfh=4, fpfh_on_riga=2, fpfh_on_fpfh=60, num_riga=500, num_fpfh=2000)
+    assert fpfh_choice(s, agree=False)                               # 62 against 34
+    assert not fpfh_choice(s, agree=True)                            # the same pose: RIGA's stays
+    assert not fpfh_choice(s._replace(fpfh_on_fpfh=32), agree=False)  # a tie keeps RIGA's
+    assert not fpfh_choice(s._replace(riga_on_fpfh=40), agree=False)  # FPFH's matches back RIGA's pose
+
+
+def _registrator(**m):
+    cfg = RigaConfig.preset("indoor").replace(matching={"fpfh_pose": True, "fpfh_pose_below": 0, **m})
+    return Registrator(cfg, weights=shipped_weights("indoor"))
+
+
+def test_both_poses_are_estimated_and_agree_on_a_moved_copy(moved_scan):
+    src, tgt, T = moved_scan
+    res = _registrator().register(src, tgt)
+    info = res.info["fpfh_pose"]
+    assert info["estimated"] and not info["chosen"]
+    assert info["apart_m"] < 0.01
+    for key in ("transformation", "riga_transformation"):
+        assert np.abs(np.asarray(info[key]) - T).max() < 0.01
+    s = info["support"]
+    assert s["riga_on_riga"] == res.num_inliers == info["riga_inliers"] >= 12
+    assert s["num_fpfh"] > 200 and s["fpfh_on_fpfh"] > 0.5 * s["num_fpfh"]  # FPFH of a moved copy: mostly right
+    assert "fpfh_pose_s" in res.timings.stages
+    assert np.abs(res.transformation - T).max() < 0.01
+
+
+def test_the_trigger_skips_the_fpfh_pose_when_riga_has_enough_inliers(moved_scan):
+    src, tgt, _ = moved_scan
+    n = _registrator().register(src, tgt).num_inliers
+    skipped = _registrator(fpfh_pose_below=n).register(src, tgt)
+    assert skipped.info["fpfh_pose"] == {"estimated": False, "riga_inliers": n}
+    assert _registrator(fpfh_pose_below=n + 1).register(src, tgt).info["fpfh_pose"]["estimated"]
+
+
+def test_the_fpfh_pose_replaces_a_wrong_riga_pose(moved_scan):
+    """RIGA's pose replaced by the identity (wrong by the scan's motion): the FPFH pose is right,
+    RIGA's own correspondences lie near it and FPFH's matches do not lie near the identity."""
+    src, tgt, T = moved_scan
+    reg = _registrator()
+    res = reg.register(src, tgt)
+    sp, tp = res.prepared
+    prob = PoseProblem(res.source_points, res.target_points, res.confidence, res.node_pair,
+                       sp.points, tp.points, tp.normals)  # RIGA's correspondences
+    second, info = reg._fpfh_pose(sp, tp, reg.estimator, PoseEstimate(np.eye(4), None), prob, lambda msg: None)
+    assert info["chosen"] and second is not None
+    pose, (fproblem, rows) = second
+    assert np.abs(pose.transformation - T).max() < 0.01
+    assert info["support"]["fpfh_on_riga"] > info["support"]["riga_on_fpfh"]
+    assert rows.shape == (fproblem.num_correspondences, 2)
+
+
+@pytest.mark.parametrize("m, msg", [
+    ({"fpfh_pose": "yes"}, "fpfh_pose has the wrong type"),
+    ({"fpfh_pose": True, "fpfh_pose_below": -1}, "fpfh_pose_below must be an integer >= 0"),
+    ({"fpfh_pose_below": 2.5}, "fpfh_pose_below has the wrong type"),
+])
+def test_fpfh_pose_settings_are_checked(m, msg):
+    with pytest.raises(InputError, match=msg):
+        RigaConfig.preset("indoor").replace(matching=m).validate()
+
+
+@pytest.mark.parametrize("rows, reason", [(2, "fpfh_matches"), (3, "error")])
+def test_too_few_or_degenerate_fpfh_matches_leave_rigas_pose(moved_scan, monkeypatch, rows, reason):
+    """Two FPFH matches make no pose; three copies of one match are degenerate: RIGA's pose stands."""
+    import riga.registration.pipeline as pipeline
+
+    src, tgt, T = moved_scan
+    same = lambda *a, **k: (np.zeros(rows, np.int64), np.zeros(rows, np.int64), np.ones(rows))  # noqa: E731
+    monkeypatch.setattr(pipeline, "fpfh_correspondences", same)
+    res = _registrator().register(src, tgt)
+    info = res.info["fpfh_pose"]
+    assert not info["estimated"] and reason in info
+    assert np.abs(res.transformation - T).max() < 0.01
+
+
+def test_only_indoor_estimates_the_second_pose():
+    """Measured indoors only (docs/presets.md): outdoor (indoor's model at 12x) and object keep it off."""
+    m = RigaConfig.preset("indoor").matching
+    assert m.fpfh_pose and m.fpfh_pose_below == 50
+    assert not RigaConfig.preset("outdoor").matching.fpfh_pose
+    assert not RigaConfig.preset("object").matching.fpfh_pose
