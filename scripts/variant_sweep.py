@@ -66,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     rr_thr, ir_thr = setup.run.rr_threshold, setup.run.ir_threshold
-    rows = {name: {"ok": [], "n": [], "inl": [], "s": [], "pair": []} for name in regs}
+    rows = {name: {"ok": [], "n": [], "inl": [], "s": [], "pair": [], "fpfh_pose": []} for name in regs}
     t0, done, total = time.perf_counter(), 0, len(args.draws) * args.pairs
     for i, pair in held_out_pairs(val, args.first, args.pairs):
         for draw in args.draws:  # each draw is one more registration of the pair
@@ -83,6 +83,13 @@ def main(argv: list[str] | None = None) -> int:
                 r["n"].append(len(a))
                 r["inl"].append(int((np.linalg.norm(a @ R.T + t - b, axis=1) < ir_thr).sum()))
                 r["pair"].append([draw, i])
+                second = dict(res.info.get("fpfh_pose") or {})  # matching.fpfh_pose: both poses, for rules
+                if "transformation" in second:
+                    T = np.asarray(second.pop("transformation"))
+                    second["fpfh_ok"] = bool(rmse_rms(pair.source.points, pair.transform, T) < rr_thr)
+                    T = np.asarray(second.pop("riga_transformation"))
+                    second["riga_ok"] = bool(rmse_rms(pair.source.points, pair.transform, T) < rr_thr)
+                r["fpfh_pose"].append(second)
             done += 1
             summary = " ".join(f"{n}:{sum(r['ok'])}" for n, r in rows.items())
             print(f"[{done}/{total}] {time.perf_counter() - t0:.0f}s  RR so far {summary}", file=sys.stderr, flush=True)

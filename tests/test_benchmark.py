@@ -78,7 +78,7 @@ def test_real_scans_outputs(real_scans):
     doc = _check_json(real_scans / "real-scans.json", "real-scans")
     assert doc["config_name"] == "indoor" and doc["weights"] is None
     assert len(doc["pairs"]) == 2 * 2 * 8  # 2 gt pairs x (original, rotated) x 8 methods
-    assert doc["method_labels"]["riga-ransac"] == "RIGA + RANSAC + ICP"  # the tables' labels, for pooled_rr
+    assert doc["method_labels"]["riga-ransac"] == "RIGA + RANSAC + ICP + FPFH 2nd pose"  # the tables' labels, for pooled_rr
     assert doc["method_labels"]["fpfh-ransac-icp"] == "FPFH + RANSAC + ICP"
     riga = [p for p in doc["pairs"] if p["method"] == "riga-ransac"]
     assert all(set(p["samples"]) == {"1000", "100"} for p in riga)

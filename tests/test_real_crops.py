@@ -35,6 +35,21 @@ def test_crop_pair_overlap_and_ground_truth(overlap):
     assert abs(len(src) - len(tgt)) <= 2
 
 
+def test_crop_pair_keep_samples_each_crop_apart_and_keep_one_changes_nothing():
+    view = _view()
+    full = crop_pair(view, np.random.default_rng(2), 0.5, region_radius=10.0, jitter=0.0)
+    same = crop_pair(view, np.random.default_rng(2), 0.5, region_radius=10.0, jitter=0.0, keep=1.0)
+    assert all(np.array_equal(a, b) for a, b in zip(full, same))
+    src, tgt, T = crop_pair(view, np.random.default_rng(2), 0.5, region_radius=10.0, jitter=0.0, keep=0.5)
+    assert np.array_equal(T, full[2])  # the same cut and motion, drawn before the thinning
+    assert abs(len(src) / len(full[0]) - 0.5) < 0.03 and abs(len(tgt) / len(full[1]) - 0.5) < 0.03
+    d, _ = cKDTree(tgt).query(src @ T[:3, :3].T + T[:3, 3])
+    # of the shared half of the points, each crop keeps its own half: a quarter of the source repeats
+    assert abs(float((d < 1e-9).mean()) - 0.25) < 0.03
+    with pytest.raises(InputError, match="keep"):
+        RealCropPairs(root=Path(__file__).parent, views=(Path(__file__).name,), keep=0.0)
+
+
 def test_crop_pair_refuses_a_view_without_a_dense_region():
     with pytest.raises(InputError, match="region"):
         crop_pair(_view(300), np.random.default_rng(0), 0.5, region_radius=0.1, min_points=1000)

@@ -68,6 +68,7 @@ def run_demo(preset: str = "indoor", weights="default", seed: int = 0, estimator
         f"correspondences: {result.num_correspondences}, inliers: {result.num_inliers} within "
         f"{est.inlier_threshold:g} (success indicator: {result.success}; a hint that asks for at least "
         f"{est.min_inliers}, docs/results.md)",
+        *_second_pose_lines(result, RigaConfig.preset(preset).matching.fpfh_pose_below),
         f"errors against the known pose: RRE {rre:.3f} deg, RTE {rte:.4f} m, RMSE {rmse:.4f} "
         f"({'registered' if rmse < bar else 'NOT registered'}: RMSE {'<' if rmse < bar else '>='} {bar:g})",
         f"time: description {result.timings.description_s:.2f} s + registration "
@@ -77,3 +78,13 @@ def run_demo(preset: str = "indoor", weights="default", seed: int = 0, estimator
     ]
     return {"preset": preset, "pair": what, "rre_deg": rre, "rte": rte, "rmse": rmse,
             "rotation_deg": float(angle), "result": result.to_json(), "text": "\n".join(lines)}
+
+
+def _second_pose_lines(result, below: int) -> list[str]:
+    """What ``matching.fpfh_pose`` did, in one line (none when it did not run)."""
+    second = result.info.get("fpfh_pose") or {}
+    if not second.get("estimated"):
+        return []
+    kept = "FPFH's pose kept" if second["chosen"] else "RIGA's pose kept"
+    return [f"second pose from FPFH matches (RIGA's pose had {second['riga_inliers']} < {below} inliers): {kept}, "
+            f"{result.timings.stages.get('fpfh_pose_s', 0.0):.2f} s"]

@@ -67,7 +67,7 @@ def read_view(path: Path, voxel: float) -> np.ndarray:
 
 def crop_pair(points: np.ndarray, rng: np.random.Generator, overlap: float, region_radius: float = 2.5,
               jitter: float = 0.003, translation: float = 1.0,
-              min_points: int = 5000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+              min_points: int = 5000, keep: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Two overlapping crops of one sensor-centred view (module docstring, steps 1-4).
 
     Args:
@@ -75,6 +75,8 @@ def crop_pair(points: np.ndarray, rng: np.random.Generator, overlap: float, regi
         overlap: the share r of each crop's points that lie in the other crop (before jitter).
         min_points: a region with fewer points (a sparse far corner of a laser scan) is drawn
             again, up to 20 times; then InputError.
+        keep: each crop keeps an independent random share of its points (1: all), so the two
+            crops sample their shared surface apart, as two scans do, instead of repeating it.
     Returns:
         source (in its moved frame), target (in the view's frame), T (4, 4) source -> target.
     """
@@ -102,6 +104,9 @@ def crop_pair(points: np.ndarray, rng: np.random.Generator, overlap: float, regi
     T[:3, :3] = random_rotation(rng)
     d = rng.normal(size=3)
     T[:3, 3] = d / np.linalg.norm(d) * rng.uniform(0.0, translation)
+    if keep < 1.0:  # drawn last, so keep = 1 gives the pairs it always gave
+        src = src[rng.random(len(src)) < keep]
+        tgt = tgt[rng.random(len(tgt)) < keep]
     Ti = np.linalg.inv(T)
     return src @ Ti[:3, :3].T + Ti[:3, 3], tgt, T
 
@@ -113,7 +118,7 @@ class RealCropPairs:
     root: the train-real folder (default ``$RIGA_DATA/train-real``); n: pairs; seed: pair i
     uses ``default_rng([seed, i, 0xC409])``; views: paths under root; overlap_range: r is drawn
     uniformly in it; preload_voxel: each view is thinned to this grid once, when first read
-    (1 cm: finer than any preset).
+    (1 cm: finer than any preset); keep: the share of its points each crop keeps (:func:`crop_pair`).
     """
 
     root: str | Path | None = None
@@ -125,6 +130,7 @@ class RealCropPairs:
     jitter: float = 0.003
     translation: float = 1.0
     preload_voxel: float = 0.01
+    keep: float = 1.0
     deterministic: bool = True
     _cache: dict = field(default_factory=dict, repr=False)
 
@@ -136,6 +142,8 @@ class RealCropPairs:
         self.overlap_range = overlap_range(self.overlap_range)
         if not self.views:
             raise InputError("real-crops needs at least one view")
+        if not (isinstance(self.keep, (int, float)) and 0.0 < float(self.keep) <= 1.0):
+            raise InputError(f"real-crops: keep must be in (0, 1], got {self.keep!r}")
         missing = [v for v in self.views if not (self.root / v).is_file()]
         if missing:
             raise InputError(f"real-crops: views not found under {self.root}: {', '.join(missing[:3])}")
@@ -158,7 +166,8 @@ class RealCropPairs:
         rng = np.random.default_rng([int(self.seed), int(i), 0xC409])
         name = self.views[int(rng.integers(len(self.views)))]
         overlap = float(rng.uniform(*self.overlap_range))
-        src, tgt, T = crop_pair(self.view(name), rng, overlap, self.region_radius, self.jitter, self.translation)
+        src, tgt, T = crop_pair(self.view(name), rng, overlap, self.region_radius, self.jitter, self.translation,
+                                keep=self.keep)
         Ti = np.linalg.inv(T)
         return RegistrationPair(PointCloud(src, sensor=Ti[:3, 3].copy()), PointCloud(tgt, sensor=np.zeros(3)), T,
                                 name=f"real-crop-{i}:{name}")

@@ -97,6 +97,8 @@ class RigaMethod(Method):
         self.label = label or METHOD_LABELS.get(self.name, self.name)
         if label is None and registrator.config.estimator.icp:
             self.label += " + ICP"  # the preset refines every estimate with ICP
+        if label is None and registrator.config.matching.fpfh_pose:
+            self.label += " + FPFH 2nd pose"  # the preset may keep a pose from FPFH's matches instead
         self.cache = cache
 
     def run(self, pair: RegistrationPair) -> MethodOutput:
@@ -104,10 +106,16 @@ class RigaMethod(Method):
             pair.source, pair.target, estimator=self.estimator))
         if cached:
             res = self.registrator.reestimate(res, self.estimator)
+        extra = {"num_inliers": res.num_inliers, "fitness": res.fitness, "success_indicator": res.success}
+        second = dict(res.info.get("fpfh_pose") or {})  # matching.fpfh_pose: both poses, for the record
+        if not cached and "transformation" in second:
+            extra["poses"] = {"fpfh": second.pop("transformation"), "riga": second.pop("riga_transformation")}
+        if not cached and second:
+            extra["choice"] = second
         return MethodOutput(
             np.asarray(res.transformation, dtype=np.float64), res.source_points, res.target_points,
             res.timings.description_s, res.timings.registration_s, np.asarray(res.confidence, dtype=np.float64),
-            {"num_inliers": res.num_inliers, "fitness": res.fitness, "success_indicator": res.success},
+            extra,
         )
 
 

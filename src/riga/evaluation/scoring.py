@@ -79,6 +79,10 @@ class PairResult:
     residual_info: float | None = None  # 3DMatch RMSE₂² via gt.info (None: pair not in gt.log)
     success_info: bool | None = None
     samples: dict = field(default_factory=dict)  # #samples -> {"n", "ir", "rmse", "success", ...}
+    # the RMSE₁ of each candidate pose a method chose among (matching.fpfh_pose: "riga", "fpfh"),
+    # and what it recorded about the choice
+    candidates: dict = field(default_factory=dict)
+    choice: dict = field(default_factory=dict)
 
     @property
     def total_s(self) -> float:
@@ -141,6 +145,9 @@ def score_pair(pair: RegistrationPair, out: MethodOutput, *, method: str, benchm
         variant=variant, num_correspondences=int(len(src_c)), ir=ir, rre=rre, rte=rte, rmse=rmse, success=ok,
         description_s=float(out.description_s), registration_s=float(out.registration_s),
     )
+    for name, pose in (out.extra.get("poses") or {}).items():
+        res.candidates[name] = rmse_rms(pair.source.points, T_gt, np.asarray(pose, dtype=np.float64))
+    res.choice = dict(out.extra.get("choice") or {})
     if gt is not None:
         A, B = frame_motions(pair)
         T_orig = inverse_transform(B) @ T @ A
