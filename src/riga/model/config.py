@@ -198,6 +198,11 @@ class EstimatorConfig:
     # pair (19k points): 4000 takes ICP from 0.31 s to 0.12 s, and the pose moves by 0.005° and
     # 0.2 mm; the last pass always uses every point
     icp_coarse_points: int = 4000
+    # true: ICP's pose is kept only if it has at least as many correspondence inliers (within
+    # inlier_threshold) as the pose ICP started from; otherwise the starting pose stands. At low
+    # overlap point-to-plane ICP can slide a right SC² pose off (docs/results.md, 2026-12-21);
+    # false: ICP's pose always (the paper's pipeline has no such check)
+    icp_keep_support: bool = False
     # coarse to fine: ICP runs once per entry, at icp_threshold x entry, in order ([4, 2, 1]:
     # 4x, then 2x, then 1x the threshold), which widens ICP's basin beyond one fixed radius
     icp_scales: tuple[float, ...] = (1.0,)
@@ -413,6 +418,8 @@ class RigaConfig:
              "estimator.icp_scales must be a non-empty list of positive numbers"),
             (isinstance(e.icp_coarse_points, int) and e.icp_coarse_points >= 0,
              "estimator.icp_coarse_points must be an integer >= 0"),
+            (isinstance(e.icp_keep_support, bool),
+             f"estimator.icp_keep_support must be true or false, got {e.icp_keep_support!r}"),
             (isinstance(e.icp_hypotheses, int) and e.icp_hypotheses >= 0,
              "estimator.icp_hypotheses must be an integer >= 0"),
             (isinstance(e.icp_hypothesis_points, int) and e.icp_hypothesis_points >= 3,

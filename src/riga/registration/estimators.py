@@ -435,7 +435,8 @@ class Icp:
     With ``hypotheses > 0`` the best node-pair poses (:func:`local_hypotheses`) join ``init``
     as candidates; each is refined on ``hypothesis_points`` random source points (ICP's cost
     is per source point), the one with most correspondence inliers (:func:`select_refined`)
-    is then refined on the whole cloud.
+    is then refined on the whole cloud. ``keep_support``: the result falls back to ``init``
+    when it has fewer correspondence inliers than ``init`` (``estimator.icp_keep_support``).
     """
 
     thresholds: tuple[float, ...] = (0.05,)
@@ -446,6 +447,7 @@ class Icp:
     min_correspondences: int = 3
     seed: int = 0
     coarse_points: int = 0
+    keep_support: bool = False
     name: str = "icp"
 
     @classmethod
@@ -453,13 +455,14 @@ class Icp:
         e = config.estimator
         return cls(tuple(e.icp_thresholds(config.sampling.voxel_size)), e.icp_iterations, e.icp_hypotheses,
                    e.icp_hypothesis_points, e.inlier_threshold, e.lgr_min_correspondences, int(seed),
-                   e.icp_coarse_points)
+                   e.icp_coarse_points, e.icp_keep_support)
 
     def __call__(self, problem: PoseProblem, init: np.ndarray | None = None) -> PoseEstimate:
         if problem.source_points is None or problem.target_points is None or problem.target_normals is None:
             raise InputError("ICP needs the prepared clouds (a result of Registrator.register)")
         t = time.perf_counter()
         T = np.eye(4) if init is None else np.asarray(init, dtype=np.float64)
+        start = T
         src, tgt = problem.source_points, problem.target_points
 
         def icp(P: np.ndarray, rows=None) -> np.ndarray:
@@ -476,6 +479,10 @@ class Icp:
             T, _ = select_refined(cands, lambda P: icp(P, sub), problem.src, problem.tgt, self.inlier_threshold)
         T = icp(T)
         inl = correspondence_inliers(T, problem.src, problem.tgt, self.inlier_threshold)
+        if self.keep_support:  # ICP must not lose correspondence support (estimator.icp_keep_support)
+            before = correspondence_inliers(start, problem.src, problem.tgt, self.inlier_threshold)
+            if before.sum() > inl.sum():
+                T, inl = start, before
         return PoseEstimate(T, inl, {"icp_s": time.perf_counter() - t})
 
 
