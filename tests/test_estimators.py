@@ -228,3 +228,32 @@ def test_estimator_objects_recover_the_pose_and_refuse_what_they_cannot_use():
     assert np.array_equal(few.transformation, np.eye(4)) and not few.inliers.any()
     with pytest.raises(InputError, match="prepared clouds"):
         Refined(Svd(), Icp())(PoseProblem(si, ti))
+
+
+def test_icp_keep_support_keeps_the_pose_the_correspondences_back():
+    """estimator.icp_keep_support: the clouds overlap under a pose 8 cm from the one all 300
+    correspondences agree on, inside ICP's basin. Plain ICP moves to the clouds' pose and loses
+    every correspondence inlier (5 cm); with keep_support the correspondences' pose stands."""
+    from riga.model.config import RigaConfig
+    from riga.registration.estimators import Icp, PoseProblem
+
+    tgt, nrm = _wavy_room()
+    B = make_transform(np.eye(3), np.array([0.08, 0.0, 0.0]))  # the clouds' own overlap
+    src = tgt - B[:3, 3]
+    rng = np.random.default_rng(5)
+    rows = rng.choice(len(src), 300, replace=False)
+    problem = PoseProblem(src[rows], src[rows].copy(), source_points=src, target_points=tgt, target_normals=nrm)
+    plain = Icp(thresholds=(0.2, 0.1, 0.05), inlier_threshold=0.05)(problem, np.eye(4))
+    r, t = _errors(B, plain.transformation)
+    assert r < 1e-3 and t < 1e-3 and plain.inliers.sum() == 0  # ICP slid to the clouds' pose
+    kept = Icp(thresholds=(0.2, 0.1, 0.05), inlier_threshold=0.05, keep_support=True)(problem, np.eye(4))
+    assert np.allclose(kept.transformation, np.eye(4)) and kept.inliers.sum() == 300
+    # where ICP keeps or gains support, keep_support changes nothing
+    agree = PoseProblem(src[rows], tgt[rows], source_points=src, target_points=tgt, target_normals=nrm)
+    a = Icp(thresholds=(0.2, 0.1, 0.05), inlier_threshold=0.05, keep_support=True)(agree, np.eye(4))
+    b = Icp(thresholds=(0.2, 0.1, 0.05), inlier_threshold=0.05)(agree, np.eye(4))
+    assert np.allclose(a.transformation, b.transformation) and a.inliers.sum() == 300
+    cfg = RigaConfig.preset("indoor").replace(estimator={"icp_keep_support": True}).validate()
+    assert Icp.from_config(cfg).keep_support
+    with pytest.raises(InputError, match="icp_keep_support"):
+        RigaConfig.preset("indoor").replace(estimator={"icp_keep_support": "yes"}).validate()
