@@ -201,7 +201,8 @@ class EstimatorConfig:
     # true: ICP's pose is kept only if it has at least as many correspondence inliers (within
     # inlier_threshold) as the pose ICP started from; otherwise the starting pose stands. At low
     # overlap point-to-plane ICP can slide a right SC² pose off (docs/results.md, 2026-12-21);
-    # false: ICP's pose always (the paper's pipeline has no such check)
+    # false: ICP's pose always (the paper's pipeline has no such check). Measured on indoor's
+    # validation sets it loses (16 vs 19 of 40 synthetic, 13 vs 18 of 40 real crops): off everywhere
     icp_keep_support: bool = False
     # coarse to fine: ICP runs once per entry, at icp_threshold x entry, in order ([4, 2, 1]:
     # 4x, then 2x, then 1x the threshold), which widens ICP's basin beyond one fixed radius
