@@ -27,7 +27,7 @@ import yaml
 
 from riga.errors import InputError, RigaError
 from riga.evaluation.metrics import rmse_rms
-from riga.registration.pipeline import Registrator
+from riga.registration.pipeline import Registrator, second_pose_candidates
 from riga.training.config import load_train_config
 from riga.training.datasets import add_held_out_arguments, held_out_pairs, held_out_sets
 
@@ -83,12 +83,9 @@ def main(argv: list[str] | None = None) -> int:
                 r["n"].append(len(a))
                 r["inl"].append(int((np.linalg.norm(a @ R.T + t - b, axis=1) < ir_thr).sum()))
                 r["pair"].append([draw, i])
-                second = dict(res.info.get("fpfh_pose") or {})  # matching.fpfh_pose: both poses, for rules
-                if "transformation" in second:
-                    T = np.asarray(second.pop("transformation"))
-                    second["fpfh_ok"] = bool(rmse_rms(pair.source.points, pair.transform, T) < rr_thr)
-                    T = np.asarray(second.pop("riga_transformation"))
-                    second["riga_ok"] = bool(rmse_rms(pair.source.points, pair.transform, T) < rr_thr)
+                poses, second = second_pose_candidates(res.info)  # matching.fpfh_pose: both poses, for rules
+                for name, T in poses.items():
+                    second[f"{name}_ok"] = bool(rmse_rms(pair.source.points, pair.transform, T) < rr_thr)
                 r["fpfh_pose"].append(second)
             done += 1
             summary = " ".join(f"{n}:{sum(r['ok'])}" for n, r in rows.items())

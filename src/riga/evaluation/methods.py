@@ -102,16 +102,18 @@ class RigaMethod(Method):
         self.cache = cache
 
     def run(self, pair: RegistrationPair) -> MethodOutput:
+        from riga.registration.pipeline import second_pose_candidates
+
         res, cached = _once_per_pair(self.cache, pair, lambda: self.registrator.register(
             pair.source, pair.target, estimator=self.estimator))
         if cached:
             res = self.registrator.reestimate(res, self.estimator)
         extra = {"num_inliers": res.num_inliers, "fitness": res.fitness, "success_indicator": res.success}
-        second = dict(res.info.get("fpfh_pose") or {})  # matching.fpfh_pose: both poses, for the record
-        if not cached and "transformation" in second:
-            extra["poses"] = {"fpfh": second.pop("transformation"), "riga": second.pop("riga_transformation")}
-        if not cached and second:
-            extra["choice"] = second
+        poses, choice = second_pose_candidates(res.info)  # matching.fpfh_pose: both poses, for the record
+        if not cached and poses:
+            extra["poses"] = poses
+        if not cached and choice:
+            extra["choice"] = choice
         return MethodOutput(
             np.asarray(res.transformation, dtype=np.float64), res.source_points, res.target_points,
             res.timings.description_s, res.timings.registration_s, np.asarray(res.confidence, dtype=np.float64),

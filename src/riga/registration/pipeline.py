@@ -453,6 +453,17 @@ class Registrator:
         return self.config.estimator.icp_thresholds(self.config.sampling.voxel_size)
 
 
+def second_pose_candidates(info: dict) -> tuple[dict[str, np.ndarray], dict]:
+    """Split a result's ``info["fpfh_pose"]`` record (``matching.fpfh_pose``) into its two
+    candidate poses, {"riga": (4, 4), "fpfh": (4, 4)} (empty when the second pose was not
+    estimated), and the rest of the record (a copy)."""
+    rest = dict(info.get("fpfh_pose") or {})
+    if "transformation" not in rest:
+        return {}, rest
+    return {"riga": np.asarray(rest.pop("riga_transformation"), dtype=np.float64),
+            "fpfh": np.asarray(rest.pop("transformation"), dtype=np.float64)}, rest
+
+
 def restart_seed(seed: int, k: int) -> int:
     """The sampling seed of restart ``k`` (``estimator.restarts``); restart 0 is ``seed`` itself,
     so one restart is exactly the plain registration."""
