@@ -161,6 +161,10 @@ class MatchingConfig:
     # n > 0: the FPFH pose is estimated only when RIGA's pose has fewer than n inlier
     # correspondences (within estimator.inlier_threshold); 0: always
     fpfh_pose_below: int = 0
+    # ICP of the FPFH pose: the scales of estimator.icp_threshold it runs at, coarse to fine
+    # ([] = no ICP: the SC² pose as it is); null: the preset's estimator.icp_scales (the same ICP
+    # as RIGA's pose). Only with estimator.icp
+    fpfh_pose_icp_scales: list[float] | None = None
     # w >= 0: the node-pair ranking (distance or hub) adds w * (log σ(o_x) + log σ(o_y)), the overlap
     # head's log-probabilities that both nodes lie in the overlap (network.overlap_head); 0: the
     # ranking ignores the head (riga.model.matching.overlap_prior; not in the paper)
@@ -414,6 +418,11 @@ class RigaConfig:
             (isinstance(m.fpfh_pose, bool), f"matching.fpfh_pose must be true or false, got {m.fpfh_pose!r}"),
             (is_int(m.fpfh_pose_below) and m.fpfh_pose_below >= 0,
              f"matching.fpfh_pose_below must be an integer >= 0, got {m.fpfh_pose_below!r}"),
+            (m.fpfh_pose_icp_scales is None or (isinstance(m.fpfh_pose_icp_scales, (list, tuple))
+             and all(isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0
+                     for x in m.fpfh_pose_icp_scales)),
+             "matching.fpfh_pose_icp_scales must be null or a list of positive numbers, "
+             f"got {m.fpfh_pose_icp_scales!r}"),
             (isinstance(e.icp_scales, (list, tuple)) and len(e.icp_scales) >= 1
              and all(isinstance(x, (int, float)) and x > 0 for x in e.icp_scales),
              "estimator.icp_scales must be a non-empty list of positive numbers"),

@@ -30,7 +30,7 @@ from riga.model.matching import NodePairs, ranked_node_pairs, select_node_pairs
 from riga.model.riga import RIGA
 from riga.model.weights import file_sha256, load_weights, shipped_weights, weights_config
 from riga.registration.arbiter import arbitrate, fpfh_choice, fpfh_support
-from riga.registration.estimators import Estimator, PoseEstimate, PoseProblem, Refined, build_estimator
+from riga.registration.estimators import Estimator, Icp, PoseEstimate, PoseProblem, Refined, build_estimator
 from riga.registration.fusion import fused_features, mutual_nearest, point_node_descriptors
 from riga.registration.result import Descriptors, RegistrationResult, Timings
 
@@ -352,7 +352,7 @@ class Registrator:
             return None, {"estimated": False, "riga_inliers": own, "fpfh_matches": len(fpfh[0])}
         fproblem, frows = _pose_problem(sp, tp, _Matched.empty("cpu"), fpfh)
         try:
-            fpose = est(fproblem)
+            fpose = self._fpfh_estimator(est)(fproblem)
         except (InputError, DegenerateGeometryError) as e:  # degenerate FPFH matches: RIGA's pose stands
             return None, {"estimated": False, "riga_inliers": own, "fpfh_matches": len(fpfh[0]), "error": str(e)}
         support = fpfh_support(pose.transformation, fpose.transformation, (problem.src, problem.tgt),
@@ -366,6 +366,17 @@ class Registrator:
                 "fitness": {"riga": overlap_ratio(sp.points, tp.points, pose.transformation, thr),
                             "fpfh": overlap_ratio(sp.points, tp.points, fpose.transformation, thr)}}
         return ((fpose, (fproblem, frows)) if use else None), info
+
+    def _fpfh_estimator(self, est: Estimator) -> Estimator:
+        """``est`` with its ICP at ``matching.fpfh_pose_icp_scales`` for the FPFH pose (``est``
+        itself when that is null or ``est`` has no ICP; its global estimator alone for [])."""
+        scales = self.config.matching.fpfh_pose_icp_scales
+        if scales is None or not isinstance(est, Refined) or not isinstance(est.then, Icp):
+            return est
+        if len(scales) == 0:
+            return est.first
+        e = replace(self.config.estimator, icp_scales=list(scales))
+        return Refined(est.first, replace(est.then, thresholds=tuple(e.icp_thresholds(self.config.sampling.voxel_size))))
 
     def _match_both(self, sf, tf, ds, dt) -> tuple["_Matched", "_Matched"]:
         """The correspondences of the consensus's node pairs and of the ranking's alone

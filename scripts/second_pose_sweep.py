@@ -1,0 +1,122 @@
+"""Registration recall of variants of the FPFH second pose (``matching.fpfh_pose``) on
+held-out validation pairs, each pair described and matched once.
+
+    .venv/bin/python scripts/second_pose_sweep.py configs/validate-real-posed.yaml \
+        src/riga/weights/riga-indoor.safetensors --pairs 90 \
+        --variant fine:matching.fpfh_pose_icp_scales=[1] --variant none:matching.fpfh_pose_icp_scales=[]
+
+Each pair is registered once with the config's preset (:meth:`Registrator.register`). Where
+that estimates the second pose, every ``--variant`` (``matching.*`` settings of the second
+pose only, as in scripts/variant_sweep.py) estimates it again from the same RIGA pose and the
+same FPFH matches, and its own choice between the two gives its final pose. A variant's
+result therefore equals the full pipeline run with its settings (RIGA's part does not depend
+on them), at a fraction of the cost. Prints RR per variant (the preset's first) and, with
+``--json``, each pair's outcome. Validation pairs of the config's ``data:`` section only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import warnings
+
+import numpy as np
+import torch
+
+import riga.registration.pipeline as pipeline
+from riga.errors import InputError, RigaError
+from riga.evaluation.metrics import rmse_rms
+from riga.registration.pipeline import Registrator
+from riga.training.config import load_train_config
+from riga.training.datasets import add_held_out_arguments, held_out_pairs, held_out_sets
+
+sys.path.insert(0, __file__.rsplit("/", 1)[0])
+from variant_sweep import parse_variant  # noqa: E402
+
+
+class _Memo:
+    """``fpfh_correspondences`` of the last prepared pair, reused by every variant."""
+
+    def __init__(self, fn):
+        self.fn, self.key, self.value = fn, None, None
+
+    def __call__(self, sp, sn, tp, tn, voxel):
+        key = (id(sp), id(tp), float(voxel))
+        if key != self.key:
+            self.key, self.value = key, self.fn(sp, sn, tp, tn, voxel)
+        return self.value
+
+
+class SweepRegistrator(Registrator):
+    """The preset's Registrator; its second pose is also estimated under each variant config,
+    whose final poses land in ``self.outcomes`` ({name: (4, 4) pose})."""
+
+    variants: dict = {}
+    outcomes: dict = {}
+
+    def _fpfh_pose(self, sp, tp, est, pose, problem, say):
+        base, self.outcomes = self.config, {}
+        for name, config in self.variants.items():
+            self.config = config
+            try:
+                second, _ = super()._fpfh_pose(sp, tp, est, pose, problem, say)
+            finally:
+                self.config = base
+            self.outcomes[name] = pose.transformation if second is None else second[0].transformation
+        second, info = super()._fpfh_pose(sp, tp, est, pose, problem, say)
+        return second, info
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_held_out_arguments(ap)
+    ap.add_argument("--variant", action="append", default=[], metavar="NAME:matching.key=value,...")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--set", action="append", default=[])
+    args = ap.parse_args(argv)
+    warnings.simplefilter("ignore")
+    torch.set_num_threads(args.threads)
+    try:
+        variants = [parse_variant(v) for v in args.variant]
+        if any(set(changes) - {"matching"} for _, changes in variants):
+            raise InputError("a --variant may change matching.* settings only (the second pose's)")
+        setup = load_train_config(args.config, args.set)
+        _, val = held_out_sets(setup.data, args.first + args.pairs, args.val_overlap)
+        reg = SweepRegistrator(setup.config, weights=args.weights)
+        reg.variants = {name: setup.config.replace(**changes) for name, changes in variants}
+    except (RigaError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    memo = pipeline.fpfh_correspondences = _Memo(pipeline.fpfh_correspondences)
+    names = ["preset", *reg.variants]
+    rows: list[dict] = []
+    rr_thr = setup.run.rr_threshold
+    t0 = time.perf_counter()
+    for i, pair in held_out_pairs(val, args.first, args.pairs):
+        reg.outcomes, memo.key = {}, None  # ids may be reused by the next pair's arrays
+        res = reg.register(pair.source, pair.target)
+        poses = {"preset": res.transformation}
+        poses.update({n: reg.outcomes.get(n, res.transformation) for n in reg.variants})
+        ok = {n: bool(rmse_rms(pair.source.points, pair.transform, T) < rr_thr) for n, T in poses.items()}
+        rows.append({"pair": i, "second_pose": bool(reg.outcomes), "ok": ok})
+        summary = " ".join(f"{n}:{sum(r['ok'][n] for r in rows)}" for n in names)
+        print(f"[{len(rows)}/{args.pairs}] {time.perf_counter() - t0:.0f}s  RR so far {summary}",
+              file=sys.stderr, flush=True)
+    print(f"{args.config}  pairs={args.pairs} first={args.first} overlap={args.val_overlap}  "
+          f"second pose estimated on {sum(r['second_pose'] for r in rows)}")
+    print("| variant | RR |")
+    print("|---|---:|")
+    for n in names:
+        k = sum(r["ok"][n] for r in rows)
+        print(f"| {n} | {k / max(len(rows), 1):.1%} ({k}/{len(rows)}) |")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"args": vars(args), "variants": dict(variants), "rows": rows}, f)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
