@@ -85,7 +85,37 @@ def test_the_fpfh_pose_replaces_a_wrong_riga_pose(moved_scan):
     assert rows.shape == (fproblem.num_correspondences, 2)
 
 
+@pytest.mark.parametrize("scales, thresholds", [(None, (0.2, 0.1, 0.05)), ([1], (0.05,)), ([2, 1], (0.1, 0.05)),
+                                               ([], None)])
+def test_the_fpfh_pose_is_refined_at_its_own_icp_scales(moved_scan, scales, thresholds):
+    """``matching.fpfh_pose_icp_scales``: the second pose's ICP runs at those multiples of the
+    preset's ICP threshold (indoor: 5 cm), at the preset's own without it, and not at all for
+    []: then the second pose is SC²'s pose of the FPFH matches, exactly."""
+    src, tgt, T = moved_scan
+    reg = _registrator(fpfh_pose_icp_scales=scales)
+    est = reg._fpfh_estimator(reg.estimator)
+    assert reg.estimator.then.thresholds == pytest.approx((0.2, 0.1, 0.05))  # RIGA's own ICP is unchanged
+    if thresholds is None:
+        assert est is reg.estimator.first
+    else:
+        assert est.first is reg.estimator.first and est.then.thresholds == pytest.approx(thresholds)
+    res = reg.register(src, tgt)
+    sp, tp = res.prepared
+    prob = PoseProblem(res.source_points, res.target_points, res.confidence, res.node_pair,
+                       sp.points, tp.points, tp.normals)
+    second, info = reg._fpfh_pose(sp, tp, reg.estimator, PoseEstimate(np.eye(4), None), prob, lambda msg: None)
+    pose, (fproblem, _) = second
+    assert np.abs(pose.transformation - T).max() < 0.01
+    if thresholds is None:
+        np.testing.assert_array_equal(pose.transformation, reg.estimator.first(fproblem).transformation)
+        assert "icp_s" not in (pose.stages or {})
+    else:
+        assert "icp_s" in pose.stages
+
+
 @pytest.mark.parametrize("m, msg", [
+    ({"fpfh_pose_icp_scales": [0]}, "fpfh_pose_icp_scales must be null or a list of positive numbers"),
+    ({"fpfh_pose_icp_scales": 1}, "fpfh_pose_icp_scales"),
     ({"fpfh_pose": "yes"}, "fpfh_pose has the wrong type"),
     ({"fpfh_pose": True, "fpfh_pose_below": -1}, "fpfh_pose_below must be an integer >= 0"),
     ({"fpfh_pose_below": 2.5}, "fpfh_pose_below has the wrong type"),
