@@ -11,7 +11,8 @@ pose only, as in scripts/variant_sweep.py) estimates it again from the same RIGA
 same FPFH matches, and its own choice between the two gives its final pose. A variant's
 result therefore equals the full pipeline run with its settings (RIGA's part does not depend
 on them), at a fraction of the cost. Prints RR per variant (the preset's first) and, with
-``--json``, each pair's outcome. Validation pairs of the config's ``data:`` section only.
+``--json``, each pair's outcome and each variant's second-pose record (supports, fitness,
+whether each candidate pose is right). Validation pairs of the config's ``data:`` section only.
 """
 
 from __future__ import annotations
@@ -51,7 +52,8 @@ class _Memo:
 
 class SweepRegistrator(Registrator):
     """The preset's Registrator; its second pose is also estimated under each variant config,
-    whose final poses land in ``self.outcomes`` ({name: (4, 4) pose})."""
+    whose final poses and second-pose records land in ``self.outcomes`` ({name: ((4, 4) pose,
+    info)}; the preset's record under "preset", its pose None: it is the result's)."""
 
     variants: dict = {}
     outcomes: dict = {}
@@ -61,11 +63,12 @@ class SweepRegistrator(Registrator):
         for name, config in self.variants.items():
             self.config = config
             try:
-                second, _ = super()._fpfh_pose(sp, tp, est, pose, problem, say)
+                second, info = super()._fpfh_pose(sp, tp, est, pose, problem, say)
             finally:
                 self.config = base
-            self.outcomes[name] = pose.transformation if second is None else second[0].transformation
+            self.outcomes[name] = (pose.transformation if second is None else second[0].transformation, info)
         second, info = super()._fpfh_pose(sp, tp, est, pose, problem, say)
+        self.outcomes["preset"] = (None, info)
         return second, info
 
 
@@ -99,9 +102,18 @@ def main(argv: list[str] | None = None) -> int:
         reg.outcomes, memo.key = {}, None  # ids may be reused by the next pair's arrays
         res = reg.register(pair.source, pair.target)
         poses = {"preset": res.transformation}
-        poses.update({n: reg.outcomes.get(n, res.transformation) for n in reg.variants})
-        ok = {n: bool(rmse_rms(pair.source.points, pair.transform, T) < rr_thr) for n, T in poses.items()}
-        rows.append({"pair": i, "second_pose": bool(reg.outcomes), "ok": ok})
+        poses.update({n: reg.outcomes[n][0] if n in reg.outcomes else res.transformation for n in reg.variants})
+        good = lambda T: bool(rmse_rms(pair.source.points, pair.transform, np.asarray(T)) < rr_thr)  # noqa: E731
+        ok = {n: good(T) for n, T in poses.items()}
+        records = {}  # each variant's second-pose record, with whether each candidate pose is right
+        for n, (_, info) in reg.outcomes.items():
+            info = dict(info)
+            for key in ("transformation", "riga_transformation"):
+                if key in info:
+                    info[key + "_ok"] = good(info.pop(key))
+            records[n] = info
+        rows.append({"pair": i, "second_pose": bool(records.get("preset", {}).get("estimated")), "ok": ok,
+                     "records": records})
         summary = " ".join(f"{n}:{sum(r['ok'][n] for r in rows)}" for n in names)
         print(f"[{len(rows)}/{args.pairs}] {time.perf_counter() - t0:.0f}s  RR so far {summary}",
               file=sys.stderr, flush=True)
