@@ -38,16 +38,20 @@ from variant_sweep import parse_variant  # noqa: E402
 
 
 class _Memo:
-    """``fpfh_correspondences`` of the last prepared pair, reused by every variant."""
+    """``fpfh_correspondences`` of the current prepared pair, reused by every variant that asks
+    for the same settings (``clear`` before each pair)."""
 
     def __init__(self, fn):
-        self.fn, self.key, self.value = fn, None, None
+        self.fn, self.values = fn, {}
 
-    def __call__(self, sp, sn, tp, tn, voxel):
-        key = (id(sp), id(tp), float(voxel))
-        if key != self.key:
-            self.key, self.value = key, self.fn(sp, sn, tp, tn, voxel)
-        return self.value
+    def clear(self) -> None:
+        self.values = {}  # ids may be reused by the next pair's arrays
+
+    def __call__(self, sp, sn, tp, tn, voxel, *args, **kwargs):
+        key = (id(sp), id(tp), float(voxel), args, tuple(sorted(kwargs.items())))
+        if key not in self.values:
+            self.values[key] = self.fn(sp, sn, tp, tn, voxel, *args, **kwargs)
+        return self.values[key]
 
 
 class SweepRegistrator(Registrator):
@@ -62,13 +66,16 @@ class SweepRegistrator(Registrator):
         base, self.outcomes = self.config, {}
         for name, config in self.variants.items():
             self.config = config
+            t = time.perf_counter()
             try:
                 second, info = super()._fpfh_pose(sp, tp, est, pose, problem, say)
             finally:
                 self.config = base
+            info = {**info, "seconds": time.perf_counter() - t}  # FPFH matches shared with an earlier variant are not re-timed
             self.outcomes[name] = (pose.transformation if second is None else second[0].transformation, info)
+        t = time.perf_counter()
         second, info = super()._fpfh_pose(sp, tp, est, pose, problem, say)
-        self.outcomes["preset"] = (None, info)
+        self.outcomes["preset"] = (None, {**info, "seconds": time.perf_counter() - t})
         return second, info
 
 
@@ -99,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     rr_thr = setup.run.rr_threshold
     t0 = time.perf_counter()
     for i, pair in held_out_pairs(val, args.first, args.pairs):
-        reg.outcomes, memo.key = {}, None  # ids may be reused by the next pair's arrays
+        reg.outcomes = {}
+        memo.clear()
         res = reg.register(pair.source, pair.target)
         poses = {"preset": res.transformation}
         poses.update({n: reg.outcomes[n][0] if n in reg.outcomes else res.transformation for n in reg.variants})

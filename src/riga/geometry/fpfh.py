@@ -54,14 +54,27 @@ def mutual_matches(fs: np.ndarray, ft: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 
 def fpfh_correspondences(src_points: np.ndarray, src_normals: np.ndarray, tgt_points: np.ndarray,
-                         tgt_normals: np.ndarray, voxel_size: float, max_matches: int | None = None
-                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                         tgt_normals: np.ndarray, voxel_size: float, max_matches: int | None = None,
+                         points: int = 0, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mutual FPFH matches of two clouds: (src rows (K,), tgt rows (K,), ratio (K,)), the
     ``max_matches`` with the largest Lowe ratio when there are more (None: all), in source
-    row order."""
-    si, ti, ratio = mutual_matches(fpfh_features(src_points, src_normals, voxel_size),
-                                   fpfh_features(tgt_points, tgt_normals, voxel_size))
-    return most_distinctive(si, ti, ratio, max_matches)
+    row order.
+
+    ``points`` > 0: the features are computed on every point, but only a random subset of
+    ``points`` rows of each cloud (a draw of ``seed``, of the row count alone) takes part in
+    the matching, whose cost grows with the product of the two counts."""
+    fs = fpfh_features(src_points, src_normals, voxel_size)
+    ft = fpfh_features(tgt_points, tgt_normals, voxel_size)
+    rs, rt = _row_subset(len(fs), points, seed), _row_subset(len(ft), points, seed + 1)
+    si, ti, ratio = mutual_matches(fs[rs], ft[rt])
+    return most_distinctive(rs[si], rt[ti], ratio, max_matches)
+
+
+def _row_subset(n: int, points: int, seed: int) -> np.ndarray:
+    """Sorted rows (min(n, points),) of a random subset (all n rows when ``points`` is 0 or >= n)."""
+    if points <= 0 or points >= n:
+        return np.arange(n)
+    return np.sort(np.random.default_rng(int(seed)).choice(n, int(points), replace=False))
 
 
 def most_distinctive(si: np.ndarray, ti: np.ndarray, ratio: np.ndarray, max_matches: int | None

@@ -165,6 +165,9 @@ class MatchingConfig:
     # ([] = no ICP: the SC² pose as it is); null: the preset's estimator.icp_scales (the same ICP
     # as RIGA's pose). Only with estimator.icp
     fpfh_pose_icp_scales: list[float] | None = None
+    # n > 0: the FPFH pose matches among n random points of each prepared cloud (the features use
+    # all points; matching costs the product of the counts); 0: all points
+    fpfh_pose_points: int = 0
     # w >= 0: the node-pair ranking (distance or hub) adds w * (log σ(o_x) + log σ(o_y)), the overlap
     # head's log-probabilities that both nodes lie in the overlap (network.overlap_head); 0: the
     # ranking ignores the head (riga.model.matching.overlap_prior; not in the paper)
@@ -418,6 +421,8 @@ class RigaConfig:
             (isinstance(m.fpfh_pose, bool), f"matching.fpfh_pose must be true or false, got {m.fpfh_pose!r}"),
             (is_int(m.fpfh_pose_below) and m.fpfh_pose_below >= 0,
              f"matching.fpfh_pose_below must be an integer >= 0, got {m.fpfh_pose_below!r}"),
+            (is_int(m.fpfh_pose_points) and m.fpfh_pose_points >= 0,
+             f"matching.fpfh_pose_points must be an integer >= 0, got {m.fpfh_pose_points!r}"),
             (m.fpfh_pose_icp_scales is None or (isinstance(m.fpfh_pose_icp_scales, (list, tuple))
              and all(isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0
                      for x in m.fpfh_pose_icp_scales)),

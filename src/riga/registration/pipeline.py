@@ -347,7 +347,8 @@ class Registrator:
             return None, {"estimated": False, "riga_inliers": own}
         say("a second pose from FPFH matches")
         voxel = self.config.sampling.voxel_size or thr / 4  # 2.5 cm at indoor's 10 cm, the baseline's ratio
-        fpfh = fpfh_correspondences(sp.points, sp.normals, tp.points, tp.normals, voxel)
+        fpfh = fpfh_correspondences(sp.points, sp.normals, tp.points, tp.normals, voxel,
+                                    points=m.fpfh_pose_points, seed=self.seed)
         if len(fpfh[0]) < 3:
             return None, {"estimated": False, "riga_inliers": own, "fpfh_matches": len(fpfh[0])}
         fproblem, frows = _pose_problem(sp, tp, _Matched.empty("cpu"), fpfh)
