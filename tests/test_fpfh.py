@@ -64,6 +64,28 @@ def test_mutual_matches_of_a_moved_copy_are_mostly_right(scan):
     assert (np.linalg.norm(transform_points(T, pts[top]) - pm[tt], axis=1) < VOXEL).mean() >= right.mean() - 0.02
 
 
+def test_matching_among_a_subset_of_points(scan):
+    """``points``: features of all points, matches among a random subset of each cloud's rows:
+    exactly the mutual matches of those rows' features, the same for the same seed, and all
+    rows when ``points`` is at least the cloud's size. Matching a moved copy among 60 % of
+    its points: the matches stay mostly right (more than half within a voxel, as above)."""
+    _, pts, nrm = scan
+    T, pm, nm = _moved(pts, nrm, seed=2)
+    n = int(0.6 * len(pts))
+    si, ti, ratio = fpfh_correspondences(pts, nrm, pm, nm, VOXEL, points=n, seed=5)
+    rs = np.sort(np.random.default_rng(5).choice(len(pts), n, replace=False))
+    rt = np.sort(np.random.default_rng(6).choice(len(pm), n, replace=False))
+    ms, mt, mr = mutual_matches(fpfh_features(pts, nrm, VOXEL)[rs], fpfh_features(pm, nm, VOXEL)[rt])
+    assert np.array_equal(si, rs[ms]) and np.array_equal(ti, rt[mt]) and np.allclose(ratio, mr)
+    assert np.all(np.diff(si) > 0) and np.isin(si, rs).all() and np.isin(ti, rt).all()
+    again = fpfh_correspondences(pts, nrm, pm, nm, VOXEL, points=n, seed=5)
+    assert all(np.array_equal(a, b) for a, b in zip(again, (si, ti, ratio)))
+    assert (np.linalg.norm(transform_points(T, pts[si]) - pm[ti], axis=1) < VOXEL).mean() > 0.5
+    full = fpfh_correspondences(pts, nrm, pm, nm, VOXEL)
+    for cap in (0, len(pts) + len(pm)):
+        assert all(np.array_equal(a, b) for a, b in zip(fpfh_correspondences(pts, nrm, pm, nm, VOXEL, points=cap), full))
+
+
 def test_mutual_matches_are_mutual():
     rng = np.random.default_rng(0)
     fs = rng.normal(size=(50, 8))

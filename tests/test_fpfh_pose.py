@@ -113,9 +113,22 @@ def test_the_fpfh_pose_is_refined_at_its_own_icp_scales(moved_scan, scales, thre
         assert "icp_s" in pose.stages
 
 
+def test_the_fpfh_pose_can_match_among_fewer_points(moved_scan):
+    """``matching.fpfh_pose_points``: the second pose matches among that many points of each
+    cloud (fewer FPFH matches, the Registrator's seed draws them) and still finds the motion."""
+    src, tgt, T = moved_scan
+    full = _registrator().register(src, tgt).info["fpfh_pose"]["support"]["num_fpfh"]
+    res = _registrator(fpfh_pose_points=len(src.points) // 2).register(src, tgt)
+    info = res.info["fpfh_pose"]
+    assert 0 < info["support"]["num_fpfh"] < 0.75 * full
+    assert np.abs(np.asarray(info["transformation"]) - T).max() < 0.01
+
+
 @pytest.mark.parametrize("m, msg", [
     ({"fpfh_pose_icp_scales": [0]}, "fpfh_pose_icp_scales must be null or a list of positive numbers"),
     ({"fpfh_pose_icp_scales": 1}, "fpfh_pose_icp_scales"),
+    ({"fpfh_pose_points": -1}, "fpfh_pose_points must be an integer >= 0"),
+    ({"fpfh_pose_points": 1.5}, "fpfh_pose_points"),
     ({"fpfh_pose": "yes"}, "fpfh_pose has the wrong type"),
     ({"fpfh_pose": True, "fpfh_pose_below": -1}, "fpfh_pose_below must be an integer >= 0"),
     ({"fpfh_pose_below": 2.5}, "fpfh_pose_below has the wrong type"),
