@@ -7,12 +7,14 @@ held-out validation pairs, each pair described and matched once.
 
 Each pair is registered once with the config's preset (:meth:`Registrator.register`). Where
 that estimates the second pose, every ``--variant`` (``matching.*`` settings of the second
-pose only, as in scripts/variant_sweep.py) estimates it again from the same RIGA pose and the
-same FPFH matches, and its own choice between the two gives its final pose. A variant's
-result therefore equals the full pipeline run with its settings (RIGA's part does not depend
-on them), at a fraction of the cost. Prints RR per variant (the preset's first) and, with
-``--json``, each pair's outcome and each variant's second-pose record (supports, fitness,
-whether each candidate pose is right). Validation pairs of the config's ``data:`` section only.
+pose only, as in scripts/variant_sweep.py) estimates it again from the same RIGA pose (and the
+same FPFH matches where its FPFH settings are the preset's), and its own choice between the two
+gives its final pose. A variant's result therefore equals the full pipeline run with its
+settings (RIGA's part does not depend on them), at a fraction of the cost. Prints RR per
+variant (the preset's first) and the mean seconds of its second pose (matches it shares with
+an earlier variant are not timed again) and, with ``--json``, each pair's outcome and each
+variant's second-pose record (supports, fitness, whether each candidate pose is right, seconds).
+Validation pairs of the config's ``data:`` section only.
 """
 
 from __future__ import annotations
@@ -127,11 +129,12 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr, flush=True)
     print(f"{args.config}  pairs={args.pairs} first={args.first} overlap={args.val_overlap}  "
           f"second pose estimated on {sum(r['second_pose'] for r in rows)}")
-    print("| variant | RR |")
-    print("|---|---:|")
+    print("| variant | RR | s / second pose |")
+    print("|---|---:|---:|")
     for n in names:
         k = sum(r["ok"][n] for r in rows)
-        print(f"| {n} | {k / max(len(rows), 1):.1%} ({k}/{len(rows)}) |")
+        sec = [r["records"][n]["seconds"] for r in rows if r["second_pose"] and n in r["records"]]
+        print(f"| {n} | {k / max(len(rows), 1):.1%} ({k}/{len(rows)}) | {np.mean(sec) if sec else float('nan'):.2f} |")
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"args": vars(args), "variants": dict(variants), "rows": rows}, f)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import time
 import warnings
@@ -33,10 +34,11 @@ from riga.training.datasets import add_held_out_arguments, held_out_pairs, held_
 
 
 def parse_variant(text: str) -> tuple[str, dict]:
-    """'name:matching.a=1,estimator.b=x' -> ('name', {'matching': {'a': 1}, 'estimator': {'b': 'x'}})."""
+    """'name:matching.a=1,estimator.b=x' -> ('name', {'matching': {'a': 1}, 'estimator': {'b': 'x'}});
+    a value may be a YAML list ('matching.s=[2,1]')."""
     name, _, rest = text.partition(":")
     out: dict = {}
-    for item in filter(None, rest.split(",")):
+    for item in filter(None, re.split(r",(?![^\[]*\])", rest)):  # no split inside [...]: lists are values
         key, eq, value = item.partition("=")
         section, dot, field = key.partition(".")
         if not (eq and dot and name and section and field):

@@ -1,4 +1,4 @@
-"""scripts/variant_sweep.py and scripts/fusion_sweep.py: preset variants parsed from the command line, bad
+"""scripts/variant_sweep.py, scripts/second_pose_sweep.py and scripts/fusion_sweep.py: preset variants parsed from the command line, bad
 ones and bad settings refused with exit 2 and one line, and one real end-to-end registration per variant."""
 
 from __future__ import annotations
@@ -26,6 +26,8 @@ def test_variants_are_parsed_with_yaml_values():
     assert parse("preset:") == ("preset", {})
     assert parse("f:matching.fpfh_matches=2500,matching.coarse_to_fine=false,estimator.inlier_threshold=0.1") == (
         "f", {"matching": {"fpfh_matches": 2500, "coarse_to_fine": False}, "estimator": {"inlier_threshold": 0.1}})
+    assert parse("f:matching.fpfh_pose_icp_scales=[2,1],matching.fpfh_pose_points=9") == (
+        "f", {"matching": {"fpfh_pose_icp_scales": [2, 1], "fpfh_pose_points": 9}})
     for bad in (":matching.a=1", "f:matching.a", "f:fpfh_matches=1", "f:.a=1"):
         with pytest.raises(InputError, match="bad --variant"):
             parse(bad)
@@ -65,3 +67,49 @@ def test_fusion_sweep_refuses_negative_settings_with_exit_2(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["error: --weights-fused must be >= 0, got -1.0; --one-way must be >= 0, got -2",
                    f"error: training config not found: {_ROOT / 'nope.yaml'}"]
+
+
+def _second_pose_sweep():
+    spec = importlib.util.spec_from_file_location("second_pose_sweep", _ROOT / "scripts" / "second_pose_sweep.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_second_pose_sweep_equals_the_full_pipeline_per_variant(tmp_path, capsys):
+    """Each variant's pose from the sweep (one registration a pair) is the pose of a full
+    registration with that variant's settings; the preset's is the plain registration's."""
+    from riga.evaluation.metrics import rmse_rms
+    from riga.registration.pipeline import Registrator
+    from riga.training.config import load_train_config
+    from riga.training.datasets import held_out_pairs, held_out_sets
+
+    cfg = str(_ROOT / "configs" / "validate-real-fragments.yaml")
+    weights = str(_ROOT / "src" / "riga" / "weights" / "riga-indoor.safetensors")
+    mod = _second_pose_sweep()
+    out = tmp_path / "s.json"
+    variants = {"fine": {"matching": {"fpfh_pose_icp_scales": [1]}},
+                "few": {"matching": {"fpfh_pose_points": 800}}}
+    argv = [cfg, weights, "--pairs", "1", "--first", "9", "--json", str(out)]
+    for name, ch in variants.items():
+        (key, value), = ch["matching"].items()
+        argv += ["--variant", f"{name}:matching.{key}={value}".replace(" ", "")]
+    assert mod.main(argv) == 0
+    assert "| fine |" in capsys.readouterr().out
+    row = json.loads(out.read_text())["rows"][0]
+    assert row["second_pose"] and set(row["records"]) == {"preset", "fine", "few"}
+    assert row["records"]["few"]["support"]["num_fpfh"] < row["records"]["preset"]["support"]["num_fpfh"]
+    setup = load_train_config(cfg, [])
+    _, val = held_out_sets(setup.data, 10, None)
+    (_, pair), = list(held_out_pairs(val, 9, 1))
+    for name, changes in {"preset": {}, **variants}.items():
+        res = Registrator(setup.config.replace(**changes), weights=weights).register(pair.source, pair.target)
+        ok = rmse_rms(pair.source.points, pair.transform, res.transformation) < setup.run.rr_threshold
+        assert ok == row["ok"][name], name
+    assert row["ok"]["fine"] and not row["ok"]["preset"]  # this crop pair: the short ICP keeps the right FPFH pose
+
+
+def test_second_pose_sweep_refuses_other_sections_with_exit_2(capsys):
+    cfg = str(_ROOT / "configs" / "validate-real-fragments.yaml")
+    assert _second_pose_sweep().main([cfg, "default", "--variant", "x:estimator.icp=false"]) == 2
+    assert "matching.* settings only" in capsys.readouterr().err
