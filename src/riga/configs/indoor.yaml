@@ -45,7 +45,8 @@ matching:
   # pose with more inliers over both correspondence sets is kept. Validation RR (posed frames 90,
   # synthetic 10-30 % 40, real-scan crops 10-30 % 40): 58 / 19 / 13 -> 58 / 19 / 18. Rotated real
   # pairs, seeds 0-2: 45 -> 45 of 45 (3DMatch), 19 -> 34 of 45 (3DLoMatch; FPFH + SC² 30); fresh
-  # seeds 3-5, run once afterwards: 45 -> 45, 14 -> 30 (FPFH + SC² 31). About
+  # seeds 3-5, run once afterwards: 45 -> 45, 14 -> 30 (FPFH + SC² 31); seeds 6-8: 45, 36 (FPFH +
+  # SC² 45, 32). About
   # 2.6 s more on a 3DMatch-size pair where it runs; the redkitchen runtime pair (60 inliers) skips it.
   # configs/indoor-riga-only.yaml is the preset without it.
   fpfh_pose: true
