@@ -61,11 +61,12 @@ class SweepRegistrator(Registrator):
     whose final poses and second-pose records land in ``self.outcomes`` ({name: ((4, 4) pose,
     info)}; the preset's record under "preset", its pose None: it is the result's)."""
 
-    variants: dict = {}
-    outcomes: dict = {}
+    def __init__(self, config, variants: dict, **kwargs):
+        super().__init__(config, **kwargs)
+        self.variants, self.outcomes = variants, {}
 
     def _fpfh_pose(self, sp, tp, est, pose, problem, say):
-        base, self.outcomes = self.config, {}
+        base = self.config
         for name, config in self.variants.items():
             self.config = config
             t = time.perf_counter()
@@ -97,8 +98,8 @@ def main(argv: list[str] | None = None) -> int:
             raise InputError("a --variant may change matching.* settings only (the second pose's)")
         setup = load_train_config(args.config, args.set)
         _, val = held_out_sets(setup.data, args.first + args.pairs, args.val_overlap)
-        reg = SweepRegistrator(setup.config, weights=args.weights)
-        reg.variants = {name: setup.config.replace(**changes) for name, changes in variants}
+        reg = SweepRegistrator(setup.config, {name: setup.config.replace(**changes) for name, changes in variants},
+                               weights=args.weights)
     except (RigaError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -108,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     rr_thr = setup.run.rr_threshold
     t0 = time.perf_counter()
     for i, pair in held_out_pairs(val, args.first, args.pairs):
-        reg.outcomes = {}
+        reg.outcomes = {}  # this pair's, filled by _fpfh_pose
         memo.clear()
         res = reg.register(pair.source, pair.target)
         poses = {"preset": res.transformation}
