@@ -96,6 +96,26 @@ def test_mutual_matches_are_mutual():
     assert len(mutual_matches(fs[:0], fs)[0]) == 0
 
 
+def test_mutual_matches_equal_brute_force():
+    """The KD-tree path (principal axes, reverse queries of the nearest targets only) gives
+    exactly the mutual nearest neighbours of the full distance matrix, with Lowe's ratio to
+    1e-9, on histogram-like features of uneven spread, one case per seed."""
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        scale = np.exp(rng.normal(size=33))  # uneven spread per channel, as FPFH's bins
+        fs = np.abs(rng.normal(size=(300, 33))) * scale
+        ft = np.concatenate([fs[rng.permutation(300)[:200]] + 0.3 * rng.normal(size=(200, 33)) * scale,
+                             np.abs(rng.normal(size=(150, 33))) * scale])
+        D = np.linalg.norm(fs[:, None] - ft[None], axis=2)  # (300, 350)
+        row, col = D.argmin(1), D.argmin(0)
+        src = np.flatnonzero(col[row] == np.arange(300))
+        d12 = np.sort(D[src], 1)[:, :2]
+        si, ti, ratio = mutual_matches(fs, ft)
+        assert 50 < len(src) < 300
+        assert np.array_equal(si, src) and np.array_equal(ti, row[src])
+        assert np.allclose(ratio, 1 - d12[:, 0] / d12[:, 1], atol=1e-9)
+
+
 def test_fpfh_refuses_bad_input(scan):
     _, pts, nrm = scan
     with pytest.raises(InputError, match="voxel size"):
