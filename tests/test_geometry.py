@@ -13,7 +13,7 @@ import torch
 
 from riga.errors import InputError
 from riga.geometry.neighbors import knn, support_areas, vicinities
-from riga.geometry.normals import estimate_normals, orient_normals
+from riga.geometry.normals import estimate_normals, orient_normals, smallest_eigenvectors
 from riga.geometry.overlap import correspondence_inliers, overlap_ratio
 from riga.geometry.sampling import farthest_point_sampling, sample_triangles, voxel_downsample
 from riga.geometry.se3 import (
@@ -197,6 +197,30 @@ def test_estimate_normals_match_a_pca_loop(dtype):
         c = nb - nb.mean(0)
         ref = np.linalg.eigh(c.T @ c)[1][:, 0]
         assert abs(float(n[i] @ ref)) == pytest.approx(1.0, abs=1e-6)
+
+
+def test_smallest_eigenvectors_equal_lapack():
+    """The closed form equals LAPACK's eigh to 1e-10 on covariances of every shape a
+    neighbourhood gives: planar (spreads 1 : 0.3 : 1e-6), elongated, general, near-isotropic
+    and exactly isotropic (these go to eigh itself), and collinear (two zero eigenvalues)."""
+    rng = np.random.default_rng(4)
+    spreads = [(1, 0.3, 1e-6), (1, 1e-2, 1e-3), (1, 0.5, 0.2), (1, 0.9999, 0.9998), (1, 1, 1), (1, 0, 0)]
+    covs = []
+    for s in spreads:
+        for _ in range(50):
+            R = random_rotation(rng)
+            covs.append(R @ np.diag(np.array(s, dtype=np.float64) * rng.uniform(1e-4, 1e2)) @ R.T)
+    covs = np.stack(covs)
+    evals, vec = smallest_eigenvectors(covs)
+    w, V = np.linalg.eigh(covs)
+    np.testing.assert_allclose(evals, w, atol=1e-10 * w[:, 2:].max())
+    np.testing.assert_allclose(np.linalg.norm(vec, axis=1), 1.0, atol=1e-12)
+    defined = w[:, 1] - w[:, 0] > 1e-6 * w[:, 2]  # the smallest direction is unique
+    assert defined.sum() == 200
+    np.testing.assert_allclose(np.abs(np.einsum("mi,mi->m", vec, V[:, :, 0]))[defined], 1.0, atol=1e-10)
+    # wherever it is not unique, vec is still an eigenvector of the smallest eigenvalue
+    residual = np.einsum("mij,mj->mi", covs, vec) - w[:, :1] * vec
+    assert np.abs(residual).max() < 1e-10 * w[:, 2:].max()
 
 
 @pytest.mark.parametrize("radius", [None, 0.025])

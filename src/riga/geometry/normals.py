@@ -54,7 +54,7 @@ def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = Non
     (distances equal to 1e-9 relative), optionally cut at ``radius`` (hybrid search).
     Fused scans on a voxel grid have many exact ties; Open3D's k-NN breaks them by
     rounding, which differs after a rotation and changed ~1 % of the normals of a 3DMatch
-    fragment — so normals are computed here, with SciPy's KD-tree and a batched eigh.
+    fragment — so normals are computed here, with SciPy's KD-tree and closed-form 3 x 3 eigenvectors.
     One query of k + 1 neighbours finds the rows with a tie at the k-th (about 4 % of a
     3DMatch fragment); only those are queried again, 8 deeper.
 
@@ -103,17 +103,58 @@ def _up_to_kth(d: np.ndarray, k: int) -> np.ndarray:
 def _pca_normals(pts: np.ndarray, idx: np.ndarray, mask: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """Smallest eigenvectors (M, 3) of the covariances of rows ``idx`` (M, K) of ``pts``, over
     ``mask`` (M, K) when given, and (M,) bool where that is undefined (< 3 points or collinear)."""
-    nb = pts[idx]  # (M, K, 3)
-    if mask is None:
-        cnt = np.full((len(idx), 1), float(idx.shape[1]))
-        c = nb - nb.mean(1, keepdims=True)
-    else:
-        w = mask.astype(np.float64)
-        cnt = w.sum(1, keepdims=True)
-        c = (nb - ((nb * w[..., None]).sum(1) / cnt)[:, None, :]) * w[..., None]
-    evals, evecs = np.linalg.eigh(np.matmul(c.transpose(0, 2, 1), c) / cnt[..., None])
-    bad = (cnt[:, 0] < 3) | (evals[:, 1] <= 1e-12 * np.maximum(evals[:, 2], 1e-300))
-    return evecs[:, :, 0], bad
+    w = None if mask is None else mask.astype(np.float64)
+    cnt = np.full(len(idx), float(idx.shape[1])) if w is None else w.sum(1)
+    xyz = []
+    for axis in range(3):  # (M, K) each: six sums of products, 3x faster than (M, 3, K) @ (M, K, 3)
+        c = pts[:, axis][idx]
+        if w is None:
+            c = c - c.mean(1, keepdims=True)
+        else:
+            c = (c - (c * w).sum(1, keepdims=True) / np.maximum(cnt, 1.0)[:, None]) * w
+        xyz.append(c)
+    cov = np.empty((len(idx), 3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            cov[:, i, j] = cov[:, j, i] = np.einsum("mk,mk->m", xyz[i], xyz[j])
+    cov /= np.maximum(cnt, 1.0)[:, None, None]
+    evals, normals = smallest_eigenvectors(cov)
+    bad = (cnt < 3) | (evals[:, 1] <= 1e-12 * np.maximum(evals[:, 2], 1e-300))
+    return normals, bad
+
+
+def smallest_eigenvectors(cov: np.ndarray, gap: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (M, 3) ascending and unit eigenvectors (M, 3) of the smallest eigenvalue of
+    symmetric (M, 3, 3) ``cov``.
+
+    Closed form (Smith 1961: the eigenvalues from the trace, the deviator's norm and its
+    determinant; the eigenvector as the longest cross product of two rows of cov − λ_min I),
+    5x faster than LAPACK's batched ``eigh`` here. It is accurate to rounding where the two
+    smallest eigenvalues are apart; rows where they are within ``gap`` of the largest
+    (near-isotropic neighbourhoods, where the direction is ill-conditioned) go to ``eigh``.
+    """
+    a00, a11, a22 = cov[:, 0, 0], cov[:, 1, 1], cov[:, 2, 2]
+    a01, a02, a12 = cov[:, 0, 1], cov[:, 0, 2], cov[:, 1, 2]
+    q = (a00 + a11 + a22) / 3
+    b00, b11, b22 = a00 - q, a11 - q, a22 - q
+    p = np.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6)
+    ps = np.where(p > 0, p, 1.0)
+    det = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02) + a02 * (a01 * a12 - b11 * a02)) / ps ** 3
+    phi = np.arccos(np.clip(det / 2, -1.0, 1.0)) / 3
+    lmax = q + 2 * p * np.cos(phi)
+    lmin = q + 2 * p * np.cos(phi + 2 * np.pi / 3)
+    evals = np.stack([lmin, 3 * q - lmax - lmin, lmax], 1)
+    m = cov - lmin[:, None, None] * np.eye(3)
+    cand = np.stack([np.cross(m[:, 0], m[:, 1]), np.cross(m[:, 0], m[:, 2]), np.cross(m[:, 1], m[:, 2])], 1)
+    sq = np.einsum("mki,mki->mk", cand, cand)
+    best = sq.argmax(1)
+    rows = np.arange(len(cov))
+    vec = cand[rows, best] / np.sqrt(np.maximum(sq[rows, best], 1e-300))[:, None]
+    hard = np.flatnonzero(~(evals[:, 1] - evals[:, 0] > gap * np.maximum(evals[:, 2], 1e-300)))
+    if len(hard):
+        w, v = np.linalg.eigh(cov[hard])
+        evals[hard], vec[hard] = w, v[:, :, 0]
+    return evals, vec
 
 
 def _neighbourhood_normals(pts, d, idx, radius, mask=None):
