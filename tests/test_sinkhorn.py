@@ -1,5 +1,6 @@
 """Log-domain Sinkhorn with slack (paper Sec. 3.6): marginals and padding."""
 
+import pytest
 import torch
 
 from riga.model.matching import SlackMatcher, log_sinkhorn, mutual_max_matches, sinkhorn_scaling
@@ -93,3 +94,34 @@ def test_scaling_gradients_equal_log_domain():
         (fn(s, row_mask, col_mask, 100) * w * valid).sum().backward()
         grads.append(s.grad)
     assert torch.allclose(grads[0], grads[1], atol=1e-7)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+@pytest.mark.parametrize("scale, seed", [(0.5, 11), (0.5, 29), (4.0, 11)])
+def test_stop_at_a_cycle_gives_every_iteration_exactly(dtype, scale, seed, monkeypatch):
+    """Without a gradient the scaling loop stops once v repeats after one or two steps; the
+    result must be bit for bit that of all the iterations (run with a graph, which never
+    stops early), for both parities of the iteration count. Scores of spread 1.5 (the real
+    pairs' Sinkhorn inputs stopped after 26-37 steps) must stop early in float32 (observed
+    47 steps; seed 29 ends in a 2-cycle after 42); spread 12 converges too slowly to cycle
+    within 100 (it runs them all)."""
+    import riga.model.matching as matching
+
+    P, R, C = 64, 20, 18
+    scores = _scores(P, R, C, seed=seed).to(dtype) * scale
+    gen = torch.Generator().manual_seed(12)
+    row_mask, col_mask = torch.rand(P, R, generator=gen) > 0.2, torch.rand(P, C, generator=gen) > 0.2
+    row_mask[:, 0] = col_mask[:, 0] = True
+    checks = []
+    real_cycle = matching._cycle
+    monkeypatch.setattr(matching, "_cycle", lambda *a: checks.append(1) or real_cycle(*a))
+    for iterations in (99, 100):
+        checks.clear()
+        with torch.no_grad():
+            fast = sinkhorn_scaling(scores, row_mask, col_mask, iterations)
+        steps = len(checks)
+        full = sinkhorn_scaling(scores.clone().requires_grad_(True), row_mask, col_mask, iterations).detach()
+        assert len(checks) == steps  # the graph-recording call checks nothing
+        assert torch.equal(fast, full), iterations
+        if dtype == torch.float32 and scale < 1:
+            assert steps < 60, steps

@@ -152,6 +152,14 @@ def _marginals(row_mask: torch.Tensor, col_mask: torch.Tensor, dtype) -> tuple[t
     return rmask, cmask, m, n
 
 
+def _cycle(v: torch.Tensor, previous: torch.Tensor, two_back: torch.Tensor | None) -> int:
+    """1 when ``v`` equals the previous iterate bit for bit, 2 when it equals the one before
+    (a 2-cycle), else 0."""
+    if torch.equal(v, previous):
+        return 1
+    return 2 if two_back is not None and torch.equal(v, two_back) else 0
+
+
 def sinkhorn_scaling(scores: torch.Tensor, row_mask: torch.Tensor, col_mask: torch.Tensor,
                      iterations: int) -> torch.Tensor:
     """The same iteration as :func:`log_sinkhorn` in the exponential domain.
@@ -163,6 +171,12 @@ def sinkhorn_scaling(scores: torch.Tensor, row_mask: torch.Tensor, col_mask: tor
     at every iteration and no valid row of K underflows; entries far below their row
     maximum (≈ 87 in float32, 700 in float64) get zero mass, as in the log domain to that
     precision. Differentiable; computes in the scores' dtype.
+
+    Without a graph to record (no gradient wanted), the loop stops once v repeats itself
+    bit for bit, after one step or after two (the iteration is then a fixed point or a
+    2-cycle in the last bit, which float32 reaches after about 30-40 steps): every later
+    step is known, so the result is exactly that of all ``iterations`` steps, in a third of
+    the time.
     """
     dtype = scores.dtype
     tiny = torch.finfo(dtype).tiny
@@ -180,9 +194,20 @@ def sinkhorn_scaling(scores: torch.Tensor, row_mask: torch.Tensor, col_mask: tor
     # K v as vᵀ Kᵀ: a batched row-vector product runs about 3x faster than a batched matrix times a
     # column vector on a CPU (measured, torch 2.13, (384, 65, 65) float32), so Kᵀ is kept contiguous
     Kt = K.transpose(1, 2).contiguous()
-    for _ in range(iterations):  # batched vector-matrix products (no (P, R, C) temporaries)
+    watch = not (torch.is_grad_enabled() and scores.requires_grad)  # no graph to keep: stop at a cycle
+    before = (None, None)  # (u, v) one and two steps back
+    for i in range(1, iterations + 1):  # batched vector-matrix products (no (P, R, C) temporaries)
         u = mu / torch.bmm(v.unsqueeze(1), Kt).squeeze(1).clamp_min(tiny)
-        v = nu / torch.bmm(u.unsqueeze(1), K).squeeze(1).clamp_min(tiny)
+        v_next = nu / torch.bmm(u.unsqueeze(1), K).squeeze(1).clamp_min(tiny)
+        if watch:
+            cycle = _cycle(v_next, v, before[1])
+            if cycle:  # every later step repeats: the state after the last one is known exactly
+                if cycle == 2 and (iterations - i) % 2:
+                    u, v_next = before[0], v
+                v = v_next
+                break
+            before = (u, v)
+        v = v_next
     logZ = u.clamp_min(tiny).log().unsqueeze(2) + S + v.clamp_min(tiny).log().unsqueeze(1) + total.log().unsqueeze(2)
     return torch.where(valid & (logZ > _NEG), logZ, torch.full_like(logZ, _NEG))
 
