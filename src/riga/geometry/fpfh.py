@@ -46,7 +46,10 @@ def mutual_matches(fs: np.ndarray, ft: np.ndarray) -> tuple[np.ndarray, np.ndarr
     distance is kept, up to rounding at 1e-13 relative; the tree's first splits then cut
     along the directions of most spread, which prunes better), and only the target rows
     that are some source row's nearest are queried back (the others cannot be mutual).
-    On the demo's 20 k + 30 k FPFH rows: 2.2x less CPU time, the same matches.
+    On the demo's 20 k + 30 k FPFH rows: 2.2x less CPU time, the same matches. Between
+    exactly equal distances (identical features, which noise-free synthetic scans have) the
+    tree may return another of the tied rows than it would in the original axes: one match
+    of 9058 on one of ten pairs checked, 4 synthetic and 6 real.
     """
     from scipy.spatial import cKDTree
 
