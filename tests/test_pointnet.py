@@ -48,3 +48,15 @@ def test_mean_pooling_sees_frequencies_that_max_cannot():
 def test_unknown_pool_is_refused():
     with pytest.raises(ValueError, match="pool"):
         PointNet(4, (8,), 4, pool="sum")
+
+
+@pytest.mark.parametrize("norm", ["layer", "instance"])
+@pytest.mark.parametrize("pool", ["max", "max+mean"])
+def test_no_mask_equals_an_all_true_mask_bit_for_bit(norm, pool):
+    """mask=None (the global signature's sets, all valid) skips the masking in the pooling:
+    the descriptors must equal those with an explicit all-True mask exactly."""
+    torch.manual_seed(0)
+    net = PointNet(4, (32, 64), 16, norm=norm, pool=pool)
+    x = torch.randn(7, 33, 4)
+    with torch.no_grad():
+        assert torch.equal(net(x), net(x, torch.ones(7, 33, dtype=torch.bool)))

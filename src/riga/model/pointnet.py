@@ -52,8 +52,11 @@ class PointNet(nn.Module):
         self.l2_normalize = l2_normalize
 
     def forward(self, x: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
-        """x: (B, K, in_dim); mask: (B, K) bool or None. Returns (B, out_dim)."""
-        if mask is None:
+        """x: (B, K, in_dim); mask: (B, K) bool or None (every slot valid). Returns (B, out_dim).
+
+        Without a mask the pooling skips the masking, with the same result bit for bit."""
+        full = mask is None
+        if full and self.norm_kind == "instance":
             mask = torch.ones(x.shape[:2], dtype=torch.bool, device=x.device)
         h = x
         for i, layer in enumerate(self.layers):
@@ -62,10 +65,13 @@ class PointNet(nn.Module):
                 norm = self.norms[i]
                 h = norm(h, mask) if self.norm_kind == "instance" else norm(h)
                 h = torch.relu(h)
-        pooled = h.masked_fill(~mask.unsqueeze(-1), float("-inf")).amax(1)
+        pooled = h.amax(1) if full else h.masked_fill(~mask.unsqueeze(-1), float("-inf")).amax(1)
         if self.pool == "max+mean":
-            m = mask.unsqueeze(-1).to(h.dtype)
-            mean = (h * m).sum(1) / m.sum(1).clamp_min(1.0)
+            if full:
+                mean = h.sum(1) / float(max(h.shape[1], 1))
+            else:
+                m = mask.unsqueeze(-1).to(h.dtype)
+                mean = (h * m).sum(1) / m.sum(1).clamp_min(1.0)
             pooled = torch.cat([pooled, mean], -1)
         h = self.out(pooled)
         return nn.functional.normalize(h, dim=-1) if self.l2_normalize else h
