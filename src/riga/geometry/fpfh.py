@@ -69,10 +69,10 @@ def _principal_axes(fs: np.ndarray, ft: np.ndarray) -> tuple[np.ndarray, np.ndar
     """(N, c) and (M, c) rows centred on their joint mean and turned into the joint principal
     axes, most spread first: an orthogonal change of basis, so distances are unchanged."""
     mean = np.concatenate([fs, ft]).mean(0)
-    gram = (fs - mean).T @ (fs - mean) + (ft - mean).T @ (ft - mean)  # (c, c)
-    _, axes = np.linalg.eigh(gram)  # ascending spread
+    fs, ft = fs - mean, ft - mean
+    _, axes = np.linalg.eigh(fs.T @ fs + ft.T @ ft)  # (c, c), ascending spread
     axes = axes[:, ::-1]
-    return (fs - mean) @ axes, (ft - mean) @ axes
+    return fs @ axes, ft @ axes
 
 
 def fpfh_correspondences(src_points: np.ndarray, src_normals: np.ndarray, tgt_points: np.ndarray,
