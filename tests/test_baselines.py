@@ -33,3 +33,36 @@ def test_fpfh_sc2_registers_on_the_same_feature_matches():
     true_support = int((np.linalg.norm(b.source_points @ T[:3, :3].T + T[:3, 3] - b.target_points, axis=1)
                         < 0.1).sum())
     assert b.num_inliers >= b.info["consensus_size"] >= true_support > 10
+
+
+def test_fpfh_methods_of_a_benchmark_share_one_feature_computation(monkeypatch):
+    """FPFH + RANSAC, its ICP variant and FPFH + SC² compute a pair's features and matches once;
+    FPFH + SC² gives the pose and matches it gives alone, and each method reports the seconds
+    the shared features took (SC² adding the matching's)."""
+    from riga.evaluation import baselines
+    from riga.evaluation.baselines import fpfh_sc2
+    from riga.evaluation.methods import build_methods
+
+    pair = S.make_indoor_pair(11, overlap_range=(0.3, 1.0), n_views=4, resolution_scale=0.5)
+    alone = fpfh_sc2(pair.source, pair.target, 0.025, seed=0)
+    calls = []
+    real = baselines.fpfh_matches
+
+    def counted(*a, **k):
+        calls.append(a[0])
+        return real(*a, **k)
+
+    monkeypatch.setattr(baselines, "fpfh_matches", counted)
+    methods = build_methods(["fpfh-ransac", "fpfh-ransac-icp", "fpfh-sc2"], None, 0.025, 0)
+    out = {m.name: m.run(pair) for m in methods}
+    assert len(calls) == 1
+    sc2 = out["fpfh-sc2"]
+    np.testing.assert_array_equal(sc2.transformation, alone.transformation)
+    np.testing.assert_array_equal(sc2.source_points, alone.source_points)
+    np.testing.assert_array_equal(out["fpfh-ransac"].source_points, sc2.source_points)
+    assert out["fpfh-ransac"].description_s == out["fpfh-ransac-icp"].description_s > 0
+    assert sc2.description_s > out["fpfh-ransac"].description_s
+    # a second pair is computed anew, not served from the first one's cache
+    other = S.make_indoor_pair(12, overlap_range=(0.3, 1.0), n_views=4, resolution_scale=0.5)
+    methods[2].run(other)
+    assert len(calls) == 2 and calls[1] is other.source

@@ -9,6 +9,7 @@ method ran on, ``success`` is the presets' rule (at least ``min_inliers`` inlier
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -61,6 +62,37 @@ def _fpfh(cloud: PointCloud, voxel_size: float):
     return prep, fpfh_features(prep.points, prep.normals, voxel_size)
 
 
+@dataclass(frozen=True)
+class FpfhMatches:
+    """Both clouds of a pair prepared for FPFH, their features and mutual feature matches.
+
+    source, target: the prepared clouds; source_features (N, 33), target_features (M, 33);
+    source_rows, target_rows: (C,) rows of the prepared clouds that match; feature_s / matching_s:
+    the seconds the features and the matching took when they were computed. The FPFH
+    baselines of one benchmark pair share one of these (:func:`fpfh_matches`), so the features
+    are computed once and each method reports the seconds they cost.
+    """
+
+    source: PreparedCloud
+    target: PreparedCloud
+    source_features: np.ndarray
+    target_features: np.ndarray
+    source_rows: np.ndarray
+    target_rows: np.ndarray
+    feature_s: float
+    matching_s: float
+
+
+def fpfh_matches(source: PointCloud, target: PointCloud, voxel_size: float = 0.025) -> FpfhMatches:
+    """:class:`FpfhMatches` of a pair: :func:`_fpfh` of both clouds, then their mutual nearest
+    neighbours in FPFH space (:func:`~riga.geometry.fpfh.mutual_matches`), each timed."""
+    t0 = time.perf_counter()
+    (sp, sf), (tp, tf) = _fpfh(source, voxel_size), _fpfh(target, voxel_size)
+    t1 = time.perf_counter()
+    si, ti, _ = mutual_matches(sf, tf)
+    return FpfhMatches(sp, tp, sf, tf, si, ti, t1 - t0, time.perf_counter() - t1)
+
+
 def _o3d_feature(f: np.ndarray):
     import open3d as o3d
 
@@ -71,18 +103,19 @@ def _o3d_feature(f: np.ndarray):
 
 def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.025, seed: int = 0,
                 max_iterations: int = 100000, confidence: float = 0.999, mutual_filter: bool = True,
-                distance_factor: float = 1.5) -> RegistrationResult:
+                distance_factor: float = 1.5, features: FpfhMatches | None = None) -> RegistrationResult:
     """Open3D FPFH (radius 5·voxel, 100 nn) + ``registration_ransac_based_on_feature_matching``.
 
     Normals with radius 2·voxel (30 nn), distance threshold ``distance_factor``·voxel,
     edge-length 0.9 and distance checkers, criteria (max_iterations, confidence): the
-    settings of Open3D's global registration tutorial.
+    settings of Open3D's global registration tutorial. ``features``: the pair's
+    :func:`fpfh_matches` when already computed (its ``feature_s`` is the description time).
     """
     import open3d as o3d
 
     reg = o3d.pipelines.registration
-    t0 = time.perf_counter()
-    (sp, sf), (tp, tf) = _fpfh(source, voxel_size), _fpfh(target, voxel_size)
+    m = features if features is not None else fpfh_matches(source, target, voxel_size)
+    sp, sf, tp, tf = m.source, m.source_features, m.target, m.target_features
     t1 = time.perf_counter()
     o3d.utility.random.seed(int(seed))
     thr = distance_factor * voxel_size
@@ -98,16 +131,14 @@ def fpfh_ransac(source: PointCloud, target: PointCloud, voxel_size: float = 0.02
     # in FPFH space, what ``mutual_filter`` keeps), not on ``res.correspondence_set``: that is
     # the source points with a target point within the threshold under RANSAC's own pose
     # (spatial neighbours, not feature matches), whose "inlier ratio" is ~1 whenever it succeeds
-    si, ti, _ = mutual_matches(sf, tf)
-    return _result("fpfh-ransac", res.transformation, source, target, sp, tp, si, ti, thr,
-                   res.fitness, t1 - t0, t2 - t1, {})
+    return _result("fpfh-ransac", res.transformation, source, target, sp, tp, m.source_rows, m.target_rows, thr,
+                   res.fitness, m.feature_s, t2 - t1, {})
 
 
 def fpfh_correspondences(source: PointCloud, target: PointCloud, voxel_size: float = 0.025):
     """Mutual nearest neighbours in FPFH space: (src_points, tgt_points) (C, 3) each, for IR/FMR."""
-    (sp, sf), (tp, tf) = _fpfh(source, voxel_size), _fpfh(target, voxel_size)
-    si, ti, _ = mutual_matches(sf, tf)
-    return sp.points[si], tp.points[ti]
+    m = fpfh_matches(source, target, voxel_size)
+    return m.source.points[m.source_rows], m.target.points[m.target_rows]
 
 
 def icp_point_to_plane(source: PointCloud, target: PointCloud, voxel_size: float = 0.025,
@@ -134,18 +165,20 @@ def icp_point_to_plane(source: PointCloud, target: PointCloud, voxel_size: float
 
 
 def fpfh_sc2(source: PointCloud, target: PointCloud, voxel_size: float = 0.025, seed: int = 0,
-             distance_factor: float = 4.0, **sc2_options) -> RegistrationResult:
+             distance_factor: float = 4.0, features: FpfhMatches | None = None,
+             **sc2_options) -> RegistrationResult:
     """Open3D FPFH (as :func:`fpfh_ransac`), mutual nearest feature matches, then the SC²
     consensus of :mod:`riga.registration.sc2` at ``distance_factor``·voxel (0.1 m at 2.5 cm,
     the SC²-PCR 3DMatch setting): the method a user would pick instead of RIGA.
 
-    ``sc2_options``: keyword arguments of :func:`~riga.registration.sc2.sc2_consensus`.
+    ``features``: the pair's :func:`fpfh_matches` when already computed (its ``feature_s`` +
+    ``matching_s`` are the description time). ``sc2_options``: keyword arguments of
+    :func:`~riga.registration.sc2.sc2_consensus`.
     """
     from riga.registration.sc2 import sc2_consensus
 
-    t0 = time.perf_counter()
-    (sp, sf), (tp, tf) = _fpfh(source, voxel_size), _fpfh(target, voxel_size)
-    si, ti, _ = mutual_matches(sf, tf)
+    m = features if features is not None else fpfh_matches(source, target, voxel_size)
+    sp, tp, si, ti = m.source, m.target, m.source_rows, m.target_rows
     t1 = time.perf_counter()
     thr = distance_factor * voxel_size
     if len(si) >= 3:
@@ -154,4 +187,5 @@ def fpfh_sc2(source: PointCloud, target: PointCloud, voxel_size: float = 0.025, 
     else:  # too few feature matches for any pose
         T, info = np.eye(4), {}
     t2 = time.perf_counter()
-    return _result("fpfh-sc2", T, source, target, sp, tp, si, ti, thr, float("nan"), t1 - t0, t2 - t1, info)
+    return _result("fpfh-sc2", T, source, target, sp, tp, si, ti, thr, float("nan"), m.feature_s + m.matching_s,
+                   t2 - t1, info)

@@ -81,6 +81,17 @@ def _once_per_pair(cache: dict | None, pair: RegistrationPair, compute):
     return result, False
 
 
+def _fpfh_matches(cache: dict | None, pair: RegistrationPair, voxel_size: float):
+    """The pair's :func:`~riga.evaluation.baselines.fpfh_matches`, once per pair and voxel for
+    the methods sharing ``cache`` (a fresh computation without one)."""
+    from riga.evaluation.baselines import fpfh_matches
+
+    if cache is None:
+        return fpfh_matches(pair.source, pair.target, voxel_size)
+    per_voxel = cache.setdefault(float(voxel_size), {})
+    return _once_per_pair(per_voxel, pair, lambda: fpfh_matches(pair.source, pair.target, voxel_size))[0]
+
+
 class RigaMethod(Method):
     """RIGA through :meth:`Registrator.register` with one estimator.
 
@@ -125,16 +136,19 @@ class FpfhRansacMethod(Method):
     """Open3D FPFH + RANSAC; with ``icp_thresholds`` refined by the same coarse-to-fine
     point-to-plane ICP as a RIGA preset (so "+ ICP" rows compare like with like).
 
-    Methods sharing a ``cache`` (a dict) run FPFH + RANSAC once per pair.
+    Methods sharing a ``cache`` (a dict) run FPFH + RANSAC once per pair; FPFH methods sharing
+    ``features`` (a dict) compute each pair's FPFH features and matches once
+    (:func:`~riga.evaluation.baselines.fpfh_matches`) and each report the seconds they took.
     """
 
     def __init__(self, voxel_size: float, seed: int = 0, icp_thresholds=None, icp_iterations: int = 30,
-                 cache: dict | None = None):
+                 cache: dict | None = None, features: dict | None = None):
         self.voxel_size = float(voxel_size)
         self.seed = int(seed)
         self.icp_thresholds = None if icp_thresholds is None else [float(x) for x in icp_thresholds]
         self.icp_iterations = int(icp_iterations)
         self.cache = cache
+        self.features = features
         self.name = "fpfh-ransac" if self.icp_thresholds is None else "fpfh-ransac-icp"
         self.label = METHOD_LABELS[self.name]
 
@@ -142,8 +156,9 @@ class FpfhRansacMethod(Method):
         from riga.evaluation.baselines import fpfh_ransac
         from riga.registration.estimators import refine_icp
 
-        b, _ = _once_per_pair(self.cache, pair,
-                              lambda: fpfh_ransac(pair.source, pair.target, self.voxel_size, self.seed))
+        b, _ = _once_per_pair(self.cache, pair, lambda: fpfh_ransac(
+            pair.source, pair.target, self.voxel_size, self.seed,
+            features=_fpfh_matches(self.features, pair, self.voxel_size)))
         T, reg_s, extra = b.transformation, b.timings.registration_s, {"fitness": b.fitness}
         if self.icp_thresholds is not None:
             t = time.perf_counter()
@@ -160,14 +175,16 @@ class FpfhSc2Method(Method):
     name = "fpfh-sc2"
     label = METHOD_LABELS["fpfh-sc2"]
 
-    def __init__(self, voxel_size: float, seed: int = 0):
+    def __init__(self, voxel_size: float, seed: int = 0, features: dict | None = None):
         self.voxel_size = float(voxel_size)
         self.seed = int(seed)
+        self.features = features  # shared with FPFH + RANSAC: see FpfhRansacMethod
 
     def run(self, pair: RegistrationPair) -> MethodOutput:
         from riga.evaluation.baselines import fpfh_sc2
 
-        b = fpfh_sc2(pair.source, pair.target, self.voxel_size, self.seed)
+        b = fpfh_sc2(pair.source, pair.target, self.voxel_size, self.seed,
+                     features=_fpfh_matches(self.features, pair, self.voxel_size))
         return MethodOutput(b.transformation, b.source_points, b.target_points, b.timings.description_s,
                             b.timings.registration_s, None, {"num_inliers": b.num_inliers, **b.info})
 
@@ -191,18 +208,20 @@ def build_methods(names: Sequence[str], registrator, voxel: float, seed: int) ->
     out: list[Method] = []
     shared: dict = {}  # one description per pair for all RIGA estimators
     fpfh: dict = {}  # one FPFH + RANSAC per pair, with and without ICP
+    features: dict = {}  # one set of FPFH features and matches per pair, for RANSAC and SC²
     for n in names:
         if n.startswith("riga-"):
             if registrator is not None:
                 out.append(RigaMethod(registrator, n.split("-", 1)[1], cache=shared))
         elif n == "fpfh-ransac":
-            out.append(FpfhRansacMethod(voxel, seed, cache=fpfh))
+            out.append(FpfhRansacMethod(voxel, seed, cache=fpfh, features=features))
         elif n == "fpfh-ransac-icp":
             # the RIGA preset's ICP schedule, scaled to the baseline's voxel
             icp = icp_schedule(registrator, voxel)
-            out.append(FpfhRansacMethod(voxel, seed, icp_thresholds=icp[0], icp_iterations=icp[1], cache=fpfh))
+            out.append(FpfhRansacMethod(voxel, seed, icp_thresholds=icp[0], icp_iterations=icp[1], cache=fpfh,
+                                       features=features))
         elif n == "fpfh-sc2":
-            out.append(FpfhSc2Method(voxel, seed))
+            out.append(FpfhSc2Method(voxel, seed, features=features))
         elif n == "icp":
             out.append(IcpMethod(voxel))
         else:
