@@ -140,22 +140,33 @@ def test_reestimate_and_icp_on_the_kept_clouds(indoor_pair):
 
 def test_the_two_clouds_prepare_the_same_in_two_threads_as_in_sequence(indoor_pair):
     """`Registrator.register` prepares source and target in two threads when torch may use two:
-    every array of both frames equals the sequential result exactly, and a refusal names the
-    source first, as in sequence."""
+    every array of both frames equals the sequential result exactly, each thread's KD-tree
+    queries run on one core (the sequence's on all), and a refusal names the source first, as
+    in sequence."""
     from dataclasses import fields
 
     from riga.errors import InputError
     from riga.geometry.cloud import PointCloud
+    from riga.geometry.neighbors import query_workers
     from riga.registration.pipeline import Registrator
 
     reg = Registrator("indoor", weights=None)
     src, tgt = indoor_pair.source, indoor_pair.target
+    workers = []
+    prepare = reg.prepare
+
+    def recorded(*a, **k):
+        workers.append(query_workers())
+        return prepare(*a, **k)
+
+    reg.prepare = recorded
     before = torch.get_num_threads()
     try:
         torch.set_num_threads(1)
         seq = reg._prepare_both(src, tgt, False)
         torch.set_num_threads(2)
         par = reg._prepare_both(src, tgt, False)
+        assert workers == [-1, -1, 1, 1] and query_workers() == -1
         few = PointCloud(src.points[:5])
         with pytest.raises(InputError, match="^source has only 5 points"):
             reg._prepare_both(few, few, False)

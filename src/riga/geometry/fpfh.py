@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from riga.errors import InputError
+from riga.geometry.neighbors import query_workers
 
 
 def fpfh_features(points: np.ndarray, normals: np.ndarray, voxel_size: float,
@@ -56,9 +57,9 @@ def mutual_matches(fs: np.ndarray, ft: np.ndarray) -> tuple[np.ndarray, np.ndarr
     if len(fs) == 0 or len(ft) < 2:
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
     fs, ft = _principal_axes(np.asarray(fs, dtype=np.float64), np.asarray(ft, dtype=np.float64))
-    d, st = cKDTree(ft).query(fs, k=2, workers=-1)
+    d, st = cKDTree(ft).query(fs, k=2, workers=query_workers())
     nearest, back = np.unique(st[:, 0], return_inverse=True)  # the targets that are someone's nearest
-    _, ts = cKDTree(fs).query(ft[nearest], k=1, workers=-1)
+    _, ts = cKDTree(fs).query(ft[nearest], k=1, workers=query_workers())
     rows = np.flatnonzero(ts[back.reshape(-1)] == np.arange(len(fs)))
     d1, d2 = d[rows, 0], d[rows, 1]
     ratio = np.where(d2 > 0, 1.0 - d1 / np.maximum(d2, 1e-12), 0.0)

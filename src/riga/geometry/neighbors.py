@@ -7,10 +7,32 @@ directly, which keeps the result identical for a rotated copy of the cloud.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from contextlib import contextmanager
+from contextvars import ContextVar
+from typing import Iterator, NamedTuple
 
 import numpy as np
 from scipy.spatial import cKDTree
+
+_QUERY_WORKERS: ContextVar[int] = ContextVar("riga_query_workers", default=-1)
+
+
+def query_workers() -> int:
+    """Threads of riga's SciPy KD-tree queries in this thread: -1 (every core), or 1 inside
+    :func:`single_threaded_queries`. The answers do not depend on it, only the speed."""
+    return _QUERY_WORKERS.get()
+
+
+@contextmanager
+def single_threaded_queries() -> Iterator[None]:
+    """Run this thread's KD-tree queries on one core: for work that already runs in parallel
+    threads (the two clouds of a pair prepared at once), where every thread's all-core queries
+    would fight over the same cores."""
+    token = _QUERY_WORKERS.set(1)
+    try:
+        yield
+    finally:
+        _QUERY_WORKERS.reset(token)
 
 
 class Groups(NamedTuple):
@@ -49,7 +71,7 @@ def support_areas(
         Groups with index/mask of shape (N', K).
     """
     tree = tree if tree is not None else cKDTree(points)
-    members = tree.query_ball_point(points[node_index], r=radius, workers=-1)
+    members = tree.query_ball_point(points[node_index], r=radius, workers=query_workers())
     G = len(node_index)
     index = np.empty((G, num_points), dtype=np.int64)
     mask = np.zeros((G, num_points), dtype=bool)
@@ -113,7 +135,7 @@ def knn(query: np.ndarray, reference: np.ndarray, k: int, tree: cKDTree | None =
     k = min(k, n)
     kk = min(k + extra, n)
     tree = tree if tree is not None else cKDTree(reference)
-    d, i = tree.query(query, k=kk, workers=-1)
+    d, i = tree.query(query, k=kk, workers=query_workers())
     if kk == 1:
         d, i = d[:, None], i[:, None]
     scale = d[:, -1:] * TIE_RTOL + 1e-300
@@ -129,7 +151,7 @@ def nearest_owner(points: np.ndarray, node_points: np.ndarray) -> tuple[np.ndarr
         distance (N,) and owner (N,) int64.
     """
     k = min(3, len(node_points))
-    d, i = cKDTree(node_points).query(points, k=k, workers=-1)
+    d, i = cKDTree(node_points).query(points, k=k, workers=query_workers())
     if k == 1:
         return d, i.astype(np.int64)
     tied = d <= d[:, :1] * (1 + TIE_RTOL) + 1e-300

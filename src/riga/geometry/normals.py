@@ -21,7 +21,7 @@ import warnings
 import numpy as np
 
 from riga.errors import DegenerateGeometryError, InputError
-from riga.geometry.neighbors import TIE_RTOL
+from riga.geometry.neighbors import TIE_RTOL, query_workers
 
 ORIENTATION_RULES = ("sensor", "centroid")
 
@@ -76,7 +76,7 @@ def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = Non
         raise InputError(f"normal estimation needs at least 3 points, got {n}")
     k = int(min(k, n))
     tree = cKDTree(pts)
-    d, idx = tree.query(pts, k=min(n, k + 1), workers=-1)
+    d, idx = tree.query(pts, k=min(n, k + 1), workers=query_workers())
     normals = np.zeros((n, 3))
     bad = np.zeros(n, dtype=bool)
     tied = _up_to_kth(d, k)[:, k] if d.shape[1] > k else np.zeros(n, dtype=bool)
@@ -86,7 +86,7 @@ def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = Non
     rows = np.flatnonzero(tied)
     if len(rows):  # a tie at the k-th neighbour: every tied point joins the neighbourhood
         kk = min(n, k + 8)
-        dt, it = tree.query(pts[rows], k=kk, workers=-1)
+        dt, it = tree.query(pts[rows], k=kk, workers=query_workers())
         normals[rows], bad[rows] = _neighbourhood_normals(pts, dt, it, radius, _up_to_kth(dt, k))
     if bad.any():
         warnings.warn(f"{int(bad.sum())} points have no defined normal (isolated or collinear neighbourhood)")

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from riga.geometry.neighbors import query_workers
 from riga.geometry.se3 import transform_points
 
 
@@ -27,7 +28,7 @@ def overlap_ratio(source: np.ndarray, target: np.ndarray, transform: np.ndarray 
         return 0.0
     if transform is not None:
         src = transform_points(transform, src)
-    d, _ = cKDTree(tgt).query(src, k=1, distance_upper_bound=radius, workers=-1)
+    d, _ = cKDTree(tgt).query(src, k=1, distance_upper_bound=radius, workers=query_workers())
     return float(np.mean(np.isfinite(d)))
 
 

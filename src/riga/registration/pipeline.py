@@ -22,6 +22,7 @@ from riga import validate
 from riga.errors import DegenerateGeometryError, InputError, WeightsError
 from riga.geometry.cloud import PointCloud
 from riga.geometry.fpfh import fpfh_correspondences, fpfh_features, most_distinctive
+from riga.geometry.neighbors import single_threaded_queries
 from riga.geometry.overlap import correspondence_inliers, overlap_ratio
 from riga.geometry.se3 import point_distances
 from riga.model.config import RigaConfig, yaml_base_presets
@@ -159,14 +160,22 @@ class Registrator:
 
         The two preparations share nothing and are deterministic, so the frames are the same
         either way; NumPy's and SciPy's kernels release the GIL, so the second cloud's normals
-        run on the core the first leaves idle. An error is the source's first, as in sequence.
+        run on the core the first leaves idle. In the threads each KD-tree query runs on one core
+        (:func:`~riga.geometry.neighbors.single_threaded_queries`): both threads' all-core queries
+        fought over the cores (0.63-0.68 s against 0.47-0.54 s for a 3DMatch pair, same frames).
+        An error is the source's first, as in sequence.
         """
         if torch.get_num_threads() < 2:
             return (self.prepare(source, "source", use_file_normals, seed),
                     self.prepare(target, "target", use_file_normals, seed))
+
+        def one_core(cloud: PointCloud, name: str) -> PreparedFrame:
+            with single_threaded_queries():
+                return self.prepare(cloud, name, use_file_normals, seed)
+
         with ThreadPoolExecutor(2) as pool:
-            fs = pool.submit(self.prepare, source, "source", use_file_normals, seed)
-            ft = pool.submit(self.prepare, target, "target", use_file_normals, seed)
+            fs = pool.submit(one_core, source, "source")
+            ft = pool.submit(one_core, target, "target")
             return fs.result(), ft.result()  # the pool waits for both before an error leaves
 
     def estimator_for(self, method: str | None = None, icp: bool | None = None) -> Estimator:
