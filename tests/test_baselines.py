@@ -66,3 +66,20 @@ def test_fpfh_methods_of_a_benchmark_share_one_feature_computation(monkeypatch):
     other = S.make_indoor_pair(12, overlap_range=(0.3, 1.0), n_views=4, resolution_scale=0.5)
     methods[2].run(other)
     assert len(calls) == 2 and calls[1] is other.source
+
+
+def test_the_runtime_warm_up_leaves_the_timed_run_its_own_work(monkeypatch):
+    """`riga benchmark --suite runtime` warms every method up on the first pair; the timed run
+    of that pair must compute the shared FPFH features again, not report the warm-up's."""
+    from riga.evaluation import baselines
+    from riga.evaluation.methods import build_methods
+    from riga.evaluation.suites import warm_up
+
+    pair = S.make_indoor_pair(11, overlap_range=(0.3, 1.0), n_views=4, resolution_scale=0.5)
+    calls = []
+    real = baselines.fpfh_matches
+    monkeypatch.setattr(baselines, "fpfh_matches", lambda *a, **k: calls.append(a[0]) or real(*a, **k))
+    methods = build_methods(["fpfh-sc2"], None, 0.025, 0)
+    warm_up(methods, pair)
+    methods[0].run(pair)
+    assert len(calls) == 2

@@ -272,6 +272,20 @@ def suite_objects(args: BenchmarkOptions, machine: str) -> SuiteOutput:
     return SuiteOutput(md, payload)
 
 
+def warm_up(methods, pair) -> None:
+    """One untimed run of every method (imports, allocator, thread pools) on a copy of ``pair``:
+    methods that share work per pair (one description for the RIGA estimators, one FPFH for
+    the FPFH baselines) recognise the pair itself, so on the pair the timed run would reuse
+    the warm-up's work and report its seconds."""
+    import copy
+
+    twin = copy.copy(pair)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for m in methods:
+            m.run(twin)
+
+
 def suite_runtime(args: BenchmarkOptions, machine: str) -> SuiteOutput:
     from riga.paths import data_root
 
@@ -280,11 +294,8 @@ def suite_runtime(args: BenchmarkOptions, machine: str) -> SuiteOutput:
     voxel = baseline_voxel(args, reg, 0.025)
     methods = build_methods(args.methods, reg, voxel, args.seed)
     jobs = real_scan_jobs(root, motions=0, seed=args.seed, include_raw=args.include_raw, limit=args.limit)
-    if not args.no_warmup and jobs:  # one untimed run per method: imports, allocator, thread pools
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            for m in methods:
-                m.run(jobs[0].pair)
+    if not args.no_warmup and jobs:
+        warm_up(methods, jobs[0].pair)
     results = run_pairs(jobs, methods, ir_threshold=args.ir_threshold, progress=not args.quiet, desc="runtime")
     by: dict[str, list[PairResult]] = {}
     for r in results:
