@@ -28,7 +28,6 @@ import warnings
 import numpy as np
 import torch
 
-import riga.registration.pipeline as pipeline
 from riga.errors import InputError, RigaError
 from riga.evaluation.metrics import rmse_rms
 from riga.registration.pipeline import Registrator
@@ -37,23 +36,6 @@ from riga.training.datasets import add_held_out_arguments, held_out_pairs, held_
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
 from variant_sweep import parse_variant  # noqa: E402
-
-
-class _Memo:
-    """``fpfh_correspondences`` of the current prepared pair, reused by every variant that asks
-    for the same settings (``clear`` before each pair)."""
-
-    def __init__(self, fn):
-        self.fn, self.values = fn, {}
-
-    def clear(self) -> None:
-        self.values = {}  # ids may be reused by the next pair's arrays
-
-    def __call__(self, sp, sn, tp, tn, voxel, *args, **kwargs):
-        key = (id(sp), id(tp), float(voxel), args, tuple(sorted(kwargs.items())))
-        if key not in self.values:
-            self.values[key] = self.fn(sp, sn, tp, tn, voxel, *args, **kwargs)
-        return self.values[key]
 
 
 class SweepRegistrator(Registrator):
@@ -65,21 +47,21 @@ class SweepRegistrator(Registrator):
         super().__init__(config, **kwargs)
         self.variants, self.outcomes = variants, {}
 
-    def _fpfh_pose(self, sp, tp, est, pose, problem, say):
+    def _fpfh_pose(self, d, est, pose, problem, say):
         base = self.config
         for name, config in self.variants.items():
             self.config = config
             t = time.perf_counter()
             try:
-                second, info = super()._fpfh_pose(sp, tp, est, pose, problem, say)
+                second, info, _ = super()._fpfh_pose(d, est, pose, problem, say)
             finally:
                 self.config = base
             info = {**info, "seconds": time.perf_counter() - t}  # FPFH matches shared with an earlier variant are not re-timed
             self.outcomes[name] = (pose.transformation if second is None else second[0].transformation, info)
         t = time.perf_counter()
-        second, info = super()._fpfh_pose(sp, tp, est, pose, problem, say)
+        second, info, shared_s = super()._fpfh_pose(d, est, pose, problem, say)
         self.outcomes["preset"] = (None, {**info, "seconds": time.perf_counter() - t})
-        return second, info
+        return second, info, shared_s
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -103,14 +85,12 @@ def main(argv: list[str] | None = None) -> int:
     except (RigaError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    memo = pipeline.fpfh_correspondences = _Memo(pipeline.fpfh_correspondences)
     names = ["preset", *reg.variants]
     rows: list[dict] = []
     rr_thr = setup.run.rr_threshold
     t0 = time.perf_counter()
     for i, pair in held_out_pairs(val, args.first, args.pairs):
         reg.outcomes = {}  # this pair's, filled by _fpfh_pose
-        memo.clear()
         res = reg.register(pair.source, pair.target)
         poses = {"preset": res.transformation}
         poses.update({n: reg.outcomes[n][0] if n in reg.outcomes else res.transformation for n in reg.variants})

@@ -82,6 +82,11 @@ def test_real_scans_outputs(real_scans):
     assert doc["method_labels"]["fpfh-ransac-icp"] == "FPFH + RANSAC + ICP"
     riga = [p for p in doc["pairs"] if p["method"] == "riga-ransac"]
     assert all(set(p["samples"]) == {"1000", "100"} for p in riga)
+    # every RIGA estimator runs its own second pose on the one shared description (the record
+    # exists, estimated or skipped by its own inlier count); untrained weights trigger it somewhere
+    records = [p["choice"] for p in doc["pairs"] if p["method"].startswith("riga-")]
+    assert len(records) == 2 * 2 * 4 and all("estimated" in r for r in records)
+    assert any(r["estimated"] for r in records)
     assert all(p["samples"]["100"]["n"] == min(100, p["num_correspondences"]) for p in riga)
     fpfh = [p for p in doc["pairs"] if p["method"] == "fpfh-ransac" and p["benchmark"] == "3DMatch"
             and p["variant"] == "original"]

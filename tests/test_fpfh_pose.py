@@ -73,11 +73,12 @@ def test_the_fpfh_pose_replaces_a_wrong_riga_pose(moved_scan):
     RIGA's own correspondences lie near it and FPFH's matches do not lie near the identity."""
     src, tgt, T = moved_scan
     reg = _registrator()
-    res = reg.register(src, tgt)
+    matched = reg.match_pair(src, tgt)
+    res = reg.estimate_matched(matched)
     sp, tp = res.prepared
     prob = PoseProblem(res.source_points, res.target_points, res.confidence, res.node_pair,
                        sp.points, tp.points, tp.normals)  # RIGA's correspondences
-    second, info = reg._fpfh_pose(sp, tp, reg.estimator, PoseEstimate(np.eye(4), None), prob, lambda msg: None)
+    second, info, _ = reg._fpfh_pose(matched, reg.estimator, PoseEstimate(np.eye(4), None), prob, lambda msg: None)
     assert info["chosen"] and second is not None
     pose, (fproblem, rows) = second
     assert np.abs(pose.transformation - T).max() < 0.01
@@ -99,11 +100,12 @@ def test_the_fpfh_pose_is_refined_at_its_own_icp_scales(moved_scan, scales, thre
         assert est is reg.estimator.first
     else:
         assert est.first is reg.estimator.first and est.then.thresholds == pytest.approx(thresholds)
-    res = reg.register(src, tgt)
+    matched = reg.match_pair(src, tgt)
+    res = reg.estimate_matched(matched)
     sp, tp = res.prepared
     prob = PoseProblem(res.source_points, res.target_points, res.confidence, res.node_pair,
                        sp.points, tp.points, tp.normals)
-    second, info = reg._fpfh_pose(sp, tp, reg.estimator, PoseEstimate(np.eye(4), None), prob, lambda msg: None)
+    second, info, _ = reg._fpfh_pose(matched, reg.estimator, PoseEstimate(np.eye(4), None), prob, lambda msg: None)
     pose, (fproblem, _) = second
     assert np.abs(pose.transformation - T).max() < 0.01
     if thresholds is None:
@@ -158,3 +160,34 @@ def test_only_indoor_estimates_the_second_pose():
     assert m.fpfh_pose and m.fpfh_pose_below == 50
     assert not RigaConfig.preset("outdoor").matching.fpfh_pose
     assert not RigaConfig.preset("object").matching.fpfh_pose
+
+
+def test_estimators_sharing_one_matched_pair_give_what_register_gives(moved_scan, monkeypatch):
+    """`match_pair` once, then `estimate_matched` per estimator (the benchmark's RIGA rows): each
+    result is that estimator's `register` (the same correspondences, second-pose record and
+    support; the pose to 1e-9, as far as Open3D's threaded ICP repeats itself), every estimator
+    runs its own second pose, and the FPFH matches are computed once, their seconds charged to
+    each estimator."""
+    import riga.registration.pipeline as pipeline
+
+    src, tgt, _ = moved_scan
+    reg = _registrator()
+    calls = []
+    real = pipeline.fpfh_correspondences
+    monkeypatch.setattr(pipeline, "fpfh_correspondences", lambda *a, **k: calls.append(1) or real(*a, **k))
+    matched = reg.match_pair(src, tgt, estimator="sc2")
+    shared = {e: reg.estimate_matched(matched, e) for e in ("sc2", "ransac")}
+    assert len(calls) == 1
+    for e, b in shared.items():
+        a = reg.register(src, tgt, estimator=e)
+        assert a.estimator == b.estimator == f"{e}+icp"
+        np.testing.assert_array_equal(a.correspondences, b.correspondences)
+        np.testing.assert_allclose(a.transformation, b.transformation, atol=1e-9)
+        assert a.num_inliers == b.num_inliers and a.info["fpfh_pose"]["estimated"] and b.info["fpfh_pose"]["estimated"]
+        assert a.info["fpfh_pose"]["support"] == b.info["fpfh_pose"]["support"]
+        assert b.timings.stages["fpfh_pose_s"] >= matched.memo[next(iter(matched.memo))][1]
+    assert len(calls) == 3  # the two registers' own
+    with pytest.raises(InputError, match="estimator.restarts = 1"):
+        Registrator(RigaConfig.preset("indoor").replace(estimator={"restarts": 2})).match_pair(src, tgt)
+    with pytest.raises(InputError, match="matched for one without it"):
+        reg.estimate_matched(reg.match_pair(src, tgt, icp=False), "sc2")

@@ -95,9 +95,12 @@ def _fpfh_matches(cache: dict | None, pair: RegistrationPair, voxel_size: float)
 class RigaMethod(Method):
     """RIGA through :meth:`Registrator.register` with one estimator.
 
-    Methods sharing a ``cache`` (a dict) describe and match each pair once; the other
-    estimators re-estimate from the same correspondences (``Registrator.reestimate``), so
-    their timings share the description and matching and differ in the estimation.
+    Methods sharing a ``cache`` (a dict) prepare, describe and match each pair once
+    (:meth:`Registrator.match_pair`); each estimator then runs its own estimation on it
+    (:meth:`Registrator.estimate_matched`: the arbitration, the second pose and ICP as
+    :meth:`register` runs them), so every row is what ``register(..., estimator=...)`` gives,
+    and the timings share the description and matching and differ in the estimation. Under
+    ``estimator.restarts`` > 1 every estimator registers on its own.
     """
 
     def __init__(self, registrator, estimator: str = "ransac", name: str | None = None, label: str | None = None,
@@ -115,15 +118,18 @@ class RigaMethod(Method):
     def run(self, pair: RegistrationPair) -> MethodOutput:
         from riga.registration.pipeline import second_pose_candidates
 
-        res, cached = _once_per_pair(self.cache, pair, lambda: self.registrator.register(
-            pair.source, pair.target, estimator=self.estimator))
-        if cached:
-            res = self.registrator.reestimate(res, self.estimator)
+        reg = self.registrator
+        if self.cache is None or reg.config.estimator.restarts != 1:
+            res = reg.register(pair.source, pair.target, estimator=self.estimator)
+        else:
+            matched, _ = _once_per_pair(self.cache, pair, lambda: reg.match_pair(
+                pair.source, pair.target, estimator=self.estimator))
+            res = reg.estimate_matched(matched, self.estimator)
         extra = {"num_inliers": res.num_inliers, "fitness": res.fitness, "success_indicator": res.success}
         poses, choice = second_pose_candidates(res.info)  # matching.fpfh_pose: both poses, for the record
-        if not cached and poses:
+        if poses:
             extra["poses"] = poses
-        if not cached and choice:
+        if choice:
             extra["choice"] = choice
         return MethodOutput(
             np.asarray(res.transformation, dtype=np.float64), res.source_points, res.target_points,

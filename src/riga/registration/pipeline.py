@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 import warnings
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import NamedTuple
 
@@ -240,6 +240,53 @@ class Registrator:
                        keep_descriptors: bool, say, timings: Timings, t0: float, seed: int) -> RegistrationResult:
         """:meth:`register` from the validated clouds on: one sampling (``seed``), description,
         matching and estimation."""
+        matched = self._describe_and_match(src_cloud, tgt_cloud, isinstance(est, Refined), use_file_normals, say,
+                                           timings, t0, seed)
+        return self._estimate_matched(matched, est, keep_descriptors, say)
+
+    def match_pair(self, source, target, *, estimator: str | None = None, icp: bool | None = None,
+                   use_file_normals: bool = False) -> "MatchedPair":
+        """:meth:`register` up to the pose: the clouds prepared, described and matched, as a
+        :class:`MatchedPair` that :meth:`estimate_matched` turns into the result of each estimator.
+
+        ``estimate_matched(match_pair(s, t, estimator=e), e)`` is ``register(s, t, estimator=e)``
+        (the same pose, correspondences and support; the timings of its own run). Several
+        estimators share one description this way (the benchmark's RIGA rows): each still runs
+        its own arbitration between node-pair sets, second pose and ICP. ``estimator`` / ``icp``
+        decide only whether both node-pair sets are matched (the arbiter needs ICP); an estimator
+        with ICP needs a pair matched for one. Refused under ``estimator.restarts`` > 1, where every
+        restart samples anew: register each estimator instead.
+        """
+        if self.config.estimator.restarts != 1:
+            raise InputError("match_pair needs estimator.restarts = 1 (every restart samples and describes anew); "
+                             "call register for each estimator")
+        est = self.estimator_for(estimator, validate.flag(icp, "icp"))
+        use_file_normals = validate.flag(use_file_normals, "use_file_normals", allow_none=False)
+        timings = Timings()
+        t0 = time.perf_counter()
+        src_cloud, tgt_cloud = _as_cloud(source, "source"), _as_cloud(target, "target")
+        validate.coordinates(src_cloud.points, "source")
+        validate.coordinates(tgt_cloud.points, "target")
+        timings.stages["load_s"] = time.perf_counter() - t0
+        return self._describe_and_match(src_cloud, tgt_cloud, isinstance(est, Refined), use_file_normals,
+                                        lambda msg: None, timings, t0, self.seed)
+
+    def estimate_matched(self, matched: "MatchedPair", estimator: str | None = None,
+                         icp: bool | None = None) -> RegistrationResult:
+        """The result of ``estimator`` (default from the config) on a :meth:`match_pair`: its
+        arbitration, second pose and ICP as :meth:`register` runs them. The timings are the
+        shared description's and matching's plus this estimation's; the FPFH matches of the
+        second pose are computed once per pair and charged to every estimator that uses them."""
+        est = self.estimator_for(estimator, validate.flag(icp, "icp"))
+        if isinstance(est, Refined) and not matched.refined:
+            raise InputError(f"estimator {est.name!r} refines with ICP, and the pair was matched for one "
+                             "without it; call match_pair with the same estimator and icp")
+        return self._estimate_matched(matched, est, False, lambda msg: None)
+
+    def _describe_and_match(self, src_cloud: PointCloud, tgt_cloud: PointCloud, refined: bool,
+                            use_file_normals: bool, say, timings: Timings, t0: float, seed: int) -> "MatchedPair":
+        """Preparation, description and matching of :meth:`register` (``refined``: the estimator
+        refines with ICP, so the arbiter's two node-pair sets are both matched)."""
         t = time.perf_counter()
         say(f"preprocessing source and target ({len(src_cloud)} + {len(tgt_cloud)} points): downsampling, normals, nodes")
         sp, tp = self._prepare_both(src_cloud, tgt_cloud, use_file_normals, seed)
@@ -257,7 +304,6 @@ class Registrator:
         say("matching coarse to fine")
         m = self.config.matching
         arbiter = m.consensus_arbiter and m.consensus_candidates > 0 and m.coarse_to_fine
-        refined = isinstance(est, Refined)
         with torch.no_grad():
             if not m.coarse_to_fine:  # the FPFH matches alone (below)
                 matched = (_Matched.empty(sf.node_points.device),)
@@ -277,26 +323,35 @@ class Registrator:
                 fpfh = self._fpfh_matches(sp, tp, sf, tf, ds, dt, seed)
             timings.stages["fpfh_s"] = time.perf_counter() - t
         problems = [_pose_problem(sp, tp, x, fpfh) for x in matched]
+        return MatchedPair(src_cloud, tgt_cloud, sp, tp, ds, dt, matched, problems, timings,
+                           time.perf_counter() - t1, arbiter, refined, seed, {})
 
+    def _estimate_matched(self, d: "MatchedPair", est: Estimator, keep_descriptors: bool, say) -> RegistrationResult:
+        """The estimation half of :meth:`register` on ``d`` (left unchanged: the timings are a copy)."""
+        t1 = time.perf_counter()
+        timings = Timings(d.timings.description_s, 0.0, dict(d.timings.stages))
+        m = self.config.matching
+        sp, tp, matched, problems = d.source_frame, d.target_frame, d.matched, d.problems
         say(f"estimating the pose ({est.name}, {problems[0][0].num_correspondences} correspondences)")
         info = {}
-        if arbiter and refined:
+        if d.arbiter and d.refined:
             pose, k, info = self._arbitrated(est, problems[0][0], problems[1][0])
         else:
             pose, k = est(problems[0][0]), 0
-            if arbiter:
+            if d.arbiter:
                 info = {"node_pairs": "ranking", "arbiter": "no ICP", "arbiter_support": None}
         (problem, rows), chosen = problems[k], matched[k]
         timings.stages.update(pose.stages or {})
         num_fpfh = problem.num_correspondences - len(chosen.src_rows)
+        shared_s = 0.0
         if m.fpfh_pose:
             t = time.perf_counter()
-            second, info["fpfh_pose"] = self._fpfh_pose(sp, tp, est, pose, problem, say)
-            timings.stages["fpfh_pose_s"] = time.perf_counter() - t
+            second, info["fpfh_pose"], shared_s = self._fpfh_pose(d, est, pose, problem, say)
+            timings.stages["fpfh_pose_s"] = time.perf_counter() - t + shared_s
             if second is not None:
                 pose, (problem, rows) = second
                 num_fpfh = problem.num_correspondences
-        timings.registration_s = time.perf_counter() - t1
+        timings.registration_s = d.matching_s + time.perf_counter() - t1 + shared_s
 
         result = RegistrationResult(
             transformation=pose.transformation,
@@ -304,10 +359,10 @@ class Registrator:
             confidence=problem.confidence,
             timings=timings,
             estimator=est.name,
-            source=src_cloud,
-            target=tgt_cloud,
+            source=d.source,
+            target=d.target,
             info={"config": self.config.name, "num_source_points": len(sp.points),
-                  "num_target_points": len(tp.points), "seed": seed,
+                  "num_target_points": len(tp.points), "seed": d.seed,
                   "inlier_threshold": self.config.estimator.inlier_threshold,
                   "fpfh_matches": num_fpfh, **info},
             node_pair=problem.groups,
@@ -315,8 +370,8 @@ class Registrator:
             **self._support(pose.transformation, problem),
         )
         if keep_descriptors:
-            result.source_descriptors = _descriptors(sp, ds)
-            result.target_descriptors = _descriptors(tp, dt)
+            result.source_descriptors = _descriptors(sp, d.source_descriptors)
+            result.target_descriptors = _descriptors(tp, d.target_descriptors)
         return result
 
     def _fpfh_matches(self, sp, tp, sf, tf, ds, dt, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -341,9 +396,11 @@ class Registrator:
         si, ti, ratio = most_distinctive(feats[0][1][si], feats[1][1][ti], ratio.astype(np.float64), m.fpfh_matches)
         return si, ti, ratio
 
-    def _fpfh_pose(self, sp, tp, est: Estimator, pose: PoseEstimate, problem: PoseProblem, say):
+    def _fpfh_pose(self, d: "MatchedPair", est: Estimator, pose: PoseEstimate, problem: PoseProblem, say):
         """A second pose from FPFH's own mutual matches (``matching.fpfh_pose``) -> ((pose,
-        (problem, rows)) when it replaces RIGA's ``pose`` on ``problem``, else None; info).
+        (problem, rows)) when it replaces RIGA's ``pose`` on ``problem``, else None; info;
+        the seconds of FPFH matches computed by an earlier estimator on ``d`` and reused here, 0
+        when computed now).
 
         The matches are :func:`~riga.geometry.fpfh.fpfh_correspondences` of the prepared clouds
         (all mutual ones, Lowe's ratio as confidence, each its own group; FPFH's voxel is
@@ -351,20 +408,28 @@ class Registrator:
         (the preset's estimator and ICP). :func:`~riga.registration.arbiter.fpfh_choice` keeps one.
         """
         m, thr = self.config.matching, self.config.estimator.inlier_threshold
+        sp, tp = d.source_frame, d.target_frame
         own = int(correspondence_inliers(pose.transformation, problem.src, problem.tgt, thr).sum())
         if m.fpfh_pose_below and own >= m.fpfh_pose_below:
-            return None, {"estimated": False, "riga_inliers": own}
+            return None, {"estimated": False, "riga_inliers": own}, 0.0
         say("a second pose from FPFH matches")
         voxel = self.config.sampling.voxel_size or thr / 4  # 2.5 cm at indoor's 10 cm, the baseline's ratio
-        fpfh = fpfh_correspondences(sp.points, sp.normals, tp.points, tp.normals, voxel,
-                                    points=m.fpfh_pose_points, seed=self.seed)
+        key = ("fpfh_pose", float(voxel), int(m.fpfh_pose_points), int(self.seed))
+        reused = key in d.memo
+        if not reused:
+            t = time.perf_counter()
+            d.memo[key] = (fpfh_correspondences(sp.points, sp.normals, tp.points, tp.normals, voxel,
+                                                points=m.fpfh_pose_points, seed=self.seed), time.perf_counter() - t)
+        fpfh, seconds = d.memo[key]
+        shared_s = seconds if reused else 0.0
         if len(fpfh[0]) < 3:
-            return None, {"estimated": False, "riga_inliers": own, "fpfh_matches": len(fpfh[0])}
+            return None, {"estimated": False, "riga_inliers": own, "fpfh_matches": len(fpfh[0])}, shared_s
         fproblem, frows = _pose_problem(sp, tp, _Matched.empty("cpu"), fpfh)
         try:
             fpose = self._fpfh_estimator(est)(fproblem)
         except (InputError, DegenerateGeometryError) as e:  # degenerate FPFH matches: RIGA's pose stands
-            return None, {"estimated": False, "riga_inliers": own, "fpfh_matches": len(fpfh[0]), "error": str(e)}
+            return None, {"estimated": False, "riga_inliers": own, "fpfh_matches": len(fpfh[0]),
+                          "error": str(e)}, shared_s
         support = fpfh_support(pose.transformation, fpose.transformation, (problem.src, problem.tgt),
                                (fproblem.src, fproblem.tgt), thr)
         apart = point_distances(pose.transformation, fpose.transformation, sp.points)
@@ -375,7 +440,7 @@ class Registrator:
                 "riga_transformation": pose.transformation.tolist(),
                 "fitness": {"riga": overlap_ratio(sp.points, tp.points, pose.transformation, thr),
                             "fpfh": overlap_ratio(sp.points, tp.points, fpose.transformation, thr)}}
-        return ((fpose, (fproblem, frows)) if use else None), info
+        return ((fpose, (fproblem, frows)) if use else None), info, shared_s
 
     def _fpfh_estimator(self, est: Estimator) -> Estimator:
         """``est`` with its ICP at ``matching.fpfh_pose_icp_scales`` for the FPFH pose (``est``
@@ -523,6 +588,35 @@ def _weights_value(weights):
     if isinstance(weights, (str, Path)):
         return weights
     raise InputError(f"weights must be 'default', None or a .safetensors path, got {weights!r}")
+
+
+@dataclass
+class MatchedPair:
+    """A pair after :meth:`Registrator.match_pair`: what every estimator starts from.
+
+    source, target: the validated clouds; source_frame, target_frame: the prepared frames;
+    source_descriptors, target_descriptors: the network's description; matched: the node-pair
+    sets' correspondences (consensus and ranking under the arbiter with ICP, else one set);
+    problems: their (PoseProblem, rows); timings: load, preprocessing, network and matching;
+    matching_s: the seconds from matching to the problems; arbiter, refined: how it was
+    matched; seed: the sampling's; memo: work the estimators share (the second pose's FPFH
+    matches and the seconds they took).
+    """
+
+    source: PointCloud
+    target: PointCloud
+    source_frame: PreparedFrame
+    target_frame: PreparedFrame
+    source_descriptors: object
+    target_descriptors: object
+    matched: tuple
+    problems: list
+    timings: Timings
+    matching_s: float
+    arbiter: bool
+    refined: bool
+    seed: int
+    memo: dict = field(default_factory=dict)
 
 
 class _Matched(NamedTuple):
