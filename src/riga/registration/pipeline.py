@@ -254,7 +254,7 @@ class Registrator:
         estimators share one description this way (the benchmark's RIGA rows): each still runs
         its own arbitration between node-pair sets, second pose and ICP. ``estimator`` / ``icp``
         decide only whether both node-pair sets are matched (the arbiter needs ICP); an estimator
-        with ICP needs a pair matched for one. Refused under ``estimator.restarts`` > 1, where every
+        needs a pair matched for one with ICP if it has ICP, and without if not. Refused under ``estimator.restarts`` > 1, where every
         restart samples anew: register each estimator instead.
         """
         if self.config.estimator.restarts != 1:
@@ -278,9 +278,10 @@ class Registrator:
         shared description's and matching's plus this estimation's; the FPFH matches of the
         second pose are computed once per pair and charged to every estimator that uses them."""
         est = self.estimator_for(estimator, validate.flag(icp, "icp"))
-        if isinstance(est, Refined) and not matched.refined:
-            raise InputError(f"estimator {est.name!r} refines with ICP, and the pair was matched for one "
-                             "without it; call match_pair with the same estimator and icp")
+        if isinstance(est, Refined) != matched.refined:
+            with_icp = "with" if matched.refined else "without"
+            raise InputError(f"estimator {est.name!r} and the pair's matching differ in ICP (the pair was "
+                             f"matched for an estimator {with_icp} it); call match_pair with the same estimator and icp")
         return self._estimate_matched(matched, est, False, lambda msg: None)
 
     def _describe_and_match(self, src_cloud: PointCloud, tgt_cloud: PointCloud, refined: bool,
