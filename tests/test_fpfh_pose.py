@@ -188,7 +188,7 @@ def test_estimators_sharing_one_matched_pair_give_what_register_gives(moved_scan
         assert b.timings.stages["fpfh_pose_s"] >= matched.memo[next(iter(matched.memo))][1]
     assert len(calls) == 3  # the two registers' own
     with pytest.raises(InputError, match="estimator.restarts = 1"):
-        Registrator(RigaConfig.preset("indoor").replace(estimator={"restarts": 2})).match_pair(src, tgt)
+        Registrator(RigaConfig.preset("indoor").replace(estimator={"restarts": 2}), weights=None).match_pair(src, tgt)
     with pytest.raises(InputError, match="matched for an estimator without it"):
         reg.estimate_matched(reg.match_pair(src, tgt, icp=False), "sc2")
     with pytest.raises(InputError, match="matched for an estimator with it"):
