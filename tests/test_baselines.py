@@ -43,7 +43,7 @@ def test_fpfh_methods_of_a_benchmark_share_one_feature_computation(monkeypatch):
     from riga.evaluation.baselines import fpfh_sc2
     from riga.evaluation.methods import build_methods
 
-    pair = S.make_indoor_pair(11, overlap_range=(0.3, 1.0), n_views=4, resolution_scale=0.5)
+    pair = S.make_indoor_pair(11, overlap_range=(0.3, 1.0), n_views=4, max_points=6000)
     alone = fpfh_sc2(pair.source, pair.target, 0.025, seed=0)
     calls = []
     real = baselines.fpfh_matches
@@ -63,7 +63,7 @@ def test_fpfh_methods_of_a_benchmark_share_one_feature_computation(monkeypatch):
     assert out["fpfh-ransac"].description_s == out["fpfh-ransac-icp"].description_s > 0
     assert sc2.description_s > out["fpfh-ransac"].description_s
     # a second pair is computed anew, not served from the first one's cache
-    other = S.make_indoor_pair(12, overlap_range=(0.3, 1.0), n_views=4, resolution_scale=0.5)
+    other = S.make_indoor_pair(12, overlap_range=(0.3, 1.0), n_views=4, max_points=6000)
     methods[2].run(other)
     assert len(calls) == 2 and calls[1] is other.source
 
@@ -75,7 +75,7 @@ def test_the_runtime_warm_up_leaves_the_timed_run_its_own_work(monkeypatch):
     from riga.evaluation.methods import build_methods
     from riga.evaluation.suites import warm_up
 
-    pair = S.make_indoor_pair(11, overlap_range=(0.3, 1.0), n_views=4, resolution_scale=0.5)
+    pair = S.make_indoor_pair(11, overlap_range=(0.3, 1.0), n_views=4, max_points=6000)
     calls = []
     real = baselines.fpfh_matches
     monkeypatch.setattr(baselines, "fpfh_matches", lambda *a, **k: calls.append(a[0]) or real(*a, **k))
