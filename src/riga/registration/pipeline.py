@@ -44,6 +44,20 @@ def _as_cloud(x, name: str) -> PointCloud:
     return load_cloud(x, name=name)
 
 
+def _load_pair(source, target, source_sensor=None, target_sensor=None) -> tuple[PointCloud, PointCloud, Timings]:
+    """Both clouds read and checked (finite coordinates), with the given (validated) sensors,
+    and Timings holding the seconds this took as ``load_s``."""
+    t0 = time.perf_counter()
+    src_cloud, tgt_cloud = _as_cloud(source, "source"), _as_cloud(target, "target")
+    validate.coordinates(src_cloud.points, "source")
+    validate.coordinates(tgt_cloud.points, "target")
+    if source_sensor is not None:
+        src_cloud = src_cloud.with_sensor(source_sensor)
+    if target_sensor is not None:
+        tgt_cloud = tgt_cloud.with_sensor(target_sensor)
+    return src_cloud, tgt_cloud, Timings(stages={"load_s": time.perf_counter() - t0})
+
+
 def resolve_config(config: str | Path | RigaConfig, voxel_size: float | None = None) -> tuple[RigaConfig, str | None]:
     """A preset name, a YAML path or a :class:`RigaConfig` -> (validated config, preset name or None);
     ``voxel_size`` overrides the sampling voxel."""
@@ -212,17 +226,8 @@ class Registrator:
         if progress is not None and not callable(progress):
             raise InputError(f"progress must be a callable or None, got {progress!r}")
         say = progress or (lambda msg: None)
-        timings = Timings()
         t0 = time.perf_counter()
-        src_cloud = _as_cloud(source, "source")
-        tgt_cloud = _as_cloud(target, "target")
-        validate.coordinates(src_cloud.points, "source")
-        validate.coordinates(tgt_cloud.points, "target")
-        if source_sensor is not None:
-            src_cloud = src_cloud.with_sensor(source_sensor)
-        if target_sensor is not None:
-            tgt_cloud = tgt_cloud.with_sensor(target_sensor)
-        timings.stages["load_s"] = time.perf_counter() - t0
+        src_cloud, tgt_cloud, timings = _load_pair(source, target, source_sensor, target_sensor)
         restarts = self.config.estimator.restarts
         if restarts == 1:
             return self._register_once(src_cloud, tgt_cloud, est, use_file_normals, keep_descriptors, say, timings,
@@ -262,12 +267,8 @@ class Registrator:
                              "call register for each estimator")
         est = self.estimator_for(estimator, validate.flag(icp, "icp"))
         use_file_normals = validate.flag(use_file_normals, "use_file_normals", allow_none=False)
-        timings = Timings()
         t0 = time.perf_counter()
-        src_cloud, tgt_cloud = _as_cloud(source, "source"), _as_cloud(target, "target")
-        validate.coordinates(src_cloud.points, "source")
-        validate.coordinates(tgt_cloud.points, "target")
-        timings.stages["load_s"] = time.perf_counter() - t0
+        src_cloud, tgt_cloud, timings = _load_pair(source, target)
         return self._describe_and_match(src_cloud, tgt_cloud, isinstance(est, Refined), use_file_normals,
                                         lambda msg: None, timings, t0, self.seed)
 
