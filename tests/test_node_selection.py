@@ -207,3 +207,27 @@ def test_node_consensus_in_the_pipeline_raises_the_demo_pairs_ir():
         a, b = ir_breakdown(plain, pair), ir_breakdown(cons, pair)
         assert b.node_pair_precision > a.node_pair_precision + 0.1
         assert b.ir > 1.3 * a.ir
+
+
+def test_more_nodes_at_test_time_raise_the_demo_pairs_ir():
+    """configs/indoor-768.yaml (768 nodes per cloud at test time) against `indoor` (256, the count
+    the weights trained at), the same shipped file, the built-in demo pairs. Measured: IR 0.098 ->
+    0.171 and 0.316 -> 0.659, fine precision 0.297 -> 0.547 and 0.393 -> 0.717 (seeds 0, 1;
+    docs/presets.md, "768 nodes")."""
+    import warnings
+
+    import riga
+    from riga.demo import demo_pair
+    from riga.evaluation.fine_level import ir_breakdown
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        few = riga.Registrator("indoor")
+        many = riga.Registrator(str(REPO / "configs" / "indoor-768.yaml"))
+    assert many.weights_sha256 == few.weights_sha256  # the shipped indoor file, read at another count
+    assert (few.config.sampling.num_nodes, many.config.sampling.num_nodes) == (256, 768)
+    for seed in (0, 1):
+        pair, _ = demo_pair("indoor", seed, True)
+        a, b = ir_breakdown(few, pair), ir_breakdown(many, pair)
+        assert b.fine_precision > a.fine_precision + 0.15
+        assert b.ir > 1.5 * a.ir
