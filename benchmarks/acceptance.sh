@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The measurements behind docs/results.md (the README's summary) and the weight cards, on the real data
-# in $RIGA_DATA (default ../shared/data). About 10 minutes on a 2-core CPU.
+# in $RIGA_DATA (default ../shared/data). About 20-25 minutes on a 2-core CPU.
 #   bash benchmarks/acceptance.sh [OUT_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,6 +20,15 @@ for s in 1 2; do
 done
 .venv/bin/python benchmarks/pooled_rr.py "$OUT"/real-scans "$OUT"/real-scans-seed1 "$OUT"/real-scans-seed2 \
   | tee "$OUT/pooled-rr.md"
+# FPFH + RANSAC at 5 cm voxels, its better setting on these pairs (the runs above use the preset's
+# 2.5 cm): the descriptor issue's recall line is "at least FPFH + RANSAC's best voxel setting".
+# Pooled on its own (the method's name is the same at both voxels); about 1 minute a seed.
+for s in 0 1 2; do
+  $RIGA benchmark --suite real-scans --motions 3 --seed $s --methods fpfh-ransac --baseline-voxel 0.05 --samples none \
+    --out "$OUT/real-scans-fpfh5cm-seed$s" --quiet
+done
+.venv/bin/python benchmarks/pooled_rr.py "$OUT"/real-scans-fpfh5cm-seed0 "$OUT"/real-scans-fpfh5cm-seed1 \
+  "$OUT"/real-scans-fpfh5cm-seed2 | tee "$OUT/pooled-rr-fpfh5cm.md"
 # Objects: real meshes, ModelNet protocol (unseen/noise x 45/180 deg), 3 pairs per mesh.
 $RIGA benchmark --suite objects --pairs-per-mesh 3 --out "$OUT/objects" --quiet
 # Outdoor: the Velodyne pair with the outdoor preset (indoor model at 12x resolution), with and without ICP.
