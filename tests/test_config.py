@@ -61,3 +61,60 @@ def test_picture_threshold_follows_the_result_then_the_indoor_preset():
     assert _threshold(SimpleNamespace(info={"config": "paper-3dmatch"}), None) == 0.05
     assert _threshold(SimpleNamespace(info={"config": "indoor", "inlier_threshold": 0.3}), None) == 0.3
     assert _threshold(SimpleNamespace(info={}), 0.2) == 0.2
+
+
+def test_a_yaml_names_its_weights_by_shipped_name_or_relative_path(tmp_path):
+    """A top-level ``weights:`` key: a bare name is a file in riga/weights/, anything else a path
+    relative to the YAML; `register`'s Registrator and the batch worker (with a voxel override,
+    which once dropped a YAML's weights for untrained ones) both load it."""
+    import shutil
+
+    from riga.batch.executors import RegistrationSettings, _Worker
+    from riga.model.config import yaml_weights
+    from riga.model.weights import WEIGHTS_DIR
+
+    shipped = WEIGHTS_DIR / "riga-indoor-768.safetensors"
+    named = tmp_path / "named.yaml"
+    named.write_text("base: indoor\nweights: riga-indoor-768\nsampling: {num_nodes: 768}\n")
+    assert yaml_weights(named) == shipped
+    assert RigaConfig.from_yaml(named).sampling.num_nodes == 768  # the key is not a config field
+    (tmp_path / "w").mkdir()
+    shutil.copy(shipped, tmp_path / "w" / "mine.safetensors")
+    relative = tmp_path / "relative.yaml"
+    relative.write_text("extends: named.yaml\nweights: w/mine.safetensors\n")
+    assert yaml_weights(relative) == tmp_path / "w" / "mine.safetensors"
+    reg = riga.Registrator(str(relative))
+    assert reg.weights_path == tmp_path / "w" / "mine.safetensors" and reg.config.sampling.num_nodes == 768
+    plain = tmp_path / "plain.yaml"
+    plain.write_text("base: indoor\n")
+    assert yaml_weights(plain) is None
+    worker = _Worker(RegistrationSettings(preset=str(named), voxel_size=0.03))
+    assert worker.registrator.weights_path == shipped
+    assert worker.registrator.config.sampling.voxel_size == 0.03
+    assert _Worker(RegistrationSettings(preset="indoor", voxel_size=0.03)).registrator.weights_path == \
+        WEIGHTS_DIR / "riga-indoor.safetensors"
+
+
+@pytest.mark.parametrize("value, message", [
+    ("no-such-file", "shipped weights 'no-such-file'.*does not exist"),
+    ("w/missing.safetensors", "missing.safetensors, which does not exist"),
+    ("[1, 2]", "weights must be a file name or path"),
+])
+def test_a_yaml_naming_missing_weights_is_refused_not_run_untrained(tmp_path, value, message):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(f"base: indoor\nweights: {value}\n")
+    with pytest.raises(InputError, match=message):
+        riga.Registrator(str(cfg))
+
+
+def test_the_768_recipe_is_the_config_its_shipped_file_was_trained_with():
+    """configs/train-indoor-768.yaml (the recipe on riga-indoor-768's card) loads, and its method
+    config is the one stored in the shipped file, field for field."""
+    from riga.model.weights import WEIGHTS_DIR, weights_config
+    from riga.training.config import load_train_config
+
+    root = Path(__file__).resolve().parents[1]
+    setup = load_train_config(root / "configs" / "train-indoor-768.yaml")
+    stored = weights_config(WEIGHTS_DIR / "riga-indoor-768.safetensors")
+    assert setup.config.sampling.num_nodes == 768 and setup.data.seed == 71
+    assert setup.config.to_dict() == stored.to_dict()

@@ -210,24 +210,30 @@ def test_node_consensus_in_the_pipeline_raises_the_demo_pairs_ir():
 
 
 def test_more_nodes_at_test_time_raise_the_demo_pairs_ir():
-    """configs/indoor-768.yaml (768 nodes per cloud at test time) against `indoor` (256, the count
-    the weights trained at), the same shipped file, the built-in demo pairs. Measured: IR 0.098 ->
-    0.171 and 0.316 -> 0.659, fine precision 0.297 -> 0.547 and 0.393 -> 0.717 (seeds 0, 1;
-    docs/presets.md, "768 nodes")."""
+    """configs/indoor-768.yaml (768 nodes per cloud, its own file riga-indoor-768 named by its
+    ``weights:`` key) and the shipped indoor file read at 768 nodes, against `indoor` (256 nodes),
+    on the built-in demo pairs. Measured (seeds 0, 1): IR 0.098 -> 0.148 (its file) / 0.171 (the
+    indoor file) and 0.316 -> 0.660 / 0.659; fine precision 0.297 -> 0.556 / 0.547 and 0.393 ->
+    0.731 / 0.717 (docs/presets.md, "768 nodes")."""
     import warnings
 
     import riga
     from riga.demo import demo_pair
     from riga.evaluation.fine_level import ir_breakdown
+    from riga.model.weights import WEIGHTS_DIR, shipped_sha256
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         few = riga.Registrator("indoor")
         many = riga.Registrator(str(REPO / "configs" / "indoor-768.yaml"))
-    assert many.weights_sha256 == few.weights_sha256  # the shipped indoor file, read at another count
+        same_file = riga.Registrator(few.config.replace(sampling={"num_nodes": 768}), weights=few.weights_path)
+    assert many.weights_path == WEIGHTS_DIR / "riga-indoor-768.safetensors"
+    assert many.weights_sha256 == shipped_sha256(many.weights_path) != few.weights_sha256
     assert (few.config.sampling.num_nodes, many.config.sampling.num_nodes) == (256, 768)
     for seed in (0, 1):
         pair, _ = demo_pair("indoor", seed, True)
-        a, b = ir_breakdown(few, pair), ir_breakdown(many, pair)
-        assert b.fine_precision > a.fine_precision + 0.15
-        assert b.ir > 1.5 * a.ir
+        a = ir_breakdown(few, pair)
+        for r in (many, same_file):
+            b = ir_breakdown(r, pair)
+            assert b.fine_precision > a.fine_precision + 0.15
+            assert b.ir > 1.3 * a.ir

@@ -62,21 +62,14 @@ class _Worker:
         self.registrator = None
         if settings.method == "riga":
             from riga import Registrator
-            from riga.model.config import RigaConfig
 
-            p, weights = settings.preset, settings.weights
-            config = p
-            if settings.voxel_size is not None:
-                from riga.model.weights import shipped_weights
-
-                is_yaml = str(p).endswith((".yaml", ".yml"))
-                cfg = RigaConfig.from_yaml(p) if is_yaml else RigaConfig.preset(p)
-                config = cfg.replace(sampling={"voxel_size": float(settings.voxel_size)})
-                if weights == "default":
-                    weights = None if is_yaml else shipped_weights(p)
+            # The preset or YAML goes in as named, so "default" weights resolve as for `riga
+            # register` (a YAML's weights: key or its base preset's file); the voxel overrides.
+            voxel = None if settings.voxel_size is None else float(settings.voxel_size)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                self.registrator = Registrator(config, weights=weights, seed=settings.seed)
+                self.registrator = Registrator(settings.preset, weights=settings.weights, seed=settings.seed,
+                                               voxel_size=voxel)
 
     def run(self, job: PairJob, source=None, target=None) -> PairResult:
         return register_job(self, job, source, target)

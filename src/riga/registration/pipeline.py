@@ -25,7 +25,7 @@ from riga.geometry.fpfh import fpfh_correspondences, fpfh_features, most_distinc
 from riga.geometry.neighbors import single_threaded_queries
 from riga.geometry.overlap import correspondence_inliers, overlap_ratio
 from riga.geometry.se3 import point_distances
-from riga.model.config import RigaConfig, yaml_base_presets
+from riga.model.config import RigaConfig, yaml_base_presets, yaml_weights
 from riga.model.frame import PreparedFrame, prepare_frame
 from riga.model.matching import NodePairs, ranked_node_pairs, select_node_pairs
 from riga.model.riga import RIGA
@@ -116,6 +116,8 @@ class Registrator:
         if weights == "default":
             weights = shipped_weights(self.preset) if self.preset else None
             misfit = False  # a YAML's base preset ships weights that do not fit it
+            if weights is None and self.preset is None and not isinstance(config, RigaConfig):
+                weights = yaml_weights(config)  # the YAML's own weights: key, if it has one
             if weights is None and self.preset is None:
                 self.weights_path, misfit = self._load_base_weights(config)
             if weights is None and self.weights_path is None:
