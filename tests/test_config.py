@@ -70,8 +70,7 @@ def test_a_yaml_names_its_weights_by_shipped_name_or_relative_path(tmp_path):
     import shutil
 
     from riga.batch.executors import RegistrationSettings, _Worker
-    from riga.model.config import yaml_weights
-    from riga.model.weights import WEIGHTS_DIR
+    from riga.model.weights import WEIGHTS_DIR, yaml_weights
 
     shipped = WEIGHTS_DIR / "riga-indoor-768.safetensors"
     named = tmp_path / "named.yaml"

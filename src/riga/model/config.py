@@ -485,32 +485,6 @@ def _read_config_yaml(p: Path, what: str, chain: tuple[Path, ...]) -> dict[str, 
     return deep_merge(_read_config_yaml(p.parent / parent, what, (*chain, p.resolve())), data)
 
 
-def yaml_weights(path: str | Path) -> Path | None:
-    """The weights file a YAML config names with a top-level ``weights:`` key, or None.
-
-    A bare name (no folder, no suffix: ``weights: riga-indoor-768``) is a file shipped in
-    ``riga/weights/``; anything else is a path relative to the YAML file that names it
-    (``extends:`` chains pass the key on like any other). Refuses a name that is not a string
-    or a file that does not exist, so a config never falls back to other weights silently."""
-    data = read_config_yaml(path)
-    name = data.get("weights")
-    if name is None:
-        return None
-    if not isinstance(name, str) or not name.strip():
-        raise InputError(f"config file {path}: weights must be a file name or path, got {name!r}")
-    from riga.model.weights import WEIGHTS_DIR
-
-    if "/" not in name and "\\" not in name and not name.endswith((".safetensors", ".st")):
-        p = WEIGHTS_DIR / f"{name}.safetensors"
-        what = f"shipped weights {name!r} ({p})"
-    else:
-        p = Path(path).parent / Path(name).expanduser()
-        what = f"weights file {p}"
-    if not p.is_file():
-        raise InputError(f"config file {path} names {what}, which does not exist")
-    return p
-
-
 def yaml_base_presets(path: str | Path) -> list[str]:
     """The presets a YAML config builds on, nearest first (its ``base``, that preset's
     ``base``, ...); empty when it names none. The file is assumed readable (``from_yaml``)."""

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import torch
 
-from riga.errors import WeightsError
-from riga.model.config import RigaConfig
+from riga.errors import InputError, WeightsError
+from riga.model.config import RigaConfig, read_config_yaml
 
 WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
 
@@ -235,3 +235,27 @@ def _check_meaning(stored: dict, mine: dict, preset: str | None, path) -> None:
         who = f" (preset {preset or stored.get('name')!r})" if (preset or stored.get("name")) else ""
         raise WeightsError(f"weights {path}{who} do not fit configuration {mine.get('name')!r}: "
                            + "; ".join(diff[:3]) + ": pass the preset they were trained for")
+
+
+def yaml_weights(path: str | Path) -> Path | None:
+    """The weights file a YAML config names with a top-level ``weights:`` key, or None.
+
+    A bare name (no folder, no suffix: ``weights: riga-indoor-768``) is a file shipped in
+    ``riga/weights/``; anything else is a path relative to the YAML file that names it
+    (``extends:`` chains pass the key on like any other). Refuses a name that is not a string
+    or a file that does not exist, so a config never falls back to other weights silently."""
+    data = read_config_yaml(path)
+    name = data.get("weights")
+    if name is None:
+        return None
+    if not isinstance(name, str) or not name.strip():
+        raise InputError(f"config file {path}: weights must be a file name or path, got {name!r}")
+    if "/" not in name and "\\" not in name and not name.endswith((".safetensors", ".st")):
+        p = WEIGHTS_DIR / f"{name}.safetensors"
+        what = f"shipped weights {name!r} ({p})"
+    else:
+        p = Path(path).parent / Path(name).expanduser()
+        what = f"weights file {p}"
+    if not p.is_file():
+        raise InputError(f"config file {path} names {what}, which does not exist")
+    return p

@@ -25,11 +25,11 @@ from riga.geometry.fpfh import fpfh_correspondences, fpfh_features, most_distinc
 from riga.geometry.neighbors import single_threaded_queries
 from riga.geometry.overlap import correspondence_inliers, overlap_ratio
 from riga.geometry.se3 import point_distances
-from riga.model.config import RigaConfig, yaml_base_presets, yaml_weights
+from riga.model.config import RigaConfig, yaml_base_presets
 from riga.model.frame import PreparedFrame, prepare_frame
 from riga.model.matching import NodePairs, ranked_node_pairs, select_node_pairs
 from riga.model.riga import RIGA
-from riga.model.weights import file_sha256, load_weights, shipped_weights, weights_config
+from riga.model.weights import file_sha256, load_weights, shipped_weights, weights_config, yaml_weights
 from riga.registration.arbiter import arbitrate, fpfh_choice, fpfh_support
 from riga.registration.estimators import Estimator, Icp, PoseEstimate, PoseProblem, Refined, build_estimator
 from riga.registration.fusion import fused_features, mutual_nearest, point_node_descriptors
