@@ -65,11 +65,10 @@ class _Worker:
 
             # The preset or YAML goes in as named, so "default" weights resolve as for `riga
             # register` (a YAML's weights: key or its base preset's file); the voxel overrides.
-            voxel = None if settings.voxel_size is None else float(settings.voxel_size)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 self.registrator = Registrator(settings.preset, weights=settings.weights, seed=settings.seed,
-                                               voxel_size=voxel)
+                                               voxel_size=settings.voxel_size)
 
     def run(self, job: PairJob, source=None, target=None) -> PairResult:
         return register_job(self, job, source, target)

@@ -116,7 +116,7 @@ class Registrator:
         if weights == "default":
             weights = shipped_weights(self.preset) if self.preset else None
             misfit = False  # a YAML's base preset ships weights that do not fit it
-            if weights is None and self.preset is None and not isinstance(config, RigaConfig):
+            if self.preset is None and not isinstance(config, RigaConfig):
                 weights = yaml_weights(config)  # the YAML's own weights: key, if it has one
             if weights is None and self.preset is None:
                 self.weights_path, misfit = self._load_base_weights(config)
