@@ -76,7 +76,7 @@ def _second_pose_sweep():
     return mod
 
 
-def test_second_pose_sweep_equals_the_full_pipeline_per_variant(tmp_path, capsys):
+def test_second_pose_sweep_equals_the_full_pipeline_per_variant(tmp_path, capsys, data_root):
     """Each variant's pose from the sweep (one registration a pair) is the pose of a full
     registration with that variant's settings; the preset's is the plain registration's."""
     from riga.evaluation.metrics import rmse_rms
