@@ -7,7 +7,7 @@ $RIGA_DATA/3dmatch/pairs.json. Each method runs in its own subprocess (so peak m
 is its own), ``--repeats`` times; medians are reported, with the ratio to FPFH + RANSAC
 measured in the same run on the same machine, and the stage times of every estimator
 (RANSAC, LGR, SC²; FPFH + RANSAC and FPFH + SC² as baselines). ``--weights`` (default: each
-preset's shipped ones, untrained for a YAML preset) matters for ICP, whose run time depends on
+preset's shipped ones; for a YAML, the file its ``weights:`` key names, else its base preset's) matters for ICP, whose run time depends on
 how far the first pose is; the network's does not.
 """
 
@@ -73,7 +73,8 @@ def main() -> int:
     ap.add_argument("--data", default=None, help="data root (default: $RIGA_DATA or ../shared/data)")
     ap.add_argument("--json", default=None, help="also write the results here")
     ap.add_argument("--weights", default="default",
-                    help="weights of every RIGA preset: 'default' (a preset's shipped ones; untrained for a YAML) or a file")
+                    help="weights of every RIGA preset: 'default' (a preset's shipped ones; a YAML's weights: key, "
+                         "else its base preset's) or a file")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     from riga.paths import data_root

@@ -237,3 +237,30 @@ def test_more_nodes_at_test_time_raise_the_demo_pairs_ir():
             b = ir_breakdown(r, pair)
             assert b.fine_precision > a.fine_precision + 0.15
             assert b.ir > 1.3 * a.ir
+
+
+def test_1024_nodes_refine_the_768_config_on_the_demo_pairs():
+    """configs/indoor-1024.yaml reads the same file as indoor-768 (riga-indoor-768) at 1024 nodes:
+    smaller vicinities, so more of a node pair's correspondences lie within the inlier distance.
+    Measured on the demo pairs, seeds 0 / 1 (2 / 3): fine precision 0.556 -> 0.609, 0.731 -> 0.807
+    (0.593 -> 0.829, 0.688 -> 0.842); IR 0.148 -> 0.159, 0.660 -> 0.719 (0.054 -> 0.119, 0.160 ->
+    0.193); docs/presets.md, "1024 nodes"."""
+    import warnings
+
+    import riga
+    from riga.demo import demo_pair
+    from riga.evaluation.fine_level import ir_breakdown
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r768 = riga.Registrator(str(REPO / "configs" / "indoor-768.yaml"))
+        r1024 = riga.Registrator(str(REPO / "configs" / "indoor-1024.yaml"))
+    assert r1024.weights_sha256 == r768.weights_sha256
+    assert (r768.config.sampling.num_nodes, r1024.config.sampling.num_nodes) == (768, 1024)
+    assert dataclasses.replace(r1024.config, name=r768.config.name,
+                               sampling=r768.config.sampling) == r768.config  # nothing else differs
+    for seed in (0, 1):
+        pair, _ = demo_pair("indoor", seed, True)
+        a, b = ir_breakdown(r768, pair), ir_breakdown(r1024, pair)
+        assert b.fine_precision > a.fine_precision + 0.04
+        assert b.ir > a.ir

@@ -1,0 +1,12 @@
+# `indoor` with 1024 nodes per cloud at test time, read by riga-indoor-768 (the shipped indoor file
+# trained on for 500 steps at 768 nodes; src/riga/weights/riga-indoor-768.md). Denser nodes still:
+# smaller vicinities, so the fine level's correspondences lie closer to the truth, at some cost in
+# node-pair precision. On the rotated real pairs (seeds 0-2), by RIGA's own correspondences:
+# inlier ratio 23.4 / 4.7 % (3DMatch / 3DLoMatch) against indoor-768's 20.0 / 3.5 % and the same
+# 45 / 17 registered. An option, not the default. docs/presets.md, "1024 nodes".
+#   riga register a.ply b.ply --preset configs/indoor-1024.yaml
+name: indoor-1024
+base: indoor
+weights: riga-indoor-768   # a file in riga/weights/ (or a path relative to this file)
+sampling:
+  num_nodes: 1024
