@@ -7,8 +7,8 @@ $RIGA_DATA/3dmatch/pairs.json. Each method runs in its own subprocess (so peak m
 is its own), ``--repeats`` times; medians are reported, with the ratio to FPFH + RANSAC
 measured in the same run on the same machine, and the stage times of every estimator
 (RANSAC, LGR, SC²; FPFH + RANSAC and FPFH + SC² as baselines). ``--weights`` (default: each
-preset's shipped ones; for a YAML, the file its ``weights:`` key names, else its base preset's) matters for ICP, whose run time depends on
-how far the first pose is; the network's does not.
+preset's shipped ones; for a YAML, the file its ``weights:`` key names, else its base preset's)
+matters for ICP, whose run time depends on how far the first pose is; the network's does not.
 """
 
 from __future__ import annotations

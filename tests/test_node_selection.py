@@ -4,6 +4,7 @@ the hub-corrected (CSLS) ranking, and the node consensus (``matching.consensus_c
 from __future__ import annotations
 
 import dataclasses
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -209,32 +210,41 @@ def test_node_consensus_in_the_pipeline_raises_the_demo_pairs_ir():
         assert b.ir > 1.3 * a.ir
 
 
+@functools.lru_cache(maxsize=None)
+def _demo_breakdowns(config: str):
+    """(Registrator, IR breakdowns of demo pairs 0 and 1) of a preset or a file in configs/,
+    computed once for the tests that compare node counts on them."""
+    import warnings
+
+    import riga
+    from riga.demo import demo_pair
+    from riga.evaluation.fine_level import ir_breakdown
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        reg = riga.Registrator(config if config == "indoor" else str(REPO / "configs" / config))
+    return reg, tuple(ir_breakdown(reg, demo_pair("indoor", seed, True)[0]) for seed in (0, 1))
+
+
 def test_more_nodes_at_test_time_raise_the_demo_pairs_ir():
     """configs/indoor-768.yaml (768 nodes per cloud, its own file riga-indoor-768 named by its
     ``weights:`` key) and the shipped indoor file read at 768 nodes, against `indoor` (256 nodes),
     on the built-in demo pairs. Measured (seeds 0, 1): IR 0.098 -> 0.148 (its file) / 0.171 (the
     indoor file) and 0.316 -> 0.660 / 0.659; fine precision 0.297 -> 0.556 / 0.547 and 0.393 ->
     0.731 / 0.717 (docs/presets.md, "768 nodes")."""
-    import warnings
-
     import riga
     from riga.demo import demo_pair
     from riga.evaluation.fine_level import ir_breakdown
     from riga.model.weights import WEIGHTS_DIR, shipped_sha256
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        few = riga.Registrator("indoor")
-        many = riga.Registrator(str(REPO / "configs" / "indoor-768.yaml"))
-        same_file = riga.Registrator(few.config.replace(sampling={"num_nodes": 768}), weights=few.weights_path)
+    few, few_b = _demo_breakdowns("indoor")
+    many, many_b = _demo_breakdowns("indoor-768.yaml")
+    same_file = riga.Registrator(few.config.replace(sampling={"num_nodes": 768}), weights=few.weights_path)
     assert many.weights_path == WEIGHTS_DIR / "riga-indoor-768.safetensors"
     assert many.weights_sha256 == shipped_sha256(many.weights_path) != few.weights_sha256
     assert (few.config.sampling.num_nodes, many.config.sampling.num_nodes) == (256, 768)
-    for seed in (0, 1):
-        pair, _ = demo_pair("indoor", seed, True)
-        a = ir_breakdown(few, pair)
-        for r in (many, same_file):
-            b = ir_breakdown(r, pair)
+    for seed, a, b_own in zip((0, 1), few_b, many_b):
+        for b in (b_own, ir_breakdown(same_file, demo_pair("indoor", seed, True)[0])):
             assert b.fine_precision > a.fine_precision + 0.15
             assert b.ir > 1.3 * a.ir
 
@@ -245,22 +255,12 @@ def test_1024_nodes_refine_the_768_config_on_the_demo_pairs():
     Measured on the demo pairs, seeds 0 / 1 (2 / 3): fine precision 0.556 -> 0.609, 0.731 -> 0.807
     (0.593 -> 0.829, 0.688 -> 0.842); IR 0.148 -> 0.159, 0.660 -> 0.719 (0.054 -> 0.119, 0.160 ->
     0.193); docs/presets.md, "1024 nodes"."""
-    import warnings
-
-    import riga
-    from riga.demo import demo_pair
-    from riga.evaluation.fine_level import ir_breakdown
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        r768 = riga.Registrator(str(REPO / "configs" / "indoor-768.yaml"))
-        r1024 = riga.Registrator(str(REPO / "configs" / "indoor-1024.yaml"))
+    r768, r768_b = _demo_breakdowns("indoor-768.yaml")
+    r1024, r1024_b = _demo_breakdowns("indoor-1024.yaml")
     assert r1024.weights_sha256 == r768.weights_sha256
     assert (r768.config.sampling.num_nodes, r1024.config.sampling.num_nodes) == (768, 1024)
     assert dataclasses.replace(r1024.config, name=r768.config.name,
                                sampling=r768.config.sampling) == r768.config  # nothing else differs
-    for seed in (0, 1):
-        pair, _ = demo_pair("indoor", seed, True)
-        a, b = ir_breakdown(r768, pair), ir_breakdown(r1024, pair)
+    for a, b in zip(r768_b, r1024_b):
         assert b.fine_precision > a.fine_precision + 0.04
         assert b.ir > a.ir
