@@ -19,7 +19,7 @@ from riga.geometry.cloud import PointCloud
 from riga.geometry.se3 import random_rotation
 from riga.model.frame import group
 from riga.model.matching import NodePairs
-from riga.training.losses import circle_loss, fine_nll, node_softmax_loss, total_loss
+from riga.training.losses import circle_loss, coarse_loss, fine_nll, node_global_softmax_loss, node_softmax_loss, total_loss
 from riga.model.targets import fine_targets, node_overlap, sample_node_pairs
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -184,6 +184,68 @@ def test_node_softmax_loss_ignores_what_circle_loss_rewards():
     assert zero.item() == 0.0 and torch.isfinite(z.grad).all()
     with pytest.raises(ValueError, match="temperature"):
         node_softmax_loss(x, good, ov, temperature=0.0)
+
+
+def test_global_softmax_sees_the_pairs_outside_the_overlap_the_row_softmax_does_not():
+    # Nodes 0-3 of each frame overlap (partners on the diagonal); nodes 4-11 of each lie outside.
+    # A pair of two outside nodes is in no row's or column's softmax: moving their descriptors
+    # onto each other leaves the row softmax exactly as it was, while the global softmax, which
+    # ranks the true pairs among all pairs as the test-time top-K does, rises.
+    # The outside nodes live in dimensions orthogonal to the inside ones, so every inside-outside
+    # distance is sqrt(2) whatever the outside nodes do.
+    torch.manual_seed(1)
+    n, inside = 12, 4
+    unit = lambda t: torch.nn.functional.normalize(t, dim=1)  # noqa: E731
+    x = torch.zeros(n, 16, dtype=torch.float64)
+    x[:inside, :8] = unit(torch.randn(inside, 8, dtype=torch.float64))
+    x[inside:, 8:] = unit(torch.randn(n - inside, 8, dtype=torch.float64))
+    y = x.clone()
+    y[:inside, :8] = unit(x[:inside, :8] + 0.3 * torch.randn(inside, 8, dtype=torch.float64))
+    ov = torch.zeros(n, n, dtype=torch.float64)
+    ov[range(inside), range(inside)] = 0.8
+    y_far = y.clone()
+    y_far[inside:] = -x[inside:]  # each outside target node opposite its outside source node
+    y_near = y  # ... and on top of it
+    row_far, row_near = node_softmax_loss(x, y_far, ov), node_softmax_loss(x, y_near, ov)
+    assert row_near.item() == pytest.approx(row_far.item(), rel=1e-12)
+    g_far, g_near = node_global_softmax_loss(x, y_far, ov), node_global_softmax_loss(x, y_near, ov)
+    assert g_near.item() > g_far.item() + 1.0
+    # hand value on one row: -sum_P w log softmax over the matrix, excluded entries left out
+    a, b, c, tau = 0.3, 0.9, 2.0, 0.1
+    xs = torch.tensor([[1.0, 0.0]], dtype=torch.float64)
+    ys = torch.tensor([_unit(a), _unit(b), _unit(c), _unit(0.0)], dtype=torch.float64)
+    ovs = torch.tensor([[0.6, 0.2, 0.0, 0.05]], dtype=torch.float64)
+    d2 = [(2 * math.sin(t / 2)) ** 2 for t in (a, b, c)]
+    lse = math.log(sum(math.exp(-v / tau) for v in d2))
+    want = -(0.75 * (-d2[0] / tau - lse) + 0.25 * (-d2[1] / tau - lse))
+    assert node_global_softmax_loss(xs, ys, ovs, 0.1, tau).item() == pytest.approx(want, rel=1e-9)
+    # no positive: exactly 0 with finite gradients; the temperature is checked
+    z = x.clone().requires_grad_()
+    zero = node_global_softmax_loss(z, y, torch.zeros(n, n, dtype=torch.float64))
+    zero.backward()
+    assert zero.item() == 0.0 and torch.isfinite(z.grad).all()
+    with pytest.raises(ValueError, match="temperature"):
+        node_global_softmax_loss(x, y, ov, temperature=-1.0)
+
+
+def test_coarse_global_weight_adds_the_global_term():
+    from riga.errors import InputError
+    from riga.model.config import RigaConfig
+
+    torch.manual_seed(2)
+    x = torch.nn.functional.normalize(torch.randn(10, 8, dtype=torch.float64), dim=1)
+    y = torch.nn.functional.normalize(x + 0.5 * torch.randn(10, 8, dtype=torch.float64), dim=1)
+    ov = torch.eye(10, dtype=torch.float64) * 0.7
+    base = RigaConfig().training
+    off = base.__class__(**{**base.__dict__, "coarse_loss": "softmax"})
+    on = base.__class__(**{**base.__dict__, "coarse_loss": "softmax", "coarse_global_weight": 0.5})
+    row = node_softmax_loss(x, y, ov, off.positive_overlap, off.coarse_temperature)
+    glob = node_global_softmax_loss(x, y, ov, off.positive_overlap, off.coarse_temperature)
+    assert coarse_loss(x, y, ov, off).item() == pytest.approx(row.item(), rel=1e-12)
+    assert coarse_loss(x, y, ov, on).item() == pytest.approx(row.item() + 0.5 * glob.item(), rel=1e-12)
+    for bad in (-0.1, float("inf")):
+        with pytest.raises(InputError, match="coarse_global_weight"):
+            RigaConfig().replace(training={"coarse_global_weight": bad}).validate()
 
 
 def test_coarse_loss_switch_in_training(tmp_path):

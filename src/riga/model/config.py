@@ -259,6 +259,10 @@ class TrainingConfig:
     # nodes at temperature coarse_temperature on squared distances; docs/training.md)
     coarse_loss: str = "circle"
     coarse_temperature: float = 0.1
+    # w > 0: add w × a softmax over all node pairs of the pair at once (the ranking the test-time
+    # top-K uses; riga.training.losses.node_global_softmax_loss; docs/training.md, "A global
+    # softmax"); 0: the coarse term alone
+    coarse_global_weight: float = 0.0
     # which parameters learn: "all" (end to end, the paper) or "fine": only the fine level (Ψf,
     # MLP_f and the slack), the node descriptors stay as loaded (--init-weights); "overlap": only
     # the overlap head (network.overlap_head), so descriptors and matches stay exactly as loaded
@@ -332,6 +336,8 @@ class RigaConfig:
             (t.coarse_loss in ("circle", "softmax"), "training.coarse_loss: circle|softmax"),
             (isinstance(t.coarse_temperature, (int, float)) and fin(t.coarse_temperature)
              and t.coarse_temperature > 0, "training.coarse_temperature must be a number > 0"),
+            (isinstance(t.coarse_global_weight, (int, float)) and fin(t.coarse_global_weight)
+             and t.coarse_global_weight >= 0, "training.coarse_global_weight must be a number >= 0"),
             (t.trainable in ("all", "fine", "overlap"), "training.trainable: all|fine|overlap"),
             (t.trainable != "overlap" or (n.overlap_head and t.overlap_loss_weight > 0),
              "training.trainable 'overlap' needs network.overlap_head: true and training.overlap_loss_weight > 0"),

@@ -15,7 +15,7 @@ from riga.model.config import RigaConfig, build_dataclass, deep_merge, preset_di
 
 
 LOSS_KEYS = ("node_pair_weighting", "circle_overlap_weighting", "circle_normalize", "fine_reduction", "coarse_loss",
-             "coarse_temperature")
+             "coarse_temperature", "coarse_global_weight")
 DATA_KINDS = ("synthetic-indoor", "synthetic-object", "real-crops", "real-views", "real-posed", "mixed", "modelnet", "3dmatch", "kitti")
 
 

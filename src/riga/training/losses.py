@@ -149,13 +149,60 @@ def node_softmax_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, posit
     return 0.5 * (lx + ly)
 
 
+def node_global_softmax_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, positive_overlap: float = 0.1,
+                             temperature: float = 0.1) -> torch.Tensor:
+    """A softmax over *all* node pairs of the two frames at once (not the paper's).
+
+    With P the positive pairs (r_ij > ``positive_overlap``)::
+
+        L = −Σ_{(i,j)∈P} (r_ij / Σ_P r) · log softmax_{(i,j)}(−‖d̂x_i − d̂y_j‖² / τ)
+
+    where the softmax runs over every pair (i, j) of the N'×M' matrix that is a positive or a
+    negative (r == 0); pairs with 0 < r ≤ ``positive_overlap`` are left out, as in
+    :func:`node_softmax_loss`. That loss ranks each anchor's partner within its own row and
+    column, so a pair of two nodes that both lie outside the overlap is in no row's or column's
+    softmax: nothing keeps their descriptors apart. The test-time matching keeps the
+    num_node_pairs closest pairs of the whole matrix, where those pairs compete with the true
+    ones. This term ranks the true pairs above every other pair, so it weighs most at low
+    overlap, where most pairs have both nodes outside.
+    One logit shift for the whole matrix leaves it unchanged, so a frame-wide offset cannot
+    lower it either. ``training.coarse_global_weight`` adds it to the coarse term.
+
+    Args:
+        desc_x: (N', c), desc_y: (M', c) node descriptors (L2-normalised d̂).
+        overlap: (N', M') ratios r (tensor, array, or :class:`~riga.model.targets.NodeOverlap`).
+        temperature: τ on squared distances.
+    Returns:
+        scalar tensor; 0 with a zero gradient when no pair is positive.
+    """
+    if not temperature > 0:
+        raise ValueError(f"temperature must be > 0, got {temperature!r}")
+    ratio = _overlap_ratio(overlap, desc_x)
+    d = feature_distance(desc_x, desc_y)
+    pos = ratio > positive_overlap
+    if not bool(pos.any()):
+        return d.sum() * 0.0
+    excluded = (ratio > 0) & ~pos
+    logits = torch.where(excluded, torch.full_like(d, _NEG), -(d * d) / temperature).reshape(-1)
+    log_p = logits - torch.logsumexp(logits, 0)
+    w = torch.where(pos, ratio, torch.zeros_like(ratio)).reshape(-1)
+    return -(w * torch.where(pos.reshape(-1), log_p, torch.zeros_like(log_p))).sum() / w.sum()
+
+
 def coarse_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, training_cfg) -> torch.Tensor:
-    """The coarse term chosen by ``training_cfg.coarse_loss`` (circle: the paper's Eq. 16)."""
+    """The coarse term chosen by ``training_cfg.coarse_loss`` (circle: the paper's Eq. 16), plus
+    ``training_cfg.coarse_global_weight`` × :func:`node_global_softmax_loss` when that is > 0."""
     tc = training_cfg  # validated by RigaConfig.validate: circle | softmax
     if tc.coarse_loss == "softmax":
-        return node_softmax_loss(desc_x, desc_y, overlap, tc.positive_overlap, tc.coarse_temperature)
-    return circle_loss(desc_x, desc_y, overlap, tc.positive_overlap, tc.circle_margin_pos, tc.circle_margin_neg,
-                       tc.circle_gamma, tc.circle_overlap_weighting, tc.circle_normalize)
+        loss = node_softmax_loss(desc_x, desc_y, overlap, tc.positive_overlap, tc.coarse_temperature)
+    else:
+        loss = circle_loss(desc_x, desc_y, overlap, tc.positive_overlap, tc.circle_margin_pos, tc.circle_margin_neg,
+                           tc.circle_gamma, tc.circle_overlap_weighting, tc.circle_normalize)
+    weight = tc.coarse_global_weight
+    if weight > 0:
+        loss = loss + weight * node_global_softmax_loss(desc_x, desc_y, overlap, tc.positive_overlap,
+                                                        tc.coarse_temperature)
+    return loss
 
 
 def fine_nll(log_z: torch.Tensor, targets, reduction: str = "sum") -> torch.Tensor:
@@ -224,9 +271,9 @@ def total_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, log_z: torch
         circle_kw = {"positive_overlap": training_cfg.positive_overlap, "margin_pos": training_cfg.circle_margin_pos,
                      "margin_neg": training_cfg.circle_margin_neg, "gamma": training_cfg.circle_gamma,
                      **circle_kw}
-    if training_cfg is not None and training_cfg.coarse_loss == "softmax":
-        coarse = node_softmax_loss(desc_x, desc_y, overlap, training_cfg.positive_overlap,
-                                   training_cfg.coarse_temperature)
+    if training_cfg is not None and (training_cfg.coarse_loss == "softmax"
+                                     or training_cfg.coarse_global_weight > 0):
+        coarse = coarse_loss(desc_x, desc_y, overlap, training_cfg)
     else:
         coarse = circle_loss(desc_x, desc_y, overlap, **circle_kw)
     fine = fine_nll(log_z, targets, fine_reduction)
