@@ -264,3 +264,32 @@ def test_1024_nodes_refine_the_768_config_on_the_demo_pairs():
     for a, b in zip(r768_b, r1024_b):
         assert b.fine_precision > a.fine_precision + 0.04
         assert b.ir > a.ir
+
+
+def test_1536_nodes_with_all_node_pairs_by_consensus_raise_the_posed_frames_ir(data_root):
+    """configs/indoor-1536-consensus.yaml against configs/indoor-1024.yaml (the same file,
+    riga-indoor-768): 1536 nodes and all 256 node pairs chosen by node consensus among the
+    ranking's 1024 best, without the arbiter. On the 10 real posed Kinect frame pairs of
+    train-real (one motion each; free for tuning) measured IR 0.233 -> 0.335 (no pair lower),
+    node-pair precision 0.306 -> 0.372. Rotated real pairs, RIGA's own correspondences (seeds 0-2):
+    59.0 / 10.2 % against 23.4 / 4.7 % (docs/presets.md, "All node pairs by consensus")."""
+    import warnings
+
+    import riga
+    from riga.data.posed_frames import PosedFramePairs
+    from riga.evaluation.fine_level import ir_breakdown
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r1024 = riga.Registrator(str(REPO / "configs" / "indoor-1024.yaml"))
+        cons = riga.Registrator(str(REPO / "configs" / "indoor-1536-consensus.yaml"))
+    assert cons.weights_sha256 == r1024.weights_sha256
+    m = cons.config.matching
+    assert (cons.config.sampling.num_nodes, m.consensus_share, m.consensus_arbiter) == (1536, 1.0, False)
+    pairs = PosedFramePairs(root=data_root / "train-real" / "slambook-kinect-5-posed", n=10, seed=0)
+    a = [ir_breakdown(r1024, pairs[i]) for i in range(10)]
+    b = [ir_breakdown(cons, pairs[i]) for i in range(10)]
+    ir_a, ir_b = np.mean([x.ir for x in a]), np.mean([x.ir for x in b])
+    assert ir_b > 1.25 * ir_a
+    assert np.mean([x.node_pair_precision for x in b]) > np.mean([x.node_pair_precision for x in a]) + 0.04
+    assert sum(y.ir < x.ir - 0.02 for x, y in zip(a, b)) <= 1
