@@ -147,16 +147,22 @@ def test_circle_loss_empty_sets_are_zero_with_finite_gradients(ratio):
     assert torch.isfinite(l2) and torch.isfinite(z.grad).all()
 
 
-def test_node_softmax_loss_hand_value_and_exclusions():
-    # one anchor, positives at angles a (r=0.6) and b (r=0.2), a negative at c, an excluded
-    # target (0 < r <= 0.1) at angle 0 that must not enter the softmax
-    a, b, c, tau = 0.3, 0.9, 2.0, 0.1
+def _one_anchor(tau: float = 0.1):
+    """One anchor, positives at angles a (r=0.6) and b (r=0.2), a negative at c, an excluded
+    target (0 < r <= 0.1) at angle 0 that must not enter a softmax: (x, y, overlap, the anchor
+    row's cross-entropy by hand)."""
+    a, b, c = 0.3, 0.9, 2.0
     x = torch.tensor([[1.0, 0.0]], dtype=torch.float64)
     y = torch.tensor([_unit(a), _unit(b), _unit(c), _unit(0.0)], dtype=torch.float64)
     ov = torch.tensor([[0.6, 0.2, 0.0, 0.05]], dtype=torch.float64)
     d2 = [(2 * math.sin(t / 2)) ** 2 for t in (a, b, c)]
     lse = math.log(sum(math.exp(-v / tau) for v in d2))
-    lx = -(0.75 * (-d2[0] / tau - lse) + 0.25 * (-d2[1] / tau - lse))
+    return x, y, ov, -(0.75 * (-d2[0] / tau - lse) + 0.25 * (-d2[1] / tau - lse))
+
+
+def test_node_softmax_loss_hand_value_and_exclusions():
+    tau = 0.1
+    x, y, ov, lx = _one_anchor(tau)
     # columns: target 0 and 1 each have one positive (row 0) and a one-entry softmax: 0
     got = node_softmax_loss(x, y, ov, positive_overlap=0.1, temperature=tau)
     assert got.item() == pytest.approx(0.5 * lx, rel=1e-9)
@@ -210,15 +216,9 @@ def test_global_softmax_sees_the_pairs_outside_the_overlap_the_row_softmax_does_
     assert row_near.item() == pytest.approx(row_far.item(), rel=1e-12)
     g_far, g_near = node_global_softmax_loss(x, y_far, ov), node_global_softmax_loss(x, y_near, ov)
     assert g_near.item() > g_far.item() + 1.0
-    # hand value on one row: -sum_P w log softmax over the matrix, excluded entries left out
-    a, b, c, tau = 0.3, 0.9, 2.0, 0.1
-    xs = torch.tensor([[1.0, 0.0]], dtype=torch.float64)
-    ys = torch.tensor([_unit(a), _unit(b), _unit(c), _unit(0.0)], dtype=torch.float64)
-    ovs = torch.tensor([[0.6, 0.2, 0.0, 0.05]], dtype=torch.float64)
-    d2 = [(2 * math.sin(t / 2)) ** 2 for t in (a, b, c)]
-    lse = math.log(sum(math.exp(-v / tau) for v in d2))
-    want = -(0.75 * (-d2[0] / tau - lse) + 0.25 * (-d2[1] / tau - lse))
-    assert node_global_softmax_loss(xs, ys, ovs, 0.1, tau).item() == pytest.approx(want, rel=1e-9)
+    # hand value on one row (the whole matrix): -sum_P w log softmax, excluded entries left out
+    xs, ys, ovs, want = _one_anchor(0.1)
+    assert node_global_softmax_loss(xs, ys, ovs, 0.1, 0.1).item() == pytest.approx(want, rel=1e-9)
     # no positive: exactly 0 with finite gradients; the temperature is checked
     z = x.clone().requires_grad_()
     zero = node_global_softmax_loss(z, y, torch.zeros(n, n, dtype=torch.float64))
