@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The measurements behind docs/results.md (the README's summary) and the weight cards, on the real data
-# in $RIGA_DATA (default ../shared/data). About 20-25 minutes on a 2-core CPU.
+# in $RIGA_DATA (default ../shared/data). About 25-30 minutes on a 2-core CPU.
 #   bash benchmarks/acceptance.sh [OUT_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,6 +29,16 @@ for s in 0 1 2; do
 done
 .venv/bin/python benchmarks/pooled_rr.py "$OUT"/real-scans-fpfh5cm-seed0 "$OUT"/real-scans-fpfh5cm-seed1 \
   "$OUT"/real-scans-fpfh5cm-seed2 | tee "$OUT/pooled-rr-fpfh5cm.md"
+# The descriptor issue's inlier-ratio goal (20 / 5 %): configs/indoor-1536-consensus.yaml by RIGA's own
+# correspondences (its FPFH second pose off, so every pose and IR is RIGA's), seeds 0-2; about 1.5 minutes a seed.
+printf 'extends: %s\nmatching: {fpfh_pose: false}\n' "$(pwd)/configs/indoor-1536-consensus.yaml" \
+  > "$OUT/indoor-1536-consensus-riga-only.yaml"
+for s in 0 1 2; do
+  $RIGA benchmark --suite real-scans --motions 3 --seed $s --methods riga-sc2 --samples none \
+    --preset "$OUT/indoor-1536-consensus-riga-only.yaml" --out "$OUT/real-scans-1536-consensus-seed$s" --quiet
+done
+.venv/bin/python benchmarks/pooled_rr.py "$OUT"/real-scans-1536-consensus-seed0 "$OUT"/real-scans-1536-consensus-seed1 \
+  "$OUT"/real-scans-1536-consensus-seed2 | tee "$OUT/pooled-1536-consensus.md"
 # Objects: real meshes, ModelNet protocol (unseen/noise x 45/180 deg), 3 pairs per mesh.
 $RIGA benchmark --suite objects --pairs-per-mesh 3 --out "$OUT/objects" --quiet
 # Outdoor: the Velodyne pair with the outdoor preset (indoor model at 12x resolution), with and without ICP.

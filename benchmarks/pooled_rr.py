@@ -3,8 +3,9 @@
     .venv/bin/python benchmarks/pooled_rr.py runs/acceptance/real-scans runs/acceptance/real-scans-seed1 ...
 
 Reads each folder's ``real-scans.json`` and prints, per benchmark, variant and method, the
-registered pairs of every run and all runs together (RR: the benchmark's RMSE criterion).
-Only methods present in every run are compared.
+registered pairs of every run and all runs together (RR: the benchmark's RMSE criterion), and the
+mean inlier ratio of the correspondences over all of them (the pairs' ``ir``; "–" where none has
+one). Only methods present in every run are compared.
 """
 
 from __future__ import annotations
@@ -26,22 +27,28 @@ def pooled(folders: list[Path]) -> str:
         runs.append(json.loads(path.read_text()))
     methods = set.intersection(*({p["method"] for p in r["pairs"]} for r in runs))
     counts: dict = defaultdict(lambda: [[0, 0] for _ in runs])
+    irs: dict = defaultdict(list)
     for k, r in enumerate(runs):
         for p in r["pairs"]:
             if p["method"] in methods:
-                c = counts[(p["benchmark"], p["variant"], p["method"])][k]
+                key = (p["benchmark"], p["variant"], p["method"])
+                c = counts[key][k]
                 c[0] += bool(p["success"])
                 c[1] += 1
+                if p.get("ir") is not None:
+                    irs[key].append(float(p["ir"]))
     labels = {k: v for r in runs for k, v in r.get("method_labels", {}).items()}  # as the runs' tables
     seeds = [str(r.get("seed")) for r in runs]
-    head = "| Benchmark | Variant | Method | " + " | ".join(f"seed {s}" for s in seeds) + " | pooled RR (%) |"
+    head = "| Benchmark | Variant | Method | " + " | ".join(f"seed {s}" for s in seeds) + " | pooled RR (%) | mean IR (%) |"
     lines = [f"Machine: {runs[0].get('machine_line', '?')}", "", head,
-             "|---|---|---|" + "---:|" * (len(runs) + 1)]
+             "|---|---|---|" + "---:|" * (len(runs) + 2)]
     for (bench, variant, method), per in sorted(counts.items()):
         ok, n = sum(c[0] for c in per), sum(c[1] for c in per)
         cells = " | ".join(f"{c[0]}/{c[1]}" for c in per)
+        ir = irs[(bench, variant, method)]
+        ir_cell = f"{100 * sum(ir) / len(ir):.1f}" if ir else "–"
         lines.append(f"| {bench} | {variant} | {labels.get(method, method)} | {cells} | "
-                     f"{100 * ok / n:.1f} ({ok}/{n}) |")
+                     f"{100 * ok / n:.1f} ({ok}/{n}) | {ir_cell} |")
     return "\n".join(lines)
 
 

@@ -361,7 +361,8 @@ def test_pooled_rr_over_runs(tmp_path):
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     for seed, ok in ((0, [True, False, False]), (1, [True, True, False])):
-        pairs = [{"benchmark": "3DMatch", "variant": "rotated", "method": "riga-ransac", "success": s} for s in ok]
+        pairs = [{"benchmark": "3DMatch", "variant": "rotated", "method": "riga-ransac", "success": s,
+                  "ir": 0.1 * (seed + 1)} for s in ok]
         pairs += [{"benchmark": "3DMatch", "variant": "rotated", "method": "fpfh-ransac", "success": True}]
         if seed == 0:  # a method missing from one run is left out
             pairs += [{"benchmark": "3DMatch", "variant": "rotated", "method": "icp", "success": True}]
@@ -370,8 +371,9 @@ def test_pooled_rr_over_runs(tmp_path):
         (tmp_path / f"r{seed}" / "real-scans.json").write_text(
             json.dumps({"seed": seed, "pairs": pairs, "method_labels": labels}))
     text = mod.pooled([tmp_path / "r0", tmp_path / "r1"])
-    assert "| 3DMatch | rotated | RIGA + RANSAC + ICP | 1/3 | 2/3 | 50.0 (3/6) |" in text
-    assert "| 3DMatch | rotated | FPFH + RANSAC | 1/1 | 1/1 | 100.0 (2/2) |" in text
+    # mean IR over all six pairs: (3 x 0.1 + 3 x 0.2) / 6; pairs without an ir give "–"
+    assert "| 3DMatch | rotated | RIGA + RANSAC + ICP | 1/3 | 2/3 | 50.0 (3/6) | 15.0 |" in text
+    assert "| 3DMatch | rotated | FPFH + RANSAC | 1/1 | 1/1 | 100.0 (2/2) | – |" in text
     assert "icp" not in text
     with pytest.raises(InputError, match="not found"):
         mod.pooled([tmp_path / "missing"])
