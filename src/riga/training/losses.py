@@ -262,18 +262,17 @@ def total_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, log_z: torch
     """L = L_c + λ L_f.
 
     Args:
-        training_cfg: a :class:`~riga.model.config.TrainingConfig`; when given, its
-            positive_overlap, circle margins, γ, λ (fine_weight) and coarse_loss are used.
-        circle_kw: further :func:`circle_loss` options (overlap_weighting, normalize).
+        training_cfg: a :class:`~riga.model.config.TrainingConfig`; when given, it is the whole
+            loss definition, as in training (:func:`coarse_loss`, its fine_weight λ and
+            fine_reduction), and fine_weight, fine_reduction and circle_kw are not taken.
+        circle_kw: without training_cfg, further :func:`circle_loss` options (positive_overlap,
+            margins, γ, overlap_weighting, normalize).
     """
     if training_cfg is not None:
-        fine_weight = training_cfg.fine_weight
-        circle_kw = {"positive_overlap": training_cfg.positive_overlap, "margin_pos": training_cfg.circle_margin_pos,
-                     "margin_neg": training_cfg.circle_margin_neg, "gamma": training_cfg.circle_gamma,
-                     **circle_kw}
-    if training_cfg is not None and (training_cfg.coarse_loss == "softmax"
-                                     or training_cfg.coarse_global_weight > 0):
+        if circle_kw:
+            raise TypeError(f"total_loss: circle options come from training_cfg, got {sorted(circle_kw)} as well")
         coarse = coarse_loss(desc_x, desc_y, overlap, training_cfg)
+        fine_weight, fine_reduction = training_cfg.fine_weight, training_cfg.fine_reduction
     else:
         coarse = circle_loss(desc_x, desc_y, overlap, **circle_kw)
     fine = fine_nll(log_z, targets, fine_reduction)
