@@ -16,7 +16,7 @@ from riga.model.config import RigaConfig, build_dataclass, deep_merge, preset_di
 
 LOSS_KEYS = ("node_pair_weighting", "circle_overlap_weighting", "circle_normalize", "fine_reduction", "coarse_loss",
              "coarse_temperature", "coarse_global_weight")
-DATA_KINDS = ("synthetic-indoor", "synthetic-object", "real-crops", "real-views", "real-posed", "mixed", "modelnet", "3dmatch", "kitti")
+DATA_KINDS = ("synthetic-indoor", "synthetic-object", "real-crops", "real-views", "real-posed", "posed-fragments", "mixed", "modelnet", "3dmatch", "kitti")
 
 
 # ============================================================================ configuration
@@ -32,7 +32,9 @@ class DataConfig:
         validation on views training never reads); real-views: two different real views of
         ``train-real/`` under self-made labels, cut to a drawn overlap (riga.data.real_views;
         validation: other cuts of the same labelled pairs); real-posed: the posed Kinect
-        frames (riga.data.posed_frames; for tuning); mixed: ``options.parts`` is a list of
+        frames (riga.data.posed_frames; for tuning); posed-fragments: fragments fused from a posed
+        depth sequence (riga.data.posed_fragments; default the HoloLens office walk of
+        train-real, its last fifth held out for validation); mixed: ``options.parts`` is a list of
         ``{kind, share, options}``, pair i drawn from one part by the shares.
     root: data folder (modelnet, 3dmatch, kitti; real-crops, real-views: default $RIGA_DATA/train-real).
     train_pairs / val_pairs: use the first this many pairs (None: all; synthetic: required

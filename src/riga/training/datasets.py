@@ -87,6 +87,12 @@ def build_datasets(data: DataConfig) -> tuple[Any, Any]:
         train = Pairs(root=data.root, n=30 if data.train_pairs is None else int(data.train_pairs), seed=data.seed,
                       **opts)
         return train, Pairs(root=data.root, n=int(data.val_pairs or 0), seed=data.validation_seed, **vopts)
+    if kind == "posed-fragments":
+        Pairs = _lazy("riga.data.posed_fragments", "PosedFragmentPairs", kind)
+        vopts = {"split": "val", **vopts}  # validation on the held-out end of the walk unless told
+        train = Pairs(root=data.root, n=200 if data.train_pairs is None else int(data.train_pairs), seed=data.seed,
+                      **{"split": "train", **opts})
+        return train, Pairs(root=data.root, n=int(data.val_pairs or 0), seed=data.validation_seed, **vopts)
     if kind == "mixed":
         MixedPairs = _lazy("riga.data.real_crops", "MixedPairs", kind)
         parts = mixed_parts(data)
