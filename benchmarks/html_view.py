@@ -63,7 +63,7 @@ def main(argv=None) -> int:
     import torch
 
     from riga.paths import data_root
-    from riga.registration.pipeline import register
+    from riga.pipeline import register
     from riga.viz.html import registration_figure, save_html
     from riga.viz.report import save_registration_figures
     from riga.viz.summary import result_tsne_colors

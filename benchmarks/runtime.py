@@ -49,7 +49,7 @@ def worker(method: str, repeats: int, data_root: Path, weights: str = "default")
     else:
         import warnings
 
-        from riga.registration.pipeline import Registrator
+        from riga.pipeline import Registrator
 
         preset, estimator = method.split(":")
         with warnings.catch_warnings():

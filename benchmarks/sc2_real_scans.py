@@ -43,10 +43,10 @@ def main(argv=None) -> int:
     from riga.evaluation import suites as U
     from riga.evaluation import tables as TB
     from riga.machine import machine_line
-    from riga.model.config import RigaConfig
+    from riga.config import RigaConfig
     from riga.model.weights import shipped_weights
     from riga.paths import data_root
-    from riga.registration.pipeline import Registrator
+    from riga.pipeline import Registrator
 
     root = Path(args.data) if args.data else data_root()
     base = RigaConfig.preset("indoor")

@@ -4,6 +4,6 @@
 # data seed 21), K = 0 (the control).
 #   python -m riga.training.pool --config configs/compare-attention-k0.yaml   # optional: fill the shared pool ahead
 #   riga train --config configs/compare-attention-k0-softmax.yaml --init-weights src/riga/weights/riga-indoor.safetensors
-extends: compare-attention-k0.yaml   # everything not named below is as there
+base: compare-attention-k0.yaml   # everything not named below is as there
 training: {coarse_loss: softmax, coarse_temperature: 0.1}
 run: {out_dir: runs/compare-attention-k0-softmax}

@@ -3,6 +3,6 @@
 # data seed 21), K = 2 attention blocks with per-frame centring, grown from the K = 0 weights (zero-initialised, so step 0 equals them).
 #   python -m riga.training.pool --config configs/compare-attention-k0.yaml   # optional: fill the shared pool ahead
 #   riga train --config configs/compare-attention-k2c.yaml --init-weights src/riga/weights/riga-indoor.safetensors
-extends: compare-attention-k0.yaml   # everything not named below is as there
+base: compare-attention-k0.yaml   # everything not named below is as there
 network: {num_blocks: 2, attention_centering: true}
 run: {out_dir: runs/compare-attention-k2c}

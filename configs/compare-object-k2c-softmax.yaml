@@ -3,6 +3,6 @@
 # pairs (data seed 21), softmax coarse loss, K = 2 attention blocks with per-frame centring, grown from the K = 0 weights (zero-initialised, so step 0 equals them).
 #   python -m riga.training.pool --config configs/compare-object-k0-softmax.yaml   # optional: fill the shared pool ahead
 #   riga train --config configs/compare-object-k2c-softmax.yaml --init-weights src/riga/weights/riga-object.safetensors --max-steps 400
-extends: compare-object-k0-softmax.yaml   # everything not named below is as there
+base: compare-object-k0-softmax.yaml   # everything not named below is as there
 network: {num_blocks: 2, attention_centering: true}
 run: {out_dir: runs/compare-object-k2c-softmax}

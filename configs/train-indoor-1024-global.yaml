@@ -5,7 +5,7 @@
 # Result (not shipped): 1374 steps in 75 min, tuning IR 0.242 at the last step against the 0.246 its rule asked
 # (the control's best 0.234).
 #   riga train --config configs/train-indoor-1024-global.yaml --init-weights src/riga/weights/riga-indoor-768.safetensors --max-minutes 75
-extends: train-indoor-1024.yaml   # everything not named below is as there
+base: train-indoor-1024.yaml   # everything not named below is as there
 training: {coarse_global_weight: 1.0}
 data: {seed: 91}
 run: {out_dir: runs/train-indoor-1024-global, pool_dir: runs/pool1024g, checkpoint_every: 50}

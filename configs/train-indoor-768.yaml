@@ -3,7 +3,7 @@
 # 10-100 % overlap), lr 1.5e-4, softmax coarse loss + slack NLL. The shipped file is step 500
 # (about 2.7 s a step on the 2-core CPU).
 #   riga train --config configs/train-indoor-768.yaml --init-weights src/riga/weights/riga-indoor.safetensors --max-steps 500
-extends: compare-attention-k2c-softmax.yaml
+base: compare-attention-k2c-softmax.yaml
 sampling: {num_nodes: 768}
 training: {learning_rate: 1.5e-4}
 data: {seed: 71}

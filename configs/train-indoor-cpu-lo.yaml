@@ -4,7 +4,7 @@
 # Same network and recipe otherwise; data seed 3 (stage 1 used 0). Checkpoints were chosen on the
 # stage-1 validation pairs (seed 1) in both overlap ranges (scripts/node_hit_rate.py --val-overlap).
 #   riga train --config configs/train-indoor-cpu-lo.yaml --init-weights runs/indoor-cpu/checkpoints/step-002652/model.safetensors
-extends: train-indoor-cpu.yaml   # everything not named below is as there
+base: train-indoor-cpu.yaml   # everything not named below is as there
 data:
   seed: 3
   options:

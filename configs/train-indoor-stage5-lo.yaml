@@ -2,7 +2,7 @@
 # overlap (data seed 41), so more of them fall in 3DLoMatch's 10-30 % range than at 10-100 %.
 # Same init, learning rate and decay.
 #   riga train --config configs/train-indoor-stage5-lo.yaml --init-weights src/riga/weights/riga-indoor.safetensors
-extends: train-indoor-stage5.yaml   # everything not named below is as there
+base: train-indoor-stage5.yaml   # everything not named below is as there
 data:
   seed: 41
   options:

@@ -3,6 +3,6 @@
 # overlap), so every descriptor and every match stays the shipped file's and only the node-pair ranking
 # changes, through matching.overlap_weight.
 #   riga train --config configs/train-indoor-stage6-overlap-head.yaml --init-weights src/riga/weights/riga-indoor.safetensors
-extends: train-indoor-stage6-overlap.yaml   # everything not named below is as there
+base: train-indoor-stage6-overlap.yaml   # everything not named below is as there
 training: {trainable: overlap}
 run: {out_dir: runs/train-indoor-stage6-overlap-head}

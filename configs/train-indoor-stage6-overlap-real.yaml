@@ -4,7 +4,7 @@
 # The synthetic-trained head lowered the real posed frames' RR; this asks whether a head that learnt on real
 # frames raises it. Descriptors and matches stay the shipped file's.
 #   riga train --config configs/train-indoor-stage6-overlap-real.yaml --init-weights src/riga/weights/riga-indoor.safetensors
-extends: train-indoor-stage6-views.yaml   # stage 5's rates and mixed data; everything not named below is as there
+base: train-indoor-stage6-views.yaml   # stage 5's rates and mixed data; everything not named below is as there
 network: {overlap_head: true}
 training: {overlap_loss_weight: 1.0, overlap_head_lr: 1.5e-3, trainable: overlap}   # as the -head run
 data:

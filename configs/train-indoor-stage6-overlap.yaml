@@ -5,7 +5,7 @@
 # overlap nodes apart with ROC AUC 0.68 at 10-30 % overlap; a perfect mask would lift the share of right pairs
 # among the 128 closest from 0.136 to 0.362. This asks whether training the network with the head gets there.
 #   riga train --config configs/train-indoor-stage6-overlap.yaml --init-weights src/riga/weights/riga-indoor.safetensors
-extends: train-indoor-stage5-lo.yaml   # everything not named below is as there
+base: train-indoor-stage5-lo.yaml   # everything not named below is as there
 network: {overlap_head: true}
 training: {overlap_loss_weight: 1.0, overlap_head_lr: 1.5e-3}   # the head at 10x the rest
 run: {out_dir: runs/train-indoor-stage6-overlap}

@@ -3,7 +3,7 @@
 # with 30 % of the pairs cut from two labelled real views (data kind real-views), so stage 5-lo at the same
 # step is its control, as stage 5 is stage6-views'.
 #   riga train --config configs/train-indoor-stage6-views-lo.yaml --init-weights src/riga/weights/riga-indoor.safetensors
-extends: train-indoor-stage6-views.yaml   # everything not named below is as there
+base: train-indoor-stage6-views.yaml   # everything not named below is as there
 data:
   seed: 41
   options:

@@ -5,7 +5,7 @@
 # (train-indoor-stage6-real.yaml) did not help on the real posed frames; this asks whether a real second
 # viewpoint does.
 #   riga train --config configs/train-indoor-stage6-views.yaml --init-weights src/riga/weights/riga-indoor.safetensors
-extends: train-indoor-stage6-real.yaml   # stage 5 as mixed data; everything not named below is as there
+base: train-indoor-stage6-real.yaml   # stage 5 as mixed data; everything not named below is as there
 data:
   kind: mixed
   options:

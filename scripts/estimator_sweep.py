@@ -27,7 +27,7 @@ import torch
 
 from riga.errors import InputError
 from riga.evaluation.metrics import rmse_rms
-from riga.registration.pipeline import Registrator, restart_seed
+from riga.pipeline import Registrator, restart_seed
 from riga.training.config import load_train_config
 from riga.training.datasets import held_out_pairs, held_out_sets
 
@@ -59,21 +59,21 @@ def main(argv: list[str] | None = None) -> int:
                     help="node-pair poses also refined by ICP, best kept (default: the preset's)")
     ap.add_argument("--estimators", nargs="+", default=["ransac"], choices=["ransac", "lgr", "svd", "sc2", "sc2-groups"],
                     help="pose estimators before ICP (default: ransac); sc2-groups: sc2 with "
-                         "estimator.sc2_distinct_groups")
+                         "estimator.sc2.distinct_groups")
     ap.add_argument("--matches-per-row", type=int, nargs="+", default=None,
                     help="matching.matches_per_row settings (0: mutual maxima; default: the preset's)")
     ap.add_argument("--fpfh-matches", type=int, nargs="+", default=None,
-                    help="matching.fpfh_matches settings (0: RIGA's correspondences only; default: the preset's)")
+                    help="policies.fpfh_matches.count settings (0: RIGA's correspondences only; default: the preset's)")
     ap.add_argument("--first", type=int, default=0,
                     help="index of the first validation pair (pairs --first .. --first+--pairs-1)")
     ap.add_argument("--val-overlap", type=float, nargs=2, default=None, metavar=("LO", "HI"))
     ap.add_argument("--sampling-draw", type=int, nargs="+", default=[0], metavar="K",
-                    help="pair i is sampled with the seed restart K of estimator.restarts would use "
-                         "(riga.registration.pipeline.restart_seed(i, K); 0: seed i, as before); several K "
+                    help="pair i is sampled with the seed restart K of policies.restarts would use "
+                         "(riga.pipeline.restart_seed(i, K); 0: seed i, as before); several K "
                          "register every pair once per draw and pool them in RR and IR")
     ap.add_argument("--rr", type=float, default=None)
     ap.add_argument("--sc2-max-correspondences", type=int, default=None,
-                    help="estimator.sc2_max_correspondences (default: the preset's)")
+                    help="estimator.sc2.max_correspondences (default: the preset's)")
     ap.add_argument("--json", default=None, help="also write every pair's RMSE and num_inliers here")
     ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="override the config, e.g. network.neighborhood_nodes=32 for weights with Ψn")
@@ -94,14 +94,14 @@ def main(argv: list[str] | None = None) -> int:
     node_pairs = args.node_pairs or [cfg.matching.num_node_pairs, 2 * cfg.matching.num_node_pairs]
     rr_thr = args.rr if args.rr is not None else setup.run.rr_threshold
     schedules = ([tuple(float(x) for x in a.split(",")) for a in args.icp_scales] if args.icp_scales
-                 else [tuple(cfg.estimator.icp_scales)])
-    hyps = args.icp_hypotheses if args.icp_hypotheses is not None else [cfg.estimator.icp_hypotheses]
+                 else [tuple(cfg.estimator.icp.scales)])
+    hyps = args.icp_hypotheses if args.icp_hypotheses is not None else [cfg.estimator.icp.hypotheses]
     icps = [None] + [(sc, h) for sc in schedules for h in hyps]  # None: no ICP
-    iters = args.ransac_iterations or [cfg.estimator.ransac_iterations]
+    iters = args.ransac_iterations or [cfg.estimator.ransac.iterations]
     rows = {}
     nodes = args.num_nodes or [cfg.sampling.num_nodes]
     mprs = args.matches_per_row if args.matches_per_row is not None else [cfg.matching.matches_per_row]
-    fpfhs = args.fpfh_matches if args.fpfh_matches is not None else [cfg.matching.fpfh_matches]
+    fpfhs = args.fpfh_matches if args.fpfh_matches is not None else [cfg.policies.fpfh_matches.count]
     counts = {}
     groupings = (False, True) if "sc2-groups" in args.estimators else (False,)
     for nn, k, mpr, fm in itertools.product(nodes, node_pairs, mprs, fpfhs):

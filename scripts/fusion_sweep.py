@@ -28,7 +28,7 @@ from riga.evaluation.metrics import rmse_rms
 from riga.geometry.fpfh import fpfh_features, most_distinctive
 from riga.registration.estimators import refine_icp
 from riga.registration.fusion import fused_features, mutual_nearest, point_node_descriptors
-from riga.registration.pipeline import Registrator
+from riga.pipeline import Registrator
 from riga.registration.sc2 import sc2_consensus
 from riga.training.config import load_train_config
 from riga.training.datasets import add_held_out_arguments, held_out_pairs, held_out_sets
@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
                 rows[lam]["ok"].append(bool(rmse_rms(pair.source.points, pair.transform, T) < rr_thr))
                 if args.icp:
                     Ti = refine_icp(sp.points, tp.points, tp.normals, T, reg.icp_thresholds,
-                                    coarse_points=reg.config.estimator.icp_coarse_points)
+                                    coarse_points=reg.config.estimator.icp.coarse_points)
                     rows[lam]["ok_icp"].append(bool(rmse_rms(pair.source.points, pair.transform, Ti) < rr_thr))
             done += 1
             el = time.perf_counter() - t_start

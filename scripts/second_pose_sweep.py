@@ -1,9 +1,9 @@
-"""Registration recall of variants of the FPFH second pose (``matching.fpfh_pose``) on
+"""Registration recall of variants of the FPFH second pose (``policies.second_pose.enabled``) on
 held-out validation pairs, each pair described and matched once.
 
     .venv/bin/python scripts/second_pose_sweep.py configs/validate-real-posed.yaml \
         src/riga/weights/riga-indoor.safetensors --pairs 90 \
-        --variant fine:matching.fpfh_pose_icp_scales=[1] --variant none:matching.fpfh_pose_icp_scales=[]
+        --variant fine:policies.second_pose.icp_scales=[1] --variant none:policies.second_pose.icp_scales=[]
 
 Each pair is registered once with the config's preset (:meth:`Registrator.register`). Where
 that estimates the second pose, every ``--variant`` (``matching.*`` settings of the second
@@ -30,7 +30,7 @@ import torch
 
 from riga.errors import InputError, RigaError
 from riga.evaluation.metrics import rmse_rms
-from riga.registration.pipeline import Registrator
+from riga.pipeline import Registrator
 from riga.training.config import load_train_config
 from riga.training.datasets import add_held_out_arguments, held_out_pairs, held_out_sets
 

@@ -34,7 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     from riga.geometry.se3 import point_distances
     from riga.paths import data_root
     from riga.registration.estimators import refine_icp
-    from riga.registration.pipeline import Registrator
+    from riga.pipeline import Registrator
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--folder", nargs="+", default=["pcl-pairwise-kinect"], help="folders of train-real/")

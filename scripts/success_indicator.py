@@ -23,7 +23,7 @@ import torch
 
 from riga.evaluation.metrics import ranking_auc, rmse_rms
 from riga.geometry.overlap import overlap_ratio
-from riga.registration.pipeline import Registrator
+from riga.pipeline import Registrator
 from riga.training.config import load_train_config
 from riga.training.datasets import held_out_sets
 

@@ -2,7 +2,7 @@
 
     .venv/bin/python scripts/variant_sweep.py configs/validate-real-posed.yaml \
         src/riga/weights/riga-indoor.safetensors --pairs 90 \
-        --variant preset: --variant fused:matching.fpfh_matches=2500,matching.fpfh_fusion=0.5
+        --variant preset: --variant fused:policies.fpfh_matches.count=2500,policies.fpfh_matches.fusion=0.5
 
 Each ``--variant NAME:section.key=value,...`` is the config's preset with those settings
 (values read as YAML); each pair is registered by every variant with the full
@@ -28,7 +28,7 @@ import yaml
 
 from riga.errors import InputError, RigaError
 from riga.evaluation.metrics import rmse_rms
-from riga.registration.pipeline import Registrator, second_pose_candidates
+from riga.pipeline import Registrator, second_pose_candidates
 from riga.training.config import load_train_config
 from riga.training.datasets import add_held_out_arguments, held_out_pairs, held_out_sets
 
@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
                 r["n"].append(len(a))
                 r["inl"].append(int((np.linalg.norm(a @ R.T + t - b, axis=1) < ir_thr).sum()))
                 r["pair"].append([draw, i])
-                poses, second = second_pose_candidates(res.info)  # matching.fpfh_pose: both poses, for rules
+                poses, second = second_pose_candidates(res.info)  # policies.second_pose.enabled: both poses, for rules
                 for name, T in poses.items():
                     second[f"{name}_ok"] = bool(rmse_rms(pair.source.points, pair.transform, T) < rr_thr)
                 r["fpfh_pose"].append(second)

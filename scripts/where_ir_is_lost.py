@@ -29,7 +29,7 @@ import warnings
 import numpy as np
 
 from riga.evaluation.fine_level import ir_breakdown
-from riga.registration.pipeline import Registrator
+from riga.pipeline import Registrator
 
 
 def main(argv: list[str] | None = None) -> int:

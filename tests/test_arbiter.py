@@ -1,4 +1,4 @@
-"""The consensus arbiter (``matching.consensus_arbiter``, :mod:`riga.registration.arbiter`):
+"""The consensus arbiter (``policies.arbiter``, :mod:`riga.registration.arbiter`):
 two node-pair sets, a pose from each, the one with more cross support kept."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pytest
 from riga.errors import InputError
 from riga.geometry.overlap import correspondence_inliers
 from riga.geometry.se3 import make_transform, random_rotation, transform_points
-from riga.model.config import RigaConfig
+from riga.config import RigaConfig
 from riga.registration.arbiter import arbitrate
 
 REPO = Path(__file__).resolve().parents[1]
@@ -68,21 +68,22 @@ def test_arbiter_ties_go_to_the_ranking_and_counts_are_the_cross_inliers():
 
 
 def test_arbiter_switch_and_its_validation():
-    assert RigaConfig().matching.consensus_arbiter is False  # the paper's path
-    m = RigaConfig.preset("indoor").matching  # measured: docs/presets.md, "Node consensus"
-    assert (m.consensus_candidates, m.consensus_share, m.consensus_arbiter) == (1024, 0.5, True)
-    assert RigaConfig.from_yaml(REPO / "configs" / "indoor-consensus.yaml").matching.consensus_arbiter is False
+    assert RigaConfig().policies.arbiter is False  # the paper's path
+    c = RigaConfig.preset("indoor")  # measured: docs/presets.md, "Node consensus"
+    m = c.matching
+    assert (m.consensus_candidates, m.consensus_share, c.policies.arbiter) == (1024, 0.5, True)
+    assert RigaConfig.from_yaml(REPO / "configs" / "indoor-consensus.yaml").policies.arbiter is False
     for preset in ("outdoor", "object"):
         assert RigaConfig.preset(preset).matching.consensus_candidates == 0
-    with pytest.raises(InputError, match="consensus_arbiter"):
-        RigaConfig.preset("indoor").replace(matching={"consensus_arbiter": 1}).validate()
+    with pytest.raises(InputError, match="policies.arbiter"):
+        RigaConfig.preset("indoor").replace(policies={"arbiter": 1}).validate()
 
 
 def _riga_only(cfg):
     """A Registrator of ``cfg`` with the shipped indoor weights and without the second pose from FPFH
-    (``matching.fpfh_pose``, tests/test_fpfh_pose.py): the node-pair arbiter alone."""
+    (``policies.second_pose.enabled``, tests/test_fpfh_pose.py): the node-pair arbiter alone."""
     from riga.model.weights import shipped_weights
-    from riga.registration.pipeline import Registrator
+    from riga.pipeline import Registrator
 
     return Registrator(cfg.replace(matching={"fpfh_pose": False}), weights=shipped_weights("indoor"))
 

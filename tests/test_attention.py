@@ -72,7 +72,7 @@ def test_k0_weights_grow_into_identity_attention_blocks(tmp_path):
     import pytest
 
     from riga.errors import WeightsError
-    from riga.model.config import RigaConfig
+    from riga.config import RigaConfig
     from riga.model.riga import RIGA
     from riga.model.weights import load_weights, save_weights
 
@@ -103,7 +103,7 @@ def test_network_mismatch_names_the_settings_that_fit(tmp_path):
     import pytest
 
     from riga.errors import WeightsError
-    from riga.model.config import RigaConfig
+    from riga.config import RigaConfig
     from riga.model.riga import RIGA
     from riga.model.weights import load_weights, save_weights
     from riga.training.config import set_option

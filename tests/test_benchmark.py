@@ -332,7 +332,7 @@ def test_score_pair_maps_moved_estimate_back():
 
 def test_ablations_suite(tmp_path, data_root, capsys):
     from riga.model.weights import save_weights
-    from riga.registration.pipeline import Registrator
+    from riga.pipeline import Registrator
 
     paths = []
     for k, blocks in enumerate((4, 2)):

@@ -19,7 +19,7 @@ import riga
 from riga.cli import main
 from riga.geometry.io import load_cloud
 from riga.geometry.se3 import axis_angle_to_matrix, make_transform, rotation_angle
-from riga.model.config import RigaConfig
+from riga.config import RigaConfig
 from riga.model.riga import RIGA
 from riga.model.weights import save_weights
 
@@ -115,7 +115,7 @@ def test_reestimate_applies_icp_like_register(pair_files):
     cloud = load_cloud(src).select(slice(0, None, 2))
     moved = cloud.transformed(MOTION)
     reg = riga.Registrator("indoor", weights=None)
-    assert reg.config.estimator.icp  # the indoor preset refines with ICP
+    assert reg.config.estimator.icp.enabled  # the indoor preset refines with ICP
     assert reg.config.estimator.method == "sc2"  # the preset's estimator
     assert reg.register(cloud, moved, target_sensor=MOTION[:3, 3], icp=False).estimator == "sc2"
     with_icp = reg.register(cloud, moved, target_sensor=MOTION[:3, 3], estimator="ransac")

@@ -1,4 +1,4 @@
-"""riga.model.config and riga.paths: typed YAML configuration and the data root."""
+"""riga.config and riga.paths: typed YAML configuration and the data root."""
 
 from __future__ import annotations
 
@@ -9,14 +9,14 @@ import pytest
 
 import riga
 from riga.errors import InputError
-from riga.model.config import RigaConfig
+from riga.config import RigaConfig
 
 
 def test_float_lists_keep_their_fractions():
     cfg = RigaConfig.from_dict({"estimator": {"icp_scales": [4, 2, 1.5]}})
-    assert cfg.estimator.icp_scales == (4.0, 2.0, 1.5)
-    assert all(isinstance(x, float) for x in cfg.estimator.icp_scales)
-    assert RigaConfig.from_dict({"estimator": {"icp_scales": [1, 0.5]}}).estimator.icp_scales == (1.0, 0.5)
+    assert cfg.estimator.icp.scales == (4.0, 2.0, 1.5)
+    assert all(isinstance(x, float) for x in cfg.estimator.icp.scales)
+    assert RigaConfig.from_dict({"estimator": {"icp_scales": [1, 0.5]}}).estimator.icp.scales == (1.0, 0.5)
     assert cfg.estimator.icp_thresholds(0.025) == pytest.approx([0.2, 0.1, 0.075])
 
 
@@ -33,7 +33,7 @@ def test_yaml_round_trip_keeps_float_lists(tmp_path):
     cfg = RigaConfig.preset("indoor").replace(estimator={"icp_scales": [4, 2, 1.5]})
     path = tmp_path / "c.yaml"
     path.write_text(cfg.to_yaml())
-    assert RigaConfig.from_yaml(path).estimator.icp_scales == (4.0, 2.0, 1.5)
+    assert RigaConfig.from_yaml(path).estimator.icp.scales == (4.0, 2.0, 1.5)
 
 
 def test_data_root_fallback_is_beside_the_checkout(tmp_path, monkeypatch):
@@ -80,7 +80,7 @@ def test_a_yaml_names_its_weights_by_shipped_name_or_relative_path(tmp_path):
     (tmp_path / "w").mkdir()
     shutil.copy(shipped, tmp_path / "w" / "mine.safetensors")
     relative = tmp_path / "relative.yaml"
-    relative.write_text("extends: named.yaml\nweights: w/mine.safetensors\n")
+    relative.write_text("base: named.yaml\nweights: w/mine.safetensors\n")
     assert yaml_weights(relative) == tmp_path / "w" / "mine.safetensors"
     reg = riga.Registrator(str(relative))
     assert reg.weights_path == tmp_path / "w" / "mine.safetensors" and reg.config.sampling.num_nodes == 768

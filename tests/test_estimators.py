@@ -99,7 +99,7 @@ def test_refine_icp_coarse_to_fine_widens_the_basin():
 
 
 def test_refine_icp_coarse_passes_on_fewer_points_reach_the_same_pose():
-    """estimator.icp_coarse_points: the wide passes on 1500 of the 9000 source points, the last
+    """estimator.icp.coarse_points: the wide passes on 1500 of the 9000 source points, the last
     on all of them, end where all-point ICP ends (within 0.01° and 1 mm)."""
     from scipy.spatial.transform import Rotation
 
@@ -117,15 +117,15 @@ def test_refine_icp_coarse_passes_on_fewer_points_reach_the_same_pose():
 
 
 def test_icp_schedule_from_the_config():
-    from riga.model.config import RigaConfig
-    from riga.registration.pipeline import Registrator
+    from riga.config import RigaConfig
+    from riga.pipeline import Registrator
 
-    cfg = RigaConfig.preset("indoor").replace(estimator={"icp_scales": [4, 2, 1]})
+    cfg = RigaConfig.preset("indoor").replace(estimator={"icp": {"scales": [4, 2, 1]}})
     reg = Registrator(cfg, weights=None)
     assert np.allclose(reg.icp_thresholds, [0.2, 0.1, 0.05])  # 2 x 2.5 cm voxel, coarse to fine
     for bad in ([], [1, -2], "4,2,1"):
-        with pytest.raises(InputError, match="icp_scales"):
-            RigaConfig.preset("indoor").replace(estimator={"icp_scales": bad}).validate()
+        with pytest.raises(InputError, match="icp.scales"):
+            RigaConfig.preset("indoor").replace(estimator={"icp": {"scales": bad}}).validate()
 
 
 def test_local_hypotheses_ranked_by_inliers():
@@ -174,22 +174,22 @@ def test_select_refined_keeps_the_candidate_that_refines_best():
 
 
 def test_icp_hypotheses_config():
-    from riga.model.config import RigaConfig
+    from riga.config import RigaConfig
 
     # indoor: sc2 + ICP on its pose alone; outdoor keeps RANSAC + 5 node-pair poses
     indoor, outdoor = RigaConfig.preset("indoor").estimator, RigaConfig.preset("outdoor").estimator
-    assert (indoor.method, indoor.icp_hypotheses) == ("sc2", 0)
-    assert (outdoor.method, outdoor.icp_hypotheses) == ("ransac", 5)
+    assert (indoor.method, indoor.icp.hypotheses) == ("sc2", 0)
+    assert (outdoor.method, outdoor.icp.hypotheses) == ("ransac", 5)
     for bad in (-1, 2.5):
-        with pytest.raises(InputError, match="icp_hypotheses"):
-            RigaConfig.preset("indoor").replace(estimator={"icp_hypotheses": bad}).validate()
+        with pytest.raises(InputError, match="icp.hypotheses"):
+            RigaConfig.preset("indoor").replace(estimator={"icp": {"hypotheses": bad}}).validate()
 
 
 # ------------------------------------------------------------------ estimator objects
 
 
 def test_estimators_are_built_from_the_config_by_name():
-    from riga.model.config import RigaConfig
+    from riga.config import RigaConfig
     from riga.registration.estimators import ESTIMATORS, Icp, Lgr, Ransac, Refined, Svd, build_estimator
 
     cfg = RigaConfig.preset("indoor").replace(estimator={"method": "ransac"})
@@ -199,12 +199,12 @@ def test_estimators_are_built_from_the_config_by_name():
     assert isinstance(est.first, Ransac) and est.first.distance_threshold == cfg.estimator.inlier_threshold
     assert isinstance(est.then, Icp) and est.then.thresholds == tuple(cfg.estimator.icp_thresholds(0.025))
     lgr = build_estimator(cfg, "lgr", icp=False)
-    assert isinstance(lgr, Lgr) and lgr.inlier_threshold == cfg.estimator.lgr_inlier_threshold
+    assert isinstance(lgr, Lgr) and lgr.inlier_threshold == cfg.estimator.lgr.inlier_threshold
     assert isinstance(build_estimator(cfg, "svd", icp=False), Svd)
     with pytest.raises(InputError, match="unknown estimator 'sac'; choose lgr, ransac"):
         build_estimator(cfg, "sac")
     with pytest.raises(InputError, match="unknown estimator"):
-        from riga.registration.pipeline import Registrator
+        from riga.pipeline import Registrator
 
         Registrator(cfg.replace(estimator={"method": "sac"}), weights=None)
 
@@ -231,10 +231,10 @@ def test_estimator_objects_recover_the_pose_and_refuse_what_they_cannot_use():
 
 
 def test_icp_keep_support_keeps_the_pose_the_correspondences_back():
-    """estimator.icp_keep_support: the clouds overlap under a pose 8 cm from the one all 300
+    """estimator.icp.keep_support: the clouds overlap under a pose 8 cm from the one all 300
     correspondences agree on, inside ICP's basin. Plain ICP moves to the clouds' pose and loses
     every correspondence inlier (5 cm); with keep_support the correspondences' pose stands."""
-    from riga.model.config import RigaConfig
+    from riga.config import RigaConfig
     from riga.registration.estimators import Icp, PoseProblem
 
     tgt, nrm = _wavy_room()
@@ -253,7 +253,7 @@ def test_icp_keep_support_keeps_the_pose_the_correspondences_back():
     a = Icp(thresholds=(0.2, 0.1, 0.05), inlier_threshold=0.05, keep_support=True)(agree, np.eye(4))
     b = Icp(thresholds=(0.2, 0.1, 0.05), inlier_threshold=0.05)(agree, np.eye(4))
     assert np.allclose(a.transformation, b.transformation) and a.inliers.sum() == 300
-    cfg = RigaConfig.preset("indoor").replace(estimator={"icp_keep_support": True}).validate()
+    cfg = RigaConfig.preset("indoor").replace(estimator={"icp": {"keep_support": True}}).validate()
     assert Icp.from_config(cfg).keep_support
-    with pytest.raises(InputError, match="icp_keep_support"):
-        RigaConfig.preset("indoor").replace(estimator={"icp_keep_support": "yes"}).validate()
+    with pytest.raises(InputError, match="icp.keep_support"):
+        RigaConfig.preset("indoor").replace(estimator={"icp": {"keep_support": "yes"}}).validate()

@@ -16,7 +16,7 @@ import yaml
 from riga.errors import InputError, WeightsError
 from riga.evaluation.fine_level import fine_level_stats
 from riga.geometry.se3 import random_rotation
-from riga.model.config import RigaConfig
+from riga.config import RigaConfig
 from riga.model.frame import group, point_neighbors, with_point_neighbors
 from riga.model.riga import RIGA
 from riga.model.weights import load_weights, save_weights

@@ -1,4 +1,4 @@
-"""FPFH features and matches (riga.geometry.fpfh) and the ``matching.fpfh_matches`` switch.
+"""FPFH features and matches (riga.geometry.fpfh) and the ``policies.fpfh_matches.count`` switch.
 
 Tolerances: FPFH of a rigidly moved cloud (normals moved with it) is the same up to
 neighbours that move across the radius or the 100-neighbour cut by rounding: at least 60 % of
@@ -19,8 +19,8 @@ from riga.geometry.fpfh import fpfh_correspondences, fpfh_features, mutual_match
 from riga.geometry.normals import estimate_normals, orient_normals
 from riga.geometry.sampling import voxel_downsample
 from riga.geometry.se3 import make_transform, random_rotation, transform_points
-from riga.model.config import RigaConfig
-from riga.registration.pipeline import Registrator
+from riga.config import RigaConfig
+from riga.pipeline import Registrator
 
 VOXEL = 0.025
 

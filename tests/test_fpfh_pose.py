@@ -1,5 +1,5 @@
-"""A second pose from FPFH's own matches (``matching.fpfh_pose``): the supports, the rule that
-keeps one of the two poses, the trigger ``matching.fpfh_pose_below`` and the settings' checks.
+"""A second pose from FPFH's own matches (``policies.second_pose.enabled``): the supports, the rule that
+keeps one of the two poses, the trigger ``policies.second_pose.below`` and the settings' checks.
 
 Tolerances: on a scan against a moved copy of itself, poses within 1 cm / 0.01 of the truth
 (the shipped weights and FPFH both register it; tests/test_fusion.py asks the same); the
@@ -13,11 +13,26 @@ import pytest
 
 from riga.errors import InputError
 from riga.geometry.se3 import make_transform, random_rotation, transform_points
-from riga.model.config import RigaConfig
+from riga.config import RigaConfig
 from riga.model.weights import shipped_weights
 from riga.registration.arbiter import FpfhSupport, fpfh_choice, fpfh_support
 from riga.registration.estimators import PoseEstimate, PoseProblem
-from riga.registration.pipeline import Registrator
+from riga.registration.policies import CorrespondenceSet, Outcome, SecondPose, second_pose_estimator
+from riga.pipeline import Registrator
+
+
+def _second_pose_of_identity(reg, matched, res):
+    """The indoor stage's SecondPose policy run as if RIGA's pose were the identity, on RIGA's
+    own correspondences of ``res`` -> (second (pose, set) or None, record)."""
+    stage, _ = reg.pose_stage()
+    policy = stage.policy
+    assert isinstance(policy, SecondPose)
+    sp, tp = res.prepared
+    prob = PoseProblem(res.source_points, res.target_points, res.confidence, res.node_pair,
+                       sp.points, tp.points, tp.normals)  # RIGA's correspondences
+    out = Outcome(PoseEstimate(np.eye(4), None), CorrespondenceSet(prob, res.correspondences, 0), {})
+    second, info, _ = policy._second(matched, out, lambda msg: None)
+    return second, info
 
 
 def test_fpfh_support_counts_each_pose_on_each_set():
@@ -41,7 +56,7 @@ def test_fpfh_choice_keeps_rigas_pose_unless_the_fpfh_pose_has_more_inliers_over
 
 
 def _registrator(**m):
-    cfg = RigaConfig.preset("indoor").replace(matching={"fpfh_pose": True, "fpfh_pose_below": 0, **m})
+    cfg = RigaConfig.preset("indoor").replace(policies={"second_pose": {"enabled": True, "below": 0, **m}})
     return Registrator(cfg, weights=shipped_weights("indoor"))
 
 
@@ -63,9 +78,9 @@ def test_both_poses_are_estimated_and_agree_on_a_moved_copy(moved_scan):
 def test_the_trigger_skips_the_fpfh_pose_when_riga_has_enough_inliers(moved_scan):
     src, tgt, _ = moved_scan
     n = _registrator().register(src, tgt).num_inliers
-    skipped = _registrator(fpfh_pose_below=n).register(src, tgt)
+    skipped = _registrator(below=n).register(src, tgt)
     assert skipped.info["fpfh_pose"] == {"estimated": False, "riga_inliers": n}
-    assert _registrator(fpfh_pose_below=n + 1).register(src, tgt).info["fpfh_pose"]["estimated"]
+    assert _registrator(below=n + 1).register(src, tgt).info["fpfh_pose"]["estimated"]
 
 
 def test_the_fpfh_pose_replaces_a_wrong_riga_pose(moved_scan):
@@ -74,39 +89,32 @@ def test_the_fpfh_pose_replaces_a_wrong_riga_pose(moved_scan):
     src, tgt, T = moved_scan
     reg = _registrator()
     matched = reg.match_pair(src, tgt)
-    res = reg.estimate_matched(matched)
-    sp, tp = res.prepared
-    prob = PoseProblem(res.source_points, res.target_points, res.confidence, res.node_pair,
-                       sp.points, tp.points, tp.normals)  # RIGA's correspondences
-    second, info, _ = reg._fpfh_pose(matched, reg.estimator, PoseEstimate(np.eye(4), None), prob, lambda msg: None)
+    second, info = _second_pose_of_identity(reg, matched, reg.estimate_matched(matched))
     assert info["chosen"] and second is not None
-    pose, (fproblem, rows) = second
+    pose, fset = second
     assert np.abs(pose.transformation - T).max() < 0.01
     assert info["support"]["fpfh_on_riga"] > info["support"]["riga_on_fpfh"]
-    assert rows.shape == (fproblem.num_correspondences, 2)
+    assert fset.rows.shape == (fset.problem.num_correspondences, 2) and fset.num_fpfh == len(fset.rows)
 
 
 @pytest.mark.parametrize("scales, thresholds", [(None, (0.2, 0.1, 0.05)), ([1], (0.05,)), ([2, 1], (0.1, 0.05)),
                                                ([], None)])
 def test_the_fpfh_pose_is_refined_at_its_own_icp_scales(moved_scan, scales, thresholds):
-    """``matching.fpfh_pose_icp_scales``: the second pose's ICP runs at those multiples of the
+    """``policies.second_pose.icp_scales``: the second pose's ICP runs at those multiples of the
     preset's ICP threshold (indoor: 5 cm), at the preset's own without it, and not at all for
     []: then the second pose is SC²'s pose of the FPFH matches, exactly."""
     src, tgt, T = moved_scan
-    reg = _registrator(fpfh_pose_icp_scales=scales)
-    est = reg._fpfh_estimator(reg.estimator)
+    reg = _registrator(icp_scales=scales)
+    est = second_pose_estimator(reg.estimator, reg.config)
     assert reg.estimator.then.thresholds == pytest.approx((0.2, 0.1, 0.05))  # RIGA's own ICP is unchanged
     if thresholds is None:
         assert est is reg.estimator.first
     else:
         assert est.first is reg.estimator.first and est.then.thresholds == pytest.approx(thresholds)
     matched = reg.match_pair(src, tgt)
-    res = reg.estimate_matched(matched)
-    sp, tp = res.prepared
-    prob = PoseProblem(res.source_points, res.target_points, res.confidence, res.node_pair,
-                       sp.points, tp.points, tp.normals)
-    second, info, _ = reg._fpfh_pose(matched, reg.estimator, PoseEstimate(np.eye(4), None), prob, lambda msg: None)
-    pose, (fproblem, _) = second
+    second, info = _second_pose_of_identity(reg, matched, reg.estimate_matched(matched))
+    pose, fset = second
+    fproblem = fset.problem
     assert np.abs(pose.transformation - T).max() < 0.01
     if thresholds is None:
         np.testing.assert_array_equal(pose.transformation, reg.estimator.first(fproblem).transformation)
@@ -116,38 +124,46 @@ def test_the_fpfh_pose_is_refined_at_its_own_icp_scales(moved_scan, scales, thre
 
 
 def test_the_fpfh_pose_can_match_among_fewer_points(moved_scan):
-    """``matching.fpfh_pose_points``: the second pose matches among that many points of each
+    """``policies.second_pose.points``: the second pose matches among that many points of each
     cloud (fewer FPFH matches, the Registrator's seed draws them) and still finds the motion."""
     src, tgt, T = moved_scan
     full = _registrator().register(src, tgt).info["fpfh_pose"]["support"]["num_fpfh"]
-    res = _registrator(fpfh_pose_points=len(src.points) // 2).register(src, tgt)
+    res = _registrator(points=len(src.points) // 2).register(src, tgt)
     info = res.info["fpfh_pose"]
     assert 0 < info["support"]["num_fpfh"] < 0.75 * full
     assert np.abs(np.asarray(info["transformation"]) - T).max() < 0.01
 
 
 @pytest.mark.parametrize("m, msg", [
-    ({"fpfh_pose_icp_scales": [0]}, "fpfh_pose_icp_scales must be null or a list of positive numbers"),
-    ({"fpfh_pose_icp_scales": 1}, "fpfh_pose_icp_scales"),
-    ({"fpfh_pose_points": -1}, "fpfh_pose_points must be an integer >= 0"),
-    ({"fpfh_pose_points": 1.5}, "fpfh_pose_points"),
-    ({"fpfh_pose": "yes"}, "fpfh_pose has the wrong type"),
-    ({"fpfh_pose": True, "fpfh_pose_below": -1}, "fpfh_pose_below must be an integer >= 0"),
-    ({"fpfh_pose_below": 2.5}, "fpfh_pose_below has the wrong type"),
+    ({"icp_scales": [0]}, "second_pose.icp_scales must be a list of numbers|second_pose.icp_scales must be null"),
+    ({"icp_scales": 1}, "second_pose.icp_scales must be a list"),
+    ({"points": -1}, "second_pose.points must be an integer >= 0"),
+    ({"points": 1.5}, "second_pose.points has the wrong type"),
+    ({"enabled": "yes"}, "second_pose.enabled has the wrong type"),
+    ({"enabled": True, "below": -1}, "second_pose.below must be an integer >= 0"),
+    ({"below": 2.5}, "second_pose.below has the wrong type"),
 ])
-def test_fpfh_pose_settings_are_checked(m, msg):
+def test_second_pose_settings_are_checked(m, msg):
     with pytest.raises(InputError, match=msg):
-        RigaConfig.preset("indoor").replace(matching=m).validate()
+        RigaConfig.preset("indoor").replace(policies={"second_pose": m}).validate()
+
+
+def test_the_older_matching_spellings_still_switch_the_second_pose():
+    """``base: indoor`` with ``matching: {fpfh_pose: false}`` keeps meaning "every pose from RIGA's
+    own correspondences" (configs and weights written before the policies section)."""
+    off = RigaConfig.preset("indoor").replace(matching={"fpfh_pose": False, "fpfh_pose_below": 7})
+    assert not off.policies.second_pose.enabled and off.policies.second_pose.below == 7
+    assert not isinstance(Registrator(off, weights=None).pose_stage()[0].policy, SecondPose)
 
 
 @pytest.mark.parametrize("rows, reason", [(2, "fpfh_matches"), (3, "error")])
 def test_too_few_or_degenerate_fpfh_matches_leave_rigas_pose(moved_scan, monkeypatch, rows, reason):
     """Two FPFH matches make no pose; three copies of one match are degenerate: RIGA's pose stands."""
-    import riga.registration.pipeline as pipeline
+    import riga.registration.policies as policies
 
     src, tgt, T = moved_scan
     same = lambda *a, **k: (np.zeros(rows, np.int64), np.zeros(rows, np.int64), np.ones(rows))  # noqa: E731
-    monkeypatch.setattr(pipeline, "fpfh_correspondences", same)
+    monkeypatch.setattr(policies, "fpfh_correspondences", same)
     res = _registrator().register(src, tgt)
     info = res.info["fpfh_pose"]
     assert not info["estimated"] and reason in info
@@ -156,10 +172,10 @@ def test_too_few_or_degenerate_fpfh_matches_leave_rigas_pose(moved_scan, monkeyp
 
 def test_only_indoor_estimates_the_second_pose():
     """Measured indoors only (docs/presets.md): outdoor (indoor's model at 12x) and object keep it off."""
-    m = RigaConfig.preset("indoor").matching
-    assert m.fpfh_pose and m.fpfh_pose_below == 50
-    assert not RigaConfig.preset("outdoor").matching.fpfh_pose
-    assert not RigaConfig.preset("object").matching.fpfh_pose
+    m = RigaConfig.preset("indoor").policies.second_pose
+    assert m.enabled and m.below == 50
+    assert not RigaConfig.preset("outdoor").policies.second_pose.enabled
+    assert not RigaConfig.preset("object").policies.second_pose.enabled
 
 
 def test_estimators_sharing_one_matched_pair_give_what_register_gives(moved_scan, monkeypatch):
@@ -168,13 +184,13 @@ def test_estimators_sharing_one_matched_pair_give_what_register_gives(moved_scan
     support; the pose to 1e-9, as far as Open3D's threaded ICP repeats itself), every estimator
     runs its own second pose, and the FPFH matches are computed once, their seconds charged to
     each estimator."""
-    import riga.registration.pipeline as pipeline
+    import riga.registration.policies as policies
 
     src, tgt, _ = moved_scan
     reg = _registrator()
     calls = []
-    real = pipeline.fpfh_correspondences
-    monkeypatch.setattr(pipeline, "fpfh_correspondences", lambda *a, **k: calls.append(1) or real(*a, **k))
+    real = policies.fpfh_correspondences
+    monkeypatch.setattr(policies, "fpfh_correspondences", lambda *a, **k: calls.append(1) or real(*a, **k))
     matched = reg.match_pair(src, tgt, estimator="sc2")
     shared = {e: reg.estimate_matched(matched, e) for e in ("sc2", "ransac")}
     assert len(calls) == 1
@@ -187,8 +203,8 @@ def test_estimators_sharing_one_matched_pair_give_what_register_gives(moved_scan
         assert a.info["fpfh_pose"]["support"] == b.info["fpfh_pose"]["support"]
         assert b.timings.stages["fpfh_pose_s"] >= matched.memo[next(iter(matched.memo))][1]
     assert len(calls) == 3  # the two registers' own
-    with pytest.raises(InputError, match="estimator.restarts = 1"):
-        Registrator(RigaConfig.preset("indoor").replace(estimator={"restarts": 2}), weights=None).match_pair(src, tgt)
+    with pytest.raises(InputError, match="policies.restarts = 1"):
+        Registrator(RigaConfig.preset("indoor").replace(policies={"restarts": 2}), weights=None).match_pair(src, tgt)
     with pytest.raises(InputError, match="matched for an estimator without it"):
         reg.estimate_matched(reg.match_pair(src, tgt, icp=False), "sc2")
     with pytest.raises(InputError, match="matched for an estimator with it"):

@@ -1,5 +1,5 @@
 """FPFH fused with RIGA's descriptors (riga.registration.fusion) and its switches
-``matching.fpfh_fusion``, ``matching.fpfh_points`` and ``matching.coarse_to_fine``.
+``policies.fpfh_matches.fusion``, ``policies.fpfh_matches.points`` and ``matching.coarse_to_fine``.
 
 Tolerances: the chunked mutual nearest neighbours must equal SciPy's KD-tree matches exactly
 (rows) and their Lowe ratios to 1e-5 (float32 products against float64 distances); the fused
@@ -20,10 +20,10 @@ import torch
 from riga.errors import InputError
 from riga.geometry.fpfh import fpfh_features, mutual_matches
 from riga.geometry.se3 import transform_points
-from riga.model.config import RigaConfig
+from riga.config import RigaConfig
 from riga.model.weights import shipped_weights
 from riga.registration.fusion import fused_features, mutual_nearest
-from riga.registration.pipeline import Registrator
+from riga.pipeline import Registrator
 
 
 def test_mutual_nearest_equals_the_kd_tree_matches():
@@ -124,15 +124,15 @@ def test_coarse_to_fine_on_keeps_rigas_matches_first(moved_scan):
 
 
 @pytest.mark.parametrize("m, msg", [
-    ({"fpfh_fusion": 0.5}, "fpfh_fusion > 0 needs matching.fpfh_matches"),
-    ({"fpfh_matches": 10, "fpfh_fusion": -1.0}, "fpfh_fusion must be a number >= 0"),
-    ({"fpfh_matches": 10, "fpfh_points": -5}, "fpfh_points must be an integer >= 0"),
-    ({"coarse_to_fine": False}, "coarse_to_fine: false needs matching.fpfh_matches"),
-    ({"fpfh_matches": 10, "coarse_to_fine": "no"}, "coarse_to_fine"),
+    ({"fusion": 0.5}, "fpfh_matches.fusion > 0 needs count > 0"),
+    ({"count": 10, "fusion": -1.0}, "fpfh_matches.fusion must be a number >= 0"),
+    ({"count": 10, "points": -5}, "fpfh_matches.points must be an integer >= 0"),
+    ({"only": True}, "fpfh_matches.only needs count > 0"),
+    ({"count": 10, "only": "no"}, "fpfh_matches.only has the wrong type"),
 ])
 def test_fusion_settings_are_checked(m, msg):
     with pytest.raises(InputError, match=msg):
-        RigaConfig.preset("indoor").replace(matching=m).validate()
+        RigaConfig.preset("indoor").replace(policies={"fpfh_matches": m}).validate()
 
 
 def test_the_fused_preset_file_gets_the_shipped_weights_and_registers(moved_scan):
@@ -141,8 +141,8 @@ def test_the_fused_preset_file_gets_the_shipped_weights_and_registers(moved_scan
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no untrained fallback
         reg = Registrator(str(path))
-    m = reg.config.matching
-    assert (m.fpfh_matches, m.fpfh_fusion, m.fpfh_points, m.coarse_to_fine) == (2500, 0.5, 10000, False)
+    m = reg.config.policies.fpfh_matches
+    assert (m.count, m.fusion, m.points, m.only) == (2500, 0.5, 10000, True)
     assert reg.weights_path == shipped_weights("indoor")
     res = reg.register(src, tgt)
     assert np.abs(res.transformation - T).max() < 0.01 and res.success

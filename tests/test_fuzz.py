@@ -208,7 +208,7 @@ _num = st.one_of(st.integers(-(2**40), 2**40), st.floats(allow_nan=True, allow_i
 @given(seed=_num, voxel=_num, tsne=_num, estimator=st.sampled_from(["ransac", "lgr", "svd", "foo"]),
        sensor=st.lists(_num, min_size=3, max_size=3))
 def test_cli_register_options(tmp_path_factory, monkeypatch, capsys, seed, voxel, tsne, estimator, sensor):
-    from riga.registration.pipeline import Registrator
+    from riga.pipeline import Registrator
 
     d = tmp_path_factory.mktemp("cli")
     np.save(d / "c.npy", POINTS)
@@ -257,7 +257,7 @@ def test_train_yaml_values(tmp_path_factory, monkeypatch, capsys, section, data)
 @given(text=st.one_of(st.text(max_size=200), st.sampled_from(["", "- 1\n- 2\n", "sampling: 5\n", "base: nope\n",
                                                                 "network: {num_heads: 0}\n", ":\n  - {\n"])))
 def test_preset_yaml_text(tmp_path_factory, monkeypatch, capsys, text):
-    from riga.registration.pipeline import Registrator
+    from riga.pipeline import Registrator
 
     d = tmp_path_factory.mktemp("preset")
     (d / "p.yaml").write_text(text)

@@ -15,7 +15,7 @@ import torch
 
 from riga.geometry.io import load_cloud
 from riga.geometry.se3 import axis_angle_to_matrix, make_transform, random_rotation
-from riga.model.config import RigaConfig
+from riga.config import RigaConfig
 from riga.model.frame import prepare_frame
 from riga.model.riga import RIGA
 

@@ -13,7 +13,7 @@ import torch
 
 from riga.errors import InputError
 from riga.geometry.se3 import random_rotation
-from riga.model.config import RigaConfig
+from riga.config import RigaConfig
 from riga.model.matching import NodePairs, hub_corrected_node_pairs, node_consensus, select_node_pairs, top_node_pairs
 
 REPO = Path(__file__).resolve().parents[1]

@@ -13,7 +13,7 @@ import torch.nn.functional as F
 
 from riga.errors import InputError, WeightsError
 from riga.evaluation.node_matching import overlap_auc, roc_auc
-from riga.model.config import RigaConfig
+from riga.config import RigaConfig
 from riga.model.matching import hub_corrected_node_pairs, overlap_prior, ranked_node_pairs, top_node_pairs
 from riga.model.riga import RIGA
 from riga.model.weights import load_weights, shipped_weights

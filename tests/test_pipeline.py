@@ -19,7 +19,7 @@ from riga.cli import main
 from riga.data import synthetic as S
 from riga.evaluation.metrics import relative_rotation_error, relative_translation_error
 from riga.geometry.se3 import axis_angle_to_matrix, inverse_transform, make_transform, random_rotation
-from riga.model.config import RigaConfig
+from riga.config import RigaConfig
 from riga.model.frame import prepare_frame
 from riga.model.riga import RIGA
 from riga.model.weights import shipped_weights, weights_config
@@ -51,7 +51,7 @@ def test_shipped_weights_load_and_register_a_builtin_pair(preset, capsys):
     if preset == "indoor":  # measured: RRE 0.33°, RTE 7.0 mm, 15-23 inliers within 10 cm (library versions)
         assert rep["rre_deg"] < 2.0 and rep["rte"] < 0.05 and res["num_inliers"] >= 10
         assert res["success"]  # min_inliers 12 (docs/results.md): a right pose like this one passes
-        second = res["fpfh_pose"]  # matching.fpfh_pose: below 50 inliers a second pose is estimated
+        second = res["fpfh_pose"]  # policies.second_pose.enabled: below 50 inliers a second pose is estimated
         assert second["estimated"] == (second["riga_inliers"] < 50)
         assert ("second pose from FPFH matches" in rep["text"]) == second["estimated"]
     else:  # measured (SC² at 0.03): RRE 1.2°, RTE 0.014 (unit sphere); 2 correspondences within 0.03
@@ -148,7 +148,7 @@ def test_the_two_clouds_prepare_the_same_in_two_threads_as_in_sequence(indoor_pa
     from riga.errors import InputError
     from riga.geometry.cloud import PointCloud
     from riga.geometry.neighbors import query_workers
-    from riga.registration.pipeline import Registrator
+    from riga.pipeline import Registrator
 
     reg = Registrator("indoor", weights=None)
     src, tgt = indoor_pair.source, indoor_pair.target

@@ -1,4 +1,4 @@
-"""``estimator.restarts``: register R times, each with its own node sampling, and keep the
+"""``policies.restarts``: register R times, each with its own node sampling, and keep the
 result with most inlier correspondences."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from riga.errors import InputError
-from riga.model.config import RigaConfig
+from riga.config import RigaConfig
 from riga.model.weights import shipped_weights
-from riga.registration.pipeline import Registrator, register, restart_seed
+from riga.pipeline import Registrator, register, restart_seed
 
 # the restarts alone, without indoor's second pose from FPFH (tests/test_fpfh_pose.py)
 RIGA_ONLY = str(Path(__file__).resolve().parents[1] / "configs" / "indoor-riga-only.yaml")
@@ -34,7 +34,7 @@ def pair():
 
 
 def test_restarts_are_validated():
-    with pytest.raises(InputError, match="estimator.restarts"):
+    with pytest.raises(InputError, match="policies.restarts"):
         RigaConfig.preset("indoor").replace(estimator={"restarts": 0}).validate()
     with pytest.raises(InputError, match="restarts"):
         Registrator("indoor", restarts=1.5)
@@ -44,7 +44,7 @@ def test_restarts_are_validated():
 def test_restarts_keep_the_run_with_most_inliers(pair):
     one = _riga_only(seed=3).register(pair.source, pair.target)
     reg = _riga_only(seed=3, restarts=3)
-    assert reg.config.estimator.restarts == 3
+    assert reg.config.policies.restarts == 3
     many = reg.register(pair.source, pair.target)
     runs = many.info["restarts"]
     assert [r["seed"] for r in runs] == [restart_seed(3, k) for k in range(3)]

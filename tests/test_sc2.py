@@ -9,7 +9,7 @@ import torch
 
 from riga.errors import RigaError
 from riga.geometry.se3 import make_transform, random_rotation, rotation_angle
-from riga.model.config import RigaConfig
+from riga.config import RigaConfig
 from riga.model.matching import mutual_max_matches, row_topk_matches
 from riga.registration.estimators import estimate_sc2
 from riga.registration.sc2 import MAX_CORRESPONDENCES, sc2_consensus

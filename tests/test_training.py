@@ -230,7 +230,7 @@ def test_global_softmax_sees_the_pairs_outside_the_overlap_the_row_softmax_does_
 
 def test_coarse_global_weight_adds_the_global_term():
     from riga.errors import InputError
-    from riga.model.config import RigaConfig
+    from riga.config import RigaConfig
 
     torch.manual_seed(2)
     x = torch.nn.functional.normalize(torch.randn(10, 8, dtype=torch.float64), dim=1)

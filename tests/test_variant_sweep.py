@@ -80,7 +80,7 @@ def test_second_pose_sweep_equals_the_full_pipeline_per_variant(tmp_path, capsys
     """Each variant's pose from the sweep (one registration a pair) is the pose of a full
     registration with that variant's settings; the preset's is the plain registration's."""
     from riga.evaluation.metrics import rmse_rms
-    from riga.registration.pipeline import Registrator
+    from riga.pipeline import Registrator
     from riga.training.config import load_train_config
     from riga.training.datasets import held_out_pairs, held_out_sets
 

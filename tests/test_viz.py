@@ -60,7 +60,7 @@ def moved_copy(data_root):
 
 @pytest.fixture(scope="module")
 def copy_result(moved_copy):
-    from riga.registration.pipeline import register
+    from riga.pipeline import register
 
     c, moved, T = moved_copy
     with warnings.catch_warnings():

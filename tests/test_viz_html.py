@@ -28,7 +28,7 @@ def demo():
     """The built-in indoor pair (riga demo's virtual scans, moved by a large rotation), registered."""
     from riga.demo import demo_pair
     from riga.model.weights import shipped_weights
-    from riga.registration.pipeline import register
+    from riga.pipeline import register
 
     weights = shipped_weights("indoor")
     pair, _ = demo_pair("indoor", 0, trained=weights is not None)

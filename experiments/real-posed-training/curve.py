@@ -5,7 +5,7 @@
 
 For each checkpoint (``<run>/checkpoints/step-*/model.safetensors``; ``--weights W`` adds a file, e.g.
 the shipped one as step 0) it measures, with the ``indoor`` preset at its 256 nodes and every pose
-from RIGA's own correspondences (``matching.fpfh_pose: false``):
+from RIGA's own correspondences (``policies.second_pose.enabled: false``):
 
 * on the **held-out walk** (the last fifth of the HoloLens office walk, fragments every 5 frames,
   every candidate pair under 2 random motions; free for tuning): IR, node-pair precision and RR
@@ -59,7 +59,7 @@ def rotated_real_pairs(seed: int = 0, motions: int = 3):
 def measure(weights: str, walk_pairs, real_pairs) -> dict:
     from riga.evaluation.fine_level import ir_breakdown
     from riga.evaluation.metrics import rmse_rms
-    from riga.registration.pipeline import Registrator, resolve_config
+    from riga.pipeline import Registrator, resolve_config
 
     cfg, _ = resolve_config("indoor", None)
     reg = Registrator(cfg.replace(matching={"fpfh_pose": False}).validate(), weights=weights)

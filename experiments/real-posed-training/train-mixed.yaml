@@ -2,7 +2,7 @@
 # out), half virtual-scanner pairs, 10-100 % overlap.
 #   riga train --config experiments/real-posed-training/train-mixed.yaml \
 #       --init-weights src/riga/weights/riga-indoor.safetensors --max-steps 1200
-extends: common.yaml
+base: common.yaml
 data:
   kind: mixed
   train_pairs: 4000

@@ -2,7 +2,7 @@
 # synthetic pairs are the mixed run's and more).
 #   riga train --config experiments/real-posed-training/train-synthetic.yaml \
 #       --init-weights src/riga/weights/riga-indoor.safetensors --max-steps 1200
-extends: common.yaml
+base: common.yaml
 data:
   kind: synthetic-indoor
   train_pairs: 4000

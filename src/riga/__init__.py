@@ -15,11 +15,11 @@ _LAZY = {
     "PointCloud": "riga.geometry.cloud",
     "load_cloud": "riga.geometry.io",
     "save_cloud": "riga.geometry.io",
-    "RigaConfig": "riga.model.config",
+    "RigaConfig": "riga.config",
     "RIGA": "riga.model.riga",
     "RegistrationResult": "riga.registration.result",
-    "Registrator": "riga.registration.pipeline",
-    "register": "riga.registration.pipeline",
+    "Registrator": "riga.pipeline",
+    "register": "riga.pipeline",
 }
 
 __all__ = [

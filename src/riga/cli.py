@@ -50,7 +50,7 @@ _PLUGINS = {
 
 
 def _add_common_model_args(p: argparse.ArgumentParser) -> None:
-    from riga.model.config import available_presets
+    from riga.config import available_presets
 
     p.add_argument("--preset", default="indoor",
                    help=f"one of {', '.join(available_presets())}, or a YAML config path (default: indoor)")
@@ -122,7 +122,7 @@ def cmd_register(args) -> int:
     from riga.atomic import atomic_path
     from riga.geometry.io import load_cloud, save_cloud
     from riga.model.weights import parse_weights
-    from riga.registration.pipeline import register
+    from riga.pipeline import register
 
     validate.stdout("the transform")
     validate.seed(args.seed, "--seed")

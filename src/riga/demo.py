@@ -46,8 +46,8 @@ def demo_pair(preset: str, seed: int, trained: bool) -> tuple[RegistrationPair, 
 
 def run_demo(preset: str = "indoor", weights="default", seed: int = 0, estimator: str | None = None) -> dict:
     from riga.evaluation.metrics import relative_rotation_error, relative_translation_error, rmse_rms
-    from riga.model.config import RigaConfig
-    from riga.registration.pipeline import register
+    from riga.config import RigaConfig
+    from riga.pipeline import register
 
     if weights == "default":
         weights = shipped_weights(preset)
@@ -68,7 +68,7 @@ def run_demo(preset: str = "indoor", weights="default", seed: int = 0, estimator
         f"correspondences: {result.num_correspondences}, inliers: {result.num_inliers} within "
         f"{est.inlier_threshold:g} (success indicator: {result.success}; a hint that asks for at least "
         f"{est.min_inliers}, docs/results.md)",
-        *_second_pose_lines(result, RigaConfig.preset(preset).matching.fpfh_pose_below),
+        *_second_pose_lines(result, RigaConfig.preset(preset).policies.second_pose.below),
         f"errors against the known pose: RRE {rre:.3f} deg, RTE {rte:.4f} m, RMSE {rmse:.4f} "
         f"({'registered' if rmse < bar else 'NOT registered'}: RMSE {'<' if rmse < bar else '>='} {bar:g})",
         f"time: description {result.timings.description_s:.2f} s + registration "
@@ -81,7 +81,7 @@ def run_demo(preset: str = "indoor", weights="default", seed: int = 0, estimator
 
 
 def _second_pose_lines(result, below: int) -> list[str]:
-    """What ``matching.fpfh_pose`` did, in one line (none when it did not run)."""
+    """What ``policies.second_pose`` did, in one line (none when it did not run)."""
     second = result.info.get("fpfh_pose") or {}
     if not second.get("estimated"):
         return []

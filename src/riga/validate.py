@@ -38,13 +38,16 @@ def seed(value: Any, name: str = "seed") -> int:
     return int(value)
 
 
-def integer(value: Any, name: str, *, minimum: int | None = None, allow_none: bool = False) -> int | None:
+def integer(value: Any, name: str, *, minimum: int | None = None, maximum: int | None = None,
+            allow_none: bool = False) -> int | None:
     if value is None and allow_none:
         return None
     if not is_int(value):
         raise InputError(f"{name} must be an integer, got {value!r}")
     if minimum is not None and int(value) < minimum:
         raise InputError(f"{name} must be >= {minimum}, got {int(value)}")
+    if maximum is not None and int(value) > maximum:
+        raise InputError(f"{name} must be <= {maximum}, got {int(value)}")
     return int(value)
 
 

@@ -1,5 +1,4 @@
-# The paper's exact 3DMatch/3DLoMatch configuration (Sec. 4.1). Seconds per cloud on a
-# CPU; meant for GPU users and for training the full model.
+# The paper's 3DMatch / 3DLoMatch sizes (Sec. 4.1): for GPUs; seconds a cloud on a CPU.
 name: paper-3dmatch
 sampling:
   voxel_size: 0.025
@@ -7,7 +6,7 @@ sampling:
   support_radius: 0.3
   support_points: 512
   vicinity_points: 128
-  global_partners: null
+  global_partners: null    # every other node
   normal_k: 33
   normal_orientation: sensor
 network:

@@ -1,7 +1,7 @@
-# The paper's exact ModelNet40 configuration (Sec. 4.1).
+# The paper's ModelNet40 sizes (Sec. 4.1): for GPUs.
 name: paper-modelnet
 sampling:
-  voxel_size: 0.0
+  voxel_size: 0.0          # ModelNet clouds are used as they are
   num_nodes: 256
   support_radius: 0.2
   support_points: 64

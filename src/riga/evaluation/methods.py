@@ -100,7 +100,7 @@ class RigaMethod(Method):
     (:meth:`Registrator.estimate_matched`: the arbitration, the second pose and ICP as
     :meth:`register` runs them), so every row is what ``register(..., estimator=...)`` gives,
     and the timings share the description and matching and differ in the estimation. Under
-    ``estimator.restarts`` > 1 every estimator registers on its own.
+    ``policies.restarts`` > 1 every estimator registers on its own.
     """
 
     def __init__(self, registrator, estimator: str = "ransac", name: str | None = None, label: str | None = None,
@@ -109,24 +109,24 @@ class RigaMethod(Method):
         self.estimator = estimator
         self.name = name or f"riga-{estimator}"
         self.label = label or METHOD_LABELS.get(self.name, self.name)
-        if label is None and registrator.config.estimator.icp:
+        if label is None and registrator.config.estimator.icp.enabled:
             self.label += " + ICP"  # the preset refines every estimate with ICP
-        if label is None and registrator.config.matching.fpfh_pose:
+        if label is None and registrator.config.policies.second_pose.enabled:
             self.label += " + FPFH 2nd pose"  # the preset may keep a pose from FPFH's matches instead
         self.cache = cache
 
     def run(self, pair: RegistrationPair) -> MethodOutput:
-        from riga.registration.pipeline import second_pose_candidates
+        from riga.registration.policies import second_pose_candidates
 
         reg = self.registrator
-        if self.cache is None or reg.config.estimator.restarts != 1:
+        if self.cache is None or reg.config.policies.restarts != 1:
             res = reg.register(pair.source, pair.target, estimator=self.estimator)
         else:
             matched, _ = _once_per_pair(self.cache, pair, lambda: reg.match_pair(
                 pair.source, pair.target, estimator=self.estimator))
             res = reg.estimate_matched(matched, self.estimator)
         extra = {"num_inliers": res.num_inliers, "fitness": res.fitness, "success_indicator": res.success}
-        poses, choice = second_pose_candidates(res.info)  # matching.fpfh_pose: both poses, for the record
+        poses, choice = second_pose_candidates(res.info)  # policies.second_pose: both poses, for the record
         if poses:
             extra["poses"] = poses
         if choice:
@@ -238,7 +238,7 @@ def build_methods(names: Sequence[str], registrator, voxel: float, seed: int) ->
 def icp_schedule(registrator, voxel: float) -> tuple[list[float], int]:
     """(thresholds, iterations) of the registrator's ICP for a baseline at ``voxel``
     (indoor: 0.2, 0.1, 0.05 m at 2.5 cm)."""
-    from riga.model.config import EstimatorConfig
+    from riga.config import EstimatorConfig
 
     e = registrator.config.estimator if registrator is not None else EstimatorConfig()
-    return e.icp_thresholds(voxel), int(e.icp_iterations)
+    return e.icp_thresholds(voxel), int(e.icp.iterations)

@@ -79,7 +79,7 @@ class PairResult:
     residual_info: float | None = None  # 3DMatch RMSE₂² via gt.info (None: pair not in gt.log)
     success_info: bool | None = None
     samples: dict = field(default_factory=dict)  # #samples -> {"n", "ir", "rmse", "success", ...}
-    # the RMSE₁ of each candidate pose a method chose among (matching.fpfh_pose: "riga", "fpfh"),
+    # the RMSE₁ of each candidate pose a method chose among (policies.second_pose: "riga", "fpfh"),
     # and what it recorded about the choice
     candidates: dict = field(default_factory=dict)
     choice: dict = field(default_factory=dict)

@@ -49,7 +49,7 @@ MESH_SUFFIXES = (".obj", ".off", ".ply", ".stl")
 def preset_for(args: BenchmarkOptions, default: str) -> str:
     if args.preset:
         return args.preset
-    from riga.model.config import available_presets
+    from riga.config import available_presets
 
     if default not in available_presets():
         warnings.warn(f"preset {default!r} is not available here; using 'indoor'")
@@ -58,7 +58,7 @@ def preset_for(args: BenchmarkOptions, default: str) -> str:
 
 
 def make_registrator(preset: str, weights, seed: int):
-    from riga.registration.pipeline import Registrator
+    from riga.pipeline import Registrator
 
     return Registrator(preset, weights=weights, seed=seed)
 
@@ -334,7 +334,7 @@ def suite_runtime(args: BenchmarkOptions, machine: str) -> SuiteOutput:
 
 def suite_ablations(args: BenchmarkOptions, machine: str) -> SuiteOutput:
     from riga.paths import data_root
-    from riga.registration.pipeline import Registrator
+    from riga.pipeline import Registrator
 
     if not args.checkpoints:
         raise InputError("--suite ablations needs --checkpoints A.safetensors [B.safetensors ...]")

@@ -2,7 +2,7 @@
 
 The hand-crafted descriptor RIGA is measured against, and, with
 ``matching.fpfh_correspondences``, a second source of correspondences for the consensus
-(:mod:`riga.registration.pipeline`). Open3D computes the features; the matching is a SciPy
+(:mod:`riga.pipeline`). Open3D computes the features; the matching is a SciPy
 KD-tree in feature space.
 """
 

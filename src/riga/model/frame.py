@@ -25,7 +25,7 @@ from riga.geometry.neighbors import knn, support_areas, vicinities
 from riga.geometry.normals import check_not_degenerate, estimate_normals, orient_normals
 from riga.geometry.ppf import global_partner_index
 from riga.geometry.sampling import farthest_point_sampling, voxel_downsample
-from riga.model.config import MatchingConfig, RigaConfig, SamplingConfig
+from riga.config import MatchingConfig, RigaConfig, SamplingConfig
 
 
 @dataclass

@@ -9,7 +9,7 @@ import torch
 
 from riga.errors import InputError
 from riga.geometry.ppf import global_ppf_signature, local_ppf_signature, nearest_partner_index, sign_free_features
-from riga.model.config import NetworkConfig
+from riga.config import NetworkConfig
 from riga.model.frame import Frame
 
 SINUSOIDAL_FREQUENCIES = 8

@@ -25,6 +25,36 @@ class NodePairs(NamedTuple):
     score: torch.Tensor
 
 
+class Correspondences(NamedTuple):
+    """RIGA's correspondences of one node-pair set: (C,) rows of the two prepared clouds, their
+    confidence, and the node pair (0 … P − 1, in the set's order) each came from."""
+
+    src_rows: torch.Tensor
+    tgt_rows: torch.Tensor
+    confidence: torch.Tensor
+    pair: torch.Tensor
+
+    @classmethod
+    def empty(cls, device) -> "Correspondences":
+        """No correspondences (the FPFH matches alone: ``policies.fpfh_matches.only``)."""
+        z = torch.zeros(0, dtype=torch.long, device=device)
+        return cls(z, z, torch.zeros(0, dtype=torch.float64, device=device), z)
+
+    @classmethod
+    def of(cls, out, pairs: torch.Tensor | None = None) -> "Correspondences":
+        """From a :class:`~riga.model.riga.RigaOutput`; with ``pairs`` (P,), the matches of
+        those of its node pairs only, numbered and ordered as in ``pairs``."""
+        fields = (out.src_rows, out.tgt_rows, out.confidence, out.matches.pair)
+        if pairs is None:
+            return cls(*fields)
+        renumber = torch.full((len(out.node_pairs.src),), -1, dtype=torch.long, device=pairs.device)
+        renumber[pairs] = torch.arange(len(pairs), device=pairs.device)
+        new = renumber[out.matches.pair]
+        keep = torch.nonzero(new >= 0).squeeze(1)
+        keep = keep[torch.argsort(new[keep], stable=True)]  # by pair, each pair's matches in order
+        return cls(*(f[keep] for f in fields[:3]), new[keep])
+
+
 def top_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, k: int, prior: torch.Tensor | None = None) -> NodePairs:
     """The K node pairs of highest similarity 1/‖d̂x_i − d̂y_j‖ over all N'×M' pairs.
 
@@ -89,7 +119,7 @@ def overlap_prior(overlap_x: torch.Tensor | None, overlap_y: torch.Tensor | None
 def ranked_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, cfg, k: int | None = None,
                       prior: torch.Tensor | None = None) -> NodePairs:
     """The ``k`` (default ``num_node_pairs``) best node pairs by a
-    :class:`~riga.model.config.MatchingConfig`'s ranking alone, ``distance`` or ``hub``, best
+    :class:`~riga.config.MatchingConfig`'s ranking alone, ``distance`` or ``hub``, best
     first; no node consensus. ``prior``: an (N', M') term added to the ranking score
     (:func:`overlap_prior`)."""
     k = cfg.num_node_pairs if k is None else int(k)
@@ -100,7 +130,7 @@ def ranked_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, cfg, k: int | 
 
 def select_node_pairs(desc_x: torch.Tensor, desc_y: torch.Tensor, cfg, nodes_x: torch.Tensor | None = None,
                       nodes_y: torch.Tensor | None = None, prior: torch.Tensor | None = None) -> NodePairs:
-    """Test-time node pairs under a :class:`~riga.model.config.MatchingConfig`: ``distance``
+    """Test-time node pairs under a :class:`~riga.config.MatchingConfig`: ``distance``
     (the paper: :func:`top_node_pairs`) or ``hub`` (:func:`hub_corrected_node_pairs`); with
     ``consensus_candidates`` > 0, that many are ranked, the best (1 − ``consensus_share``) ·
     ``num_node_pairs`` stay and :func:`node_consensus` chooses the rest among the others

@@ -14,12 +14,12 @@ import torch
 from torch import nn
 
 from riga.model.attention import GlobalContext
-from riga.model.config import MatchingConfig, NetworkConfig, RigaConfig
+from riga.config import MatchingConfig, NetworkConfig, RigaConfig
 from riga.model.frame import Frame
 from riga.model.inputs import (global_input_dim, global_inputs, local_input_dim, local_inputs, neighborhood_inputs,
                                point_inputs, ppf_dim)
 from riga.model.interpolation import interpolate_descriptors, inverse_distance_weights
-from riga.model.matching import Matches, NodePairs, SlackMatcher, fine_matches, overlap_prior, select_node_pairs
+from riga.model.matching import Correspondences, Matches, NodePairs, SlackMatcher, fine_matches, overlap_prior, select_node_pairs
 from riga.model.pointnet import PointNet
 
 
@@ -211,6 +211,22 @@ class RIGA(nn.Module):
             tgt_rows=vy[matches.pair, matches.col],
             confidence=matches.confidence,
         )
+
+    def match_sets(self, src: Frame, tgt: Frame, ds: FrameDescriptors, dt: FrameDescriptors,
+                   sets: list[NodePairs]) -> list[Correspondences]:
+        """The correspondences of each node-pair set, from one fine matching of their union: a
+        node pair's matches depend on that pair only, so each set's are exactly those of its own
+        :meth:`match` (the arbiter's consensus and ranking sets share most pairs)."""
+        n = int(tgt.node_points.shape[0])
+        keys = [p.src * n + p.tgt for p in sets]
+        union, ukey = sets[0], keys[0]
+        for p, k in zip(sets[1:], keys[1:]):
+            new = ~torch.isin(k, ukey)
+            union = NodePairs(*(torch.cat([a, b[new]]) for a, b in zip(union, p)))
+            ukey = union.src * n + union.tgt
+        out = self.match(src, tgt, ds, dt, union)
+        slots = [(k[:, None] == ukey[None, :]).to(torch.int8).argmax(1) for k in keys]  # each pair's slot in the union
+        return [Correspondences.of(out, s) for s in slots]
 
     def forward(self, src: Frame, tgt: Frame, node_pairs: NodePairs | None = None) -> RigaOutput:
         """:meth:`describe` both frames, then :meth:`match` them."""

@@ -14,7 +14,7 @@ from pathlib import Path
 import torch
 
 from riga.errors import InputError, WeightsError
-from riga.model.config import RigaConfig, read_config_yaml
+from riga.config import RigaConfig, read_config_yaml
 
 WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
 
@@ -242,7 +242,7 @@ def yaml_weights(path: str | Path) -> Path | None:
 
     A bare name (no folder, no suffix: ``weights: riga-indoor-768``) is a file shipped in
     ``riga/weights/``; anything else is a path relative to the YAML file that names it
-    (``extends:`` chains pass the key on like any other). Refuses a name that is not a string
+    (``base:`` chains pass the key on, relative to the file that names it). Refuses a name that is not a string
     or a file that does not exist, so a config never falls back to other weights silently."""
     data = read_config_yaml(path)
     name = data.get("weights")

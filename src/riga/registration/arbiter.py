@@ -1,5 +1,5 @@
 """Choosing between two poses (not in the paper): those of two node-pair sets
-(``matching.consensus_arbiter``), and RIGA's against FPFH's (``matching.fpfh_pose``).
+(``policies.arbiter``), and RIGA's against FPFH's (``policies.second_pose``).
 
 Node consensus (:func:`riga.model.matching.node_consensus`) raises the inlier ratio where the
 overlap is large, but at low overlap the largest length-consistent node-pair set is often a
@@ -15,7 +15,7 @@ either set alone, 72 with cross support, 71 counting both poses on the ranking's
 their own sets, 68 by fitness; 73 for an oracle.
 
 The second choice here is between RIGA's pose and a pose from FPFH's own matches
-(``matching.fpfh_pose``; :func:`fpfh_support`, :func:`fpfh_choice`). There the two sets differ in
+(``policies.second_pose``; :func:`fpfh_support`, :func:`fpfh_choice`). There the two sets differ in
 size and in kind (a few hundred coarse-to-fine correspondences against thousands of feature
 matches), and cross support loses at low overlap (:func:`fpfh_choice`), so the pose with more
 inliers over both sets together is kept.
@@ -79,7 +79,7 @@ def fpfh_support(riga_pose: np.ndarray, fpfh_pose: np.ndarray, riga: tuple[np.nd
 
 
 def fpfh_choice(support: FpfhSupport, agree: bool) -> bool:
-    """Whether the FPFH pose replaces RIGA's (``matching.fpfh_pose``): never when the two poses
+    """Whether the FPFH pose replaces RIGA's (``policies.second_pose``): never when the two poses
     agree; otherwise when it has strictly more inliers among all the correspondences, RIGA's
     and FPFH's together (SC²'s own rule between hypotheses). Ties keep RIGA's pose.
 

@@ -29,6 +29,7 @@ with :class:`~riga.errors.InputError`.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -43,7 +44,7 @@ from riga.geometry.se3 import make_transform, weighted_procrustes
 from riga.registration.sc2 import MAX_CORRESPONDENCES, sc2_consensus
 
 if TYPE_CHECKING:
-    from riga.model.config import RigaConfig
+    from riga.config import RigaConfig
 
 
 class PoseEstimate(NamedTuple):
@@ -358,9 +359,8 @@ class Ransac(GlobalEstimator):
 
     @classmethod
     def from_config(cls, config: "RigaConfig", seed: int = 0) -> "Ransac":
-        e = config.estimator
-        return cls(e.inlier_threshold, e.ransac_iterations, e.ransac_confidence, e.ransac_n,
-                   e.ransac_edge_length, int(seed))
+        e, o = config.estimator, config.estimator.ransac
+        return cls(e.inlier_threshold, o.iterations, o.confidence, o.sample_size, o.edge_length, int(seed))
 
     def estimate(self, problem: PoseProblem) -> PoseEstimate:
         return estimate_ransac(problem.src, problem.tgt, self.distance_threshold, self.max_iterations,
@@ -393,8 +393,8 @@ class Lgr(GlobalEstimator):
 
     @classmethod
     def from_config(cls, config: "RigaConfig", seed: int = 0) -> "Lgr":
-        e = config.estimator
-        return cls(e.lgr_inlier_threshold, e.lgr_min_correspondences, e.lgr_refine_iterations)
+        o = config.estimator.lgr
+        return cls(o.inlier_threshold, o.min_correspondences, o.refine_iterations)
 
     def estimate(self, problem: PoseProblem) -> PoseEstimate:
         return estimate_local_to_global(problem.src, problem.tgt, problem.group_ids(), problem.weights(),
@@ -417,9 +417,9 @@ class Sc2(GlobalEstimator):
 
     @classmethod
     def from_config(cls, config: "RigaConfig", seed: int = 0) -> "Sc2":
-        e = config.estimator
-        return cls(e.sc2_threshold or e.inlier_threshold, e.sc2_seeds, e.sc2_k1, e.sc2_k2, e.sc2_max_correspondences,
-                   e.lgr_refine_iterations, int(seed), e.sc2_distinct_groups)
+        e, o = config.estimator, config.estimator.sc2
+        return cls(o.threshold or e.inlier_threshold, o.seeds, o.k1, o.k2, o.max_correspondences,
+                   o.refine_iterations, int(seed), o.distinct_groups)
 
     def estimate(self, problem: PoseProblem) -> PoseEstimate:
         groups = problem.groups if self.distinct_groups else None
@@ -436,7 +436,7 @@ class Icp:
     as candidates; each is refined on ``hypothesis_points`` random source points (ICP's cost
     is per source point), the one with most correspondence inliers (:func:`select_refined`)
     is then refined on the whole cloud. ``keep_support``: the result falls back to ``init``
-    when it has fewer correspondence inliers than ``init`` (``estimator.icp_keep_support``).
+    when it has fewer correspondence inliers than ``init`` (``estimator.icp.keep_support``).
     """
 
     thresholds: tuple[float, ...] = (0.05,)
@@ -451,11 +451,14 @@ class Icp:
     name: str = "icp"
 
     @classmethod
-    def from_config(cls, config: "RigaConfig", seed: int = 0) -> "Icp":
-        e = config.estimator
-        return cls(tuple(e.icp_thresholds(config.sampling.voxel_size)), e.icp_iterations, e.icp_hypotheses,
-                   e.icp_hypothesis_points, e.inlier_threshold, e.lgr_min_correspondences, int(seed),
-                   e.icp_coarse_points, e.icp_keep_support)
+    def from_config(cls, config: "RigaConfig", seed: int = 0, scales=None) -> "Icp":
+        """From ``estimator.icp``; ``scales`` replaces its scales (the second pose's own ICP)."""
+        e, o = config.estimator, config.estimator.icp
+        if scales is not None:
+            o = dataclasses.replace(o, scales=tuple(float(x) for x in scales))
+        return cls(tuple(o.thresholds(config.sampling.voxel_size, e.inlier_threshold)), o.iterations, o.hypotheses,
+                   o.hypothesis_points, e.inlier_threshold, o.min_correspondences, int(seed),
+                   o.coarse_points, o.keep_support)
 
     def __call__(self, problem: PoseProblem, init: np.ndarray | None = None) -> PoseEstimate:
         if problem.source_points is None or problem.target_points is None or problem.target_normals is None:
@@ -479,7 +482,7 @@ class Icp:
             T, _ = select_refined(cands, lambda P: icp(P, sub), problem.src, problem.tgt, self.inlier_threshold)
         T = icp(T)
         inl = correspondence_inliers(T, problem.src, problem.tgt, self.inlier_threshold)
-        if self.keep_support:  # ICP must not lose correspondence support (estimator.icp_keep_support)
+        if self.keep_support:  # ICP must not lose correspondence support (estimator.icp.keep_support)
             before = correspondence_inliers(start, problem.src, problem.tgt, self.inlier_threshold)
             if before.sum() > inl.sum():
                 T, inl = start, before
@@ -509,10 +512,10 @@ ESTIMATORS: dict[str, type] = {"ransac": Ransac, "lgr": Lgr, "svd": Svd, "sc2": 
 def build_estimator(config: "RigaConfig", method: str | None = None, icp: bool | None = None,
                     seed: int = 0) -> Estimator:
     """The estimator ``config`` asks for: ``method`` (default ``config.estimator.method``), then
-    ICP when ``icp`` (default ``config.estimator.icp``)."""
+    ICP when ``icp`` (default ``config.estimator.icp.enabled``)."""
     name = config.estimator.method if method is None else str(method)
     if name not in ESTIMATORS:
         raise InputError(f"unknown estimator {name!r}; choose {', '.join(sorted(ESTIMATORS))}")
     est = ESTIMATORS[name].from_config(config, seed)
-    use_icp = config.estimator.icp if icp is None else bool(icp)
+    use_icp = config.estimator.icp.enabled if icp is None else bool(icp)
     return Refined(est, Icp.from_config(config, seed)) if use_icp else est

@@ -1,6 +1,6 @@
 """FPFH fused with RIGA's descriptors, and mutual nearest neighbours in the fused space.
 
-Not in the paper (``matching.fpfh_fusion``; docs/presets.md, "FPFH fused with RIGA"). Each
+Not in the paper (``policies.fpfh_matches.fusion``; docs/presets.md, "FPFH fused with RIGA"). Each
 point p of a prepared cloud gets
 
     f(p) = [ FPFH(p) / ‖FPFH(p)‖ ,  λ · d̂(p) / ‖d̂(p)‖ ]
@@ -79,3 +79,32 @@ def mutual_nearest(fs: torch.Tensor, ft: torch.Tensor, chunk: int = 1024, mutual
     d1, d2 = near[rows, 0].clamp_min(0).sqrt(), near[rows, 1].clamp_min(0).sqrt()
     ratio = torch.where(d2 > 0, 1.0 - d1 / d2.clamp_min(1e-12), torch.zeros_like(d2))
     return rows, st[rows], ratio
+
+
+def extra_fpfh_matches(pair, options, voxel: float):
+    """(src rows, tgt rows, Lowe ratio) of the ``options.count`` most distinctive mutual matches of
+    a :class:`~riga.registration.policies.PosePair`'s prepared clouds (``policies.fpfh_matches``):
+    of FPFH alone (:func:`~riga.geometry.fpfh.fpfh_correspondences`) or, with ``options.fusion``
+    λ > 0, of FPFH fused with RIGA's d̂, among ``options.points`` points of each cloud when > 0."""
+    import numpy as np
+
+    from riga.geometry.fpfh import fpfh_correspondences, fpfh_features, most_distinctive
+
+    sp, tp = pair.source_frame, pair.target_frame
+    if options.fusion == 0 and options.points == 0:
+        return fpfh_correspondences(sp.points, sp.normals, tp.points, tp.normals, voxel, options.count)
+    feats = []
+    descs = (pair.source_descriptors, pair.target_descriptors)
+    with torch.no_grad():
+        for k, (prep, fr, d) in enumerate(zip((sp, tp), pair.frames, descs)):
+            dev = d.node_proj.device
+            rows = torch.arange(len(prep.points), device=dev)
+            if 0 < options.points < len(rows):
+                gen = torch.Generator().manual_seed(int(pair.seed) * 2 + k)
+                rows = torch.sort(torch.randperm(len(rows), generator=gen)[:options.points]).values.to(dev)
+            f = torch.as_tensor(fpfh_features(prep.points, prep.normals, voxel), device=dev)[rows]
+            r = point_node_descriptors(d.node_proj, fr.interp_index[rows], fr.interp_distance[rows])
+            feats.append((fused_features(f, r, options.fusion), rows.cpu().numpy()))
+        si, ti, ratio = (x.cpu().numpy() for x in mutual_nearest(feats[0][0], feats[1][0]))
+    return most_distinctive(feats[0][1][si], feats[1][1][ti], ratio.astype(np.float64), options.count)
+

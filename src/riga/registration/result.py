@@ -8,7 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from riga.geometry.cloud import PointCloud
-from riga.model.frame import PreparedCloud
+from riga.geometry.overlap import correspondence_inliers, overlap_ratio
+from riga.model.frame import PreparedCloud, PreparedFrame
 
 
 @dataclass
@@ -59,7 +60,7 @@ class RegistrationResult:
     success: ``num_inliers >= estimator.min_inliers`` — act on it: a False result should
         not be trusted (too little overlap, wrong preset or units, or untrained weights).
     info: the config name, point counts, seed, inlier threshold, FPFH matches added; with
-        ``matching.consensus_arbiter``, also ``node_pairs`` (``"ranking"`` or ``"consensus"``:
+        ``policies.arbiter``, also ``node_pairs`` (``"ranking"`` or ``"consensus"``:
         whose correspondences and pose these are), ``arbiter`` (``"poses agree"``,
         ``"cross support"`` or ``"no ICP"``) and ``arbiter_support`` (the two cross supports, or None).
     """
@@ -108,3 +109,29 @@ class RegistrationResult:
             "timings": self.timings.to_dict(),
             **self.info,
         }
+
+
+def support_fields(T: np.ndarray, problem, inlier_threshold: float, min_inliers: int) -> dict:
+    """A result's support fields of pose ``T`` on a :class:`~riga.registration.estimators.PoseProblem`:
+    inliers within ``inlier_threshold``, their count and ratio, the fitness on the prepared clouds
+    (nan without them), and success (at least ``min_inliers`` inliers)."""
+    inl = correspondence_inliers(T, problem.src, problem.tgt, inlier_threshold)
+    fitness = (overlap_ratio(problem.source_points, problem.target_points, T, inlier_threshold)
+               if problem.source_points is not None else float("nan"))
+    return {"inliers": inl, "num_inliers": int(inl.sum()), "inlier_ratio": float(inl.mean()) if len(inl) else 0.0,
+            "fitness": fitness, "success": bool(inl.sum() >= min_inliers)}
+
+
+def descriptors_of(prep: PreparedFrame, d) -> Descriptors:
+    """:class:`Descriptors` of a prepared frame and its :class:`~riga.model.riga.FrameDescriptors`."""
+    f = lambda x: None if x is None else x.detach().double().cpu().numpy()  # noqa: E731
+    return Descriptors(
+        node_rows=prep.rows[prep.frame.node_index.cpu().numpy()],
+        node_local=f(d.local),
+        node_structural=f(d.structural),
+        node_final=f(d.node),
+        point_rows=prep.rows,
+        point_desc=f(d.point),
+        point_desc_proj=f(d.point_proj),
+    )
+

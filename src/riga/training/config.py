@@ -1,4 +1,4 @@
-"""A training YAML, typed: the method's :class:`~riga.model.config.RigaConfig` (loss included, in
+"""A training YAML, typed: the method's :class:`~riga.config.RigaConfig` (loss included, in
 ``training:``), plus ``data:`` (:class:`DataConfig`) and ``run:`` (:class:`TrainRunConfig`).
 """
 
@@ -11,7 +11,7 @@ from pathlib import Path
 import yaml
 
 from riga.errors import InputError
-from riga.model.config import RigaConfig, build_dataclass, deep_merge, preset_dict, read_config_yaml
+from riga.config import RigaConfig, build_dataclass, deep_merge, preset_dict, read_config_yaml
 
 
 LOSS_KEYS = ("node_pair_weighting", "circle_overlap_weighting", "circle_normalize", "fine_reduction", "coarse_loss",
@@ -127,7 +127,7 @@ class TrainSetup:
 
 def read_train_yaml(path: str | Path) -> dict:
     """The raw mapping of a training YAML, ``extends:`` resolved
-    (:func:`~riga.model.config.read_config_yaml`)."""
+    (:func:`~riga.config.read_config_yaml`)."""
     return read_config_yaml(path, "training config")
 
 

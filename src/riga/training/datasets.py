@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from riga.errors import InputError, RigaError
-from riga.model.config import RigaConfig
+from riga.config import RigaConfig
 from riga.model.frame import Frame, prepare_frame
 from riga.training.config import DataConfig, TrainRunConfig
 

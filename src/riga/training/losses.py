@@ -262,7 +262,7 @@ def total_loss(desc_x: torch.Tensor, desc_y: torch.Tensor, overlap, log_z: torch
     """L = L_c + λ L_f.
 
     Args:
-        training_cfg: a :class:`~riga.model.config.TrainingConfig`; when given, it is the whole
+        training_cfg: a :class:`~riga.config.TrainingConfig`; when given, it is the whole
             loss definition, as in training (:func:`coarse_loss`, its fine_weight λ and
             fine_reduction), and fine_weight, fine_reduction and circle_kw are not taken.
         circle_kw: without training_cfg, further :func:`circle_loss` options (positive_overlap,

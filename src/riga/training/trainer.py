@@ -48,7 +48,7 @@ import yaml
 
 from riga.atomic import atomic_write_text
 from riga.errors import InputError, RigaError
-from riga.model.config import RigaConfig
+from riga.config import RigaConfig
 from riga.model.frame import Frame
 from riga.model.matching import NodePairs, ranked_node_pairs
 from riga.model.riga import RIGA

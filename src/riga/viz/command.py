@@ -123,7 +123,7 @@ def run_visualize(args: argparse.Namespace) -> int:
             paths["html"] = save_pair_html(src, tgt, T, html_out, gt_transform=gt, max_points=view_points)
     else:
         from riga.model.weights import parse_weights
-        from riga.registration.pipeline import register
+        from riga.pipeline import register
 
         gt = None if args.gt is None else load_transform(args.gt)
         weights = parse_weights(args.weights)

@@ -334,7 +334,7 @@ def registration_figure(result, gt_transform=None, threshold: float | None = Non
                         max_points: int | None = VIEW_POINTS, max_lines: int | None = MAX_LINES,
                         tsne: bool = True, tsne_points: int | None = None, colors=None, seed: int = 0,
                         show_lines: bool = False, mode: str | None = None):
-    """The interactive view of a :class:`~riga.registration.pipeline.RegistrationResult`.
+    """The interactive view of a :class:`~riga.pipeline.RegistrationResult`.
 
     Header: estimator, inliers, fitness, success (and RRE / RTE against ``gt_transform``).
     The t-SNE mode is added when the result carries descriptors (``keep_descriptors=True``)

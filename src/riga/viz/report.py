@@ -88,7 +88,7 @@ def save_registration_figures(result, out_dir, prefix: str = "", gt_transform=No
     """Write ``before_after.png``, ``correspondences.png`` and (with descriptors) ``tsne.png``.
 
     Args:
-        result: a :class:`~riga.registration.pipeline.RegistrationResult`.
+        result: a :class:`~riga.pipeline.RegistrationResult`.
         out_dir: folder (created).
         prefix: prepended to each file name.
         gt_transform: (4, 4) ground truth; judges the correspondences and places the

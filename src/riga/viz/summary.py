@@ -15,7 +15,7 @@ def inlier_threshold(result, threshold: float | None) -> float:
     """The inlier threshold to colour by: the caller's, else the one the result was scored with
     (``info["inlier_threshold"]``), else its preset's, else the indoor preset's."""
     from riga.errors import RigaError
-    from riga.model.config import RigaConfig
+    from riga.config import RigaConfig
 
     if threshold is not None:
         return float(threshold)
