@@ -29,9 +29,9 @@ for s in 0 1 2; do
 done
 .venv/bin/python benchmarks/pooled_rr.py "$OUT"/real-scans-fpfh5cm-seed0 "$OUT"/real-scans-fpfh5cm-seed1 \
   "$OUT"/real-scans-fpfh5cm-seed2 | tee "$OUT/pooled-rr-fpfh5cm.md"
-# The descriptor issue's inlier-ratio goal (20 / 5 %): configs/indoor-1536-consensus.yaml by RIGA's own
+# The descriptor issue's inlier-ratio goal (20 / 5 %): experiments/indoor-presets/indoor-1536-consensus.yaml by RIGA's own
 # correspondences (its FPFH second pose off, so every pose and IR is RIGA's), seeds 0-2; about 1.5 minutes a seed.
-printf 'extends: %s\nmatching: {fpfh_pose: false}\n' "$(pwd)/configs/indoor-1536-consensus.yaml" \
+printf 'base: %s\npolicies: {second_pose: {enabled: false}}\n' "$(pwd)/experiments/indoor-presets/indoor-1536-consensus.yaml" \
   > "$OUT/indoor-1536-consensus-riga-only.yaml"
 for s in 0 1 2; do
   $RIGA benchmark --suite real-scans --motions 3 --seed $s --methods riga-sc2 --samples none \

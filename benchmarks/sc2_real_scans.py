@@ -9,7 +9,7 @@ and ``--motions`` seeded random motions each), scored by the same code path
 sets: the same mutual maxima, and every row maximum of the node pairs' confidence matrices
 (``matching.matches_per_row: 1``), each with ICP refining the 5 node-pair poses as well
 (``icp_hypotheses`` 5) or the estimate alone (0). Which of them a preset uses is chosen on
-held-out synthetic pairs (``scripts/estimator_sweep.py``), not here.
+held-out synthetic pairs (``experiments/indoor-presets/estimator_sweep.py``), not here.
 """
 
 from __future__ import annotations

@@ -6,11 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
-TINY = Path(__file__).resolve().parents[1] / "configs" / "train-tiny.yaml"
+TINY = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "train-tiny.yaml"
 
 
 def tiny_config():
-    """The RIGA config of ``configs/train-tiny.yaml``."""
+    """The RIGA config of ``tests/fixtures/train-tiny.yaml``."""
     from riga.training.config import load_train_config
 
     return load_train_config(TINY).config

@@ -72,11 +72,20 @@ def test_arbiter_switch_and_its_validation():
     c = RigaConfig.preset("indoor")  # measured: docs/presets.md, "Node consensus"
     m = c.matching
     assert (m.consensus_candidates, m.consensus_share, c.policies.arbiter) == (1024, 0.5, True)
-    assert RigaConfig.from_yaml(REPO / "configs" / "indoor-consensus.yaml").policies.arbiter is False
     for preset in ("outdoor", "object"):
         assert RigaConfig.preset(preset).matching.consensus_candidates == 0
     with pytest.raises(InputError, match="policies.arbiter"):
         RigaConfig.preset("indoor").replace(policies={"arbiter": 1}).validate()
+
+
+def _RANKING():
+    """indoor with the ranking's node pairs alone (no node consensus)."""
+    return RigaConfig.preset("indoor").replace(matching={"consensus_candidates": 0})
+
+
+def _CONSENSUS():
+    """indoor's node consensus without the arbiter."""
+    return RigaConfig.preset("indoor").replace(policies={"arbiter": False})
 
 
 def _riga_only(cfg):
@@ -90,7 +99,7 @@ def _riga_only(cfg):
 
 def test_arbiter_in_the_pipeline_returns_the_pose_and_correspondences_it_chose():
     """The ``indoor`` preset against the two registrations it chooses between
-    (``configs/indoor-ranking.yaml`` and ``configs/indoor-consensus.yaml``), shipped weights,
+    (the ranking's node pairs alone and node consensus without the arbiter), shipped weights,
     demo pairs 0 and 1.
     On pair 0 the two SC² poses disagree, so both are refined and cross support decides; on
     pair 1 they agree, so ICP runs once. (Which of pair 0's poses wins depends on the library
@@ -103,8 +112,8 @@ def test_arbiter_in_the_pipeline_returns_the_pose_and_correspondences_it_chose()
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        plain = _riga_only(RigaConfig.from_yaml(REPO / "configs" / "indoor-ranking.yaml"))
-        cons = _riga_only(RigaConfig.from_yaml(REPO / "configs" / "indoor-consensus.yaml"))
+        plain = _riga_only(_RANKING())
+        cons = _riga_only(_CONSENSUS())
         arb = _riga_only(RigaConfig.preset("indoor"))
     assert arb.weights_sha256 == plain.weights_sha256
     arbitrated = []
@@ -144,7 +153,7 @@ def test_without_icp_the_arbiter_keeps_the_rankings_pose():
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        plain = _riga_only(RigaConfig.from_yaml(REPO / "configs" / "indoor-ranking.yaml"))
+        plain = _riga_only(_RANKING())
         arb = _riga_only(RigaConfig.preset("indoor"))
     pair, _ = demo_pair("indoor", 0, True)
     p = plain.register(pair.source, pair.target, icp=False)

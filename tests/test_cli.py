@@ -99,7 +99,7 @@ def test_api_registers_moved_copy(pair_files):
         assert res.success and res.timings.description_s > 0 and res.timings.registration_s > 0
         # correspondences are rows of the input clouds, and correct. Measured with these untrained
         # weights: 0.898 of them pair a row with itself under the preset's hub-corrected node
-        # pairs, 0.916 under the paper's distance ranking (configs/indoor-distance.yaml)
+        # pairs, 0.916 under the paper's distance ranking (experiments/indoor-presets/indoor-distance.yaml)
         c = res.correspondences
         assert np.mean(c[:, 0] == c[:, 1]) > 0.85
     # a Registrator holds the model for many pairs; arrays are accepted

@@ -72,23 +72,27 @@ def test_a_yaml_names_its_weights_by_shipped_name_or_relative_path(tmp_path):
     from riga.batch.executors import RegistrationSettings, _Worker
     from riga.model.weights import WEIGHTS_DIR, yaml_weights
 
-    shipped = WEIGHTS_DIR / "riga-indoor-768.safetensors"
+    shipped = WEIGHTS_DIR / "riga-object.safetensors"  # a shipped file by name, under another base
     named = tmp_path / "named.yaml"
-    named.write_text("base: indoor\nweights: riga-indoor-768\nsampling: {num_nodes: 768}\n")
+    named.write_text("base: object\nweights: riga-object\nsampling: {num_nodes: 160}\n")
     assert yaml_weights(named) == shipped
-    assert RigaConfig.from_yaml(named).sampling.num_nodes == 768  # the key is not a config field
+    assert RigaConfig.from_yaml(named).sampling.num_nodes == 160  # the key is not a config field
     (tmp_path / "w").mkdir()
     shutil.copy(shipped, tmp_path / "w" / "mine.safetensors")
     relative = tmp_path / "relative.yaml"
     relative.write_text("base: named.yaml\nweights: w/mine.safetensors\n")
     assert yaml_weights(relative) == tmp_path / "w" / "mine.safetensors"
     reg = riga.Registrator(str(relative))
-    assert reg.weights_path == tmp_path / "w" / "mine.safetensors" and reg.config.sampling.num_nodes == 768
+    assert reg.weights_path == tmp_path / "w" / "mine.safetensors" and reg.config.sampling.num_nodes == 160
+    inherited = tmp_path / "sub" / "inherited.yaml"  # the parent's relative path stays the parent's
+    inherited.parent.mkdir()
+    inherited.write_text("base: ../relative.yaml\n")
+    assert yaml_weights(inherited) == tmp_path / "w" / "mine.safetensors"
     plain = tmp_path / "plain.yaml"
     plain.write_text("base: indoor\n")
     assert yaml_weights(plain) is None
-    worker = _Worker(RegistrationSettings(preset=str(named), voxel_size=0.03))
-    assert worker.registrator.weights_path == shipped
+    worker = _Worker(RegistrationSettings(preset=str(relative), voxel_size=0.03))
+    assert worker.registrator.weights_path == tmp_path / "w" / "mine.safetensors"
     assert worker.registrator.config.sampling.voxel_size == 0.03
     assert _Worker(RegistrationSettings(preset="indoor", voxel_size=0.03)).registrator.weights_path == \
         WEIGHTS_DIR / "riga-indoor.safetensors"
@@ -104,16 +108,3 @@ def test_a_yaml_naming_missing_weights_is_refused_not_run_untrained(tmp_path, va
     cfg.write_text(f"base: indoor\nweights: {value}\n")
     with pytest.raises(InputError, match=message):
         riga.Registrator(str(cfg))
-
-
-def test_the_768_recipe_is_the_config_its_shipped_file_was_trained_with():
-    """configs/train-indoor-768.yaml (the recipe on riga-indoor-768's card) loads, and its method
-    config is the one stored in the shipped file, field for field."""
-    from riga.model.weights import WEIGHTS_DIR, weights_config
-    from riga.training.config import load_train_config
-
-    root = Path(__file__).resolve().parents[1]
-    setup = load_train_config(root / "configs" / "train-indoor-768.yaml")
-    stored = weights_config(WEIGHTS_DIR / "riga-indoor-768.safetensors")
-    assert setup.config.sampling.num_nodes == 768 and setup.data.seed == 71
-    assert setup.config.to_dict() == stored.to_dict()

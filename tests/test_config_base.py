@@ -70,20 +70,3 @@ def test_base_refuses_missing_files_loops_non_names_and_the_old_key(tmp_path):
     old = _write(tmp_path / "old.yaml", "extends: a.yaml\n")
     with pytest.raises(InputError, match=r"'extends:' is now 'base:'"):
         RigaConfig.from_yaml(old)
-
-
-@pytest.mark.parametrize("child,parent", [
-    ("compare-attention-k2c", "compare-attention-k0"),
-    ("train-indoor-cpu-lo-ft", "train-indoor-cpu-lo"),
-    ("train-indoor-stage6-neighborhood", "train-indoor-stage5"),
-])
-def test_shipped_configs_that_extend_differ_from_their_parent_only_where_they_say(child, parent):
-    import yaml
-
-    own = yaml.safe_load((ROOT / "configs" / f"{child}.yaml").read_text())
-    assert own.pop("base") == f"{parent}.yaml"
-    a = load_train_config(ROOT / "configs" / f"{parent}.yaml").to_dict()
-    b = load_train_config(ROOT / "configs" / f"{child}.yaml").to_dict()
-    changed = {(s, k) for s in b if isinstance(b[s], dict) for k in b[s] if b[s][k] != a[s].get(k)}
-    named = {(s, k) for s in own if isinstance(own[s], dict) for k in own[s]}
-    assert changed and changed <= named

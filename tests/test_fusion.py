@@ -10,8 +10,6 @@ of the matches of unit-length FPFH by SciPy's KD-tree (float32 near-ties).
 
 from __future__ import annotations
 
-import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -133,16 +131,3 @@ def test_coarse_to_fine_on_keeps_rigas_matches_first(moved_scan):
 def test_fusion_settings_are_checked(m, msg):
     with pytest.raises(InputError, match=msg):
         RigaConfig.preset("indoor").replace(policies={"fpfh_matches": m}).validate()
-
-
-def test_the_fused_preset_file_gets_the_shipped_weights_and_registers(moved_scan):
-    src, tgt, T = moved_scan
-    path = Path(__file__).resolve().parents[1] / "configs" / "indoor-fused.yaml"
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # no untrained fallback
-        reg = Registrator(str(path))
-    m = reg.config.policies.fpfh_matches
-    assert (m.count, m.fusion, m.points, m.only) == (2500, 0.5, 10000, True)
-    assert reg.weights_path == shipped_weights("indoor")
-    res = reg.register(src, tgt)
-    assert np.abs(res.transformation - T).max() < 0.01 and res.success

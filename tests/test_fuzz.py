@@ -242,7 +242,7 @@ def test_train_yaml_values(tmp_path_factory, monkeypatch, capsys, section, data)
     key = data.draw(st.sampled_from(_keys[section]))
     value = data.draw(_values)
     d = tmp_path_factory.mktemp("yaml")
-    text = (Path(__file__).resolve().parents[1] / "configs" / "train-tiny.yaml").read_text()
+    text = (Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "train-tiny.yaml").read_text()
     cfg = yaml.safe_load(text)
     cfg.setdefault(section, {})[key] = value
     (d / "t.yaml").write_text(yaml.safe_dump(cfg))

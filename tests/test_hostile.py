@@ -3,7 +3,7 @@
 Each row of ``CASES`` is one defect a probe found (a segfault, garbage accepted with exit 0,
 a traceback, a setting that should be refused, corrupt weights, lost output, a misleading
 message); each failed before its fix. ``docs/reliability.md`` is this table as run:
-``python scripts/reliability_table.py`` regenerates it, and ``test_reliability_doc_is_current``
+``python benchmarks/reliability_table.py`` regenerates it, and ``test_reliability_doc_is_current``
 fails when a case's exit code or message no longer matches the page.
 """
 
@@ -29,7 +29,7 @@ from riga.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "reliability.md"
-TINY = ROOT / "configs" / "train-tiny.yaml"
+TINY = ROOT / "tests" / "fixtures" / "train-tiny.yaml"
 WEIGHTS = ROOT / "src" / "riga" / "weights"
 RESULTS: dict[str, dict] = {}  # case id -> what ran (for the doc check and the generator)
 
@@ -341,4 +341,4 @@ def test_reliability_doc_is_current():
     text = DOC.read_text(encoding="utf-8")
     stale = [r["id"] for r in RESULTS.values()
              if f"| {r['code']} | {r['message'].replace('|', '/')} |" not in text]
-    assert not stale, f"docs/reliability.md is stale for {stale}: run python scripts/reliability_table.py"
+    assert not stale, f"docs/reliability.md is stale for {stale}: run python benchmarks/reliability_table.py"

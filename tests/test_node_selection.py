@@ -4,8 +4,6 @@ the hub-corrected (CSLS) ranking, and the node consensus (``matching.consensus_c
 from __future__ import annotations
 
 import dataclasses
-import functools
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +14,6 @@ from riga.geometry.se3 import random_rotation
 from riga.config import RigaConfig
 from riga.model.matching import NodePairs, hub_corrected_node_pairs, node_consensus, select_node_pairs, top_node_pairs
 
-REPO = Path(__file__).resolve().parents[1]
 
 
 def _with_hub(n: int = 40, c: int = 16, seed: int = 0):
@@ -152,13 +149,11 @@ def test_node_consensus_switch_and_its_validation():
     pairs, nx, ny = _consensus_fixture(4)
     # descriptors that rank the fixture's candidates in its order: pair p at distance p
     assert RigaConfig().matching.consensus_candidates == 0  # the paper's top-K, the default
-    # on in indoor (with its arbiter) and configs/indoor-consensus.yaml (without), off in the
-    # other presets and configs/indoor-ranking.yaml (docs/presets.md, "Node consensus")
+    # on in indoor (with its arbiter), off in the other presets
     for preset in ("outdoor", "object"):
         assert RigaConfig.preset(preset).matching.consensus_candidates == 0
-    assert RigaConfig.from_yaml(REPO / "configs" / "indoor-ranking.yaml").matching.consensus_candidates == 0
-    for on in (RigaConfig.preset("indoor").matching, RigaConfig.from_yaml(REPO / "configs" / "indoor-consensus.yaml").matching):
-        assert (on.consensus_candidates, on.consensus_radius, on.consensus_share) == (1024, 0.15, 0.5)
+    on = RigaConfig.preset("indoor").matching
+    assert (on.consensus_candidates, on.consensus_radius, on.consensus_share) == (1024, 0.15, 0.5)
     on = RigaConfig.preset("indoor").replace(matching={"node_selection": "distance", "num_node_pairs": 30,
                                                          "consensus_candidates": 230,
                                                          "consensus_radius": 0.15,
@@ -183,113 +178,3 @@ def test_node_consensus_switch_and_its_validation():
                 {"consensus_share": 1.5}):
         with pytest.raises(InputError, match="consensus"):
             base.replace(matching=bad).validate()
-
-
-
-def test_node_consensus_in_the_pipeline_raises_the_demo_pairs_ir():
-    """configs/indoor-consensus.yaml against configs/indoor-ranking.yaml (the preset's ranking
-    alone), shipped weights, the built-in demo pairs
-    (voxelised as the preset does). Measured: node-pair precision 0.188 -> 0.355 and 0.570 ->
-    0.777, IR 0.046 -> 0.076 and 0.220 -> 0.310 (seeds 0, 1; on seed 2, where both fail to
-    register, 0.082 -> 0.051 and 0.024 -> 0.011: docs/presets.md, "Node consensus")."""
-    import warnings
-
-    import riga
-    from riga.demo import demo_pair
-    from riga.evaluation.fine_level import ir_breakdown
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        plain = riga.Registrator(str(REPO / "configs" / "indoor-ranking.yaml"))
-        cons = riga.Registrator(str(REPO / "configs" / "indoor-consensus.yaml"))
-    assert cons.weights_sha256 == plain.weights_sha256  # the shipped indoor file
-    for seed in (0, 1):
-        pair, _ = demo_pair("indoor", seed, True)
-        a, b = ir_breakdown(plain, pair), ir_breakdown(cons, pair)
-        assert b.node_pair_precision > a.node_pair_precision + 0.1
-        assert b.ir > 1.3 * a.ir
-
-
-@functools.lru_cache(maxsize=None)
-def _demo_breakdowns(config: str):
-    """(Registrator, IR breakdowns of demo pairs 0 and 1) of a preset or a file in configs/,
-    computed once for the tests that compare node counts on them."""
-    import warnings
-
-    import riga
-    from riga.demo import demo_pair
-    from riga.evaluation.fine_level import ir_breakdown
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        reg = riga.Registrator(config if config == "indoor" else str(REPO / "configs" / config))
-    return reg, tuple(ir_breakdown(reg, demo_pair("indoor", seed, True)[0]) for seed in (0, 1))
-
-
-def test_more_nodes_at_test_time_raise_the_demo_pairs_ir():
-    """configs/indoor-768.yaml (768 nodes per cloud, its own file riga-indoor-768 named by its
-    ``weights:`` key) and the shipped indoor file read at 768 nodes, against `indoor` (256 nodes),
-    on the built-in demo pairs. Measured (seeds 0, 1): IR 0.098 -> 0.148 (its file) / 0.171 (the
-    indoor file) and 0.316 -> 0.660 / 0.659; fine precision 0.297 -> 0.556 / 0.547 and 0.393 ->
-    0.731 / 0.717 (docs/presets.md, "768 nodes")."""
-    import riga
-    from riga.demo import demo_pair
-    from riga.evaluation.fine_level import ir_breakdown
-    from riga.model.weights import WEIGHTS_DIR, shipped_sha256
-
-    few, few_b = _demo_breakdowns("indoor")
-    many, many_b = _demo_breakdowns("indoor-768.yaml")
-    same_file = riga.Registrator(few.config.replace(sampling={"num_nodes": 768}), weights=few.weights_path)
-    assert many.weights_path == WEIGHTS_DIR / "riga-indoor-768.safetensors"
-    assert many.weights_sha256 == shipped_sha256(many.weights_path) != few.weights_sha256
-    assert (few.config.sampling.num_nodes, many.config.sampling.num_nodes) == (256, 768)
-    for seed, a, b_own in zip((0, 1), few_b, many_b):
-        for b in (b_own, ir_breakdown(same_file, demo_pair("indoor", seed, True)[0])):
-            assert b.fine_precision > a.fine_precision + 0.15
-            assert b.ir > 1.3 * a.ir
-
-
-def test_1024_nodes_refine_the_768_config_on_the_demo_pairs():
-    """configs/indoor-1024.yaml reads the same file as indoor-768 (riga-indoor-768) at 1024 nodes:
-    smaller vicinities, so more of a node pair's correspondences lie within the inlier distance.
-    Measured on the demo pairs, seeds 0 / 1 (2 / 3): fine precision 0.556 -> 0.609, 0.731 -> 0.807
-    (0.593 -> 0.829, 0.688 -> 0.842); IR 0.148 -> 0.159, 0.660 -> 0.719 (0.054 -> 0.119, 0.160 ->
-    0.193); docs/presets.md, "1024 nodes"."""
-    r768, r768_b = _demo_breakdowns("indoor-768.yaml")
-    r1024, r1024_b = _demo_breakdowns("indoor-1024.yaml")
-    assert r1024.weights_sha256 == r768.weights_sha256
-    assert (r768.config.sampling.num_nodes, r1024.config.sampling.num_nodes) == (768, 1024)
-    assert dataclasses.replace(r1024.config, name=r768.config.name,
-                               sampling=r768.config.sampling) == r768.config  # nothing else differs
-    for a, b in zip(r768_b, r1024_b):
-        assert b.fine_precision > a.fine_precision + 0.04
-        assert b.ir > a.ir
-
-
-def test_1536_nodes_with_all_node_pairs_by_consensus_raise_the_posed_frames_ir(data_root):
-    """configs/indoor-1536-consensus.yaml against configs/indoor-1024.yaml (the same file,
-    riga-indoor-768): 1536 nodes and all 256 node pairs chosen by node consensus among the
-    ranking's 1024 best, without the arbiter. On the 10 real posed Kinect frame pairs of
-    train-real (one motion each; free for tuning) measured IR 0.233 -> 0.335 (no pair lower),
-    node-pair precision 0.306 -> 0.372. Rotated real pairs, RIGA's own correspondences (seeds 0-2):
-    59.0 / 10.2 % against 23.4 / 4.7 % (docs/presets.md, "All node pairs by consensus")."""
-    import warnings
-
-    import riga
-    from riga.data.posed_frames import PosedFramePairs
-    from riga.evaluation.fine_level import ir_breakdown
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        r1024 = riga.Registrator(str(REPO / "configs" / "indoor-1024.yaml"))
-        cons = riga.Registrator(str(REPO / "configs" / "indoor-1536-consensus.yaml"))
-    assert cons.weights_sha256 == r1024.weights_sha256
-    m = cons.config.matching
-    assert (cons.config.sampling.num_nodes, m.consensus_share, m.consensus_arbiter) == (1536, 1.0, False)
-    pairs = PosedFramePairs(root=data_root / "train-real" / "slambook-kinect-5-posed", n=10, seed=0)
-    a = [ir_breakdown(r1024, pairs[i]) for i in range(10)]
-    b = [ir_breakdown(cons, pairs[i]) for i in range(10)]
-    ir_a, ir_b = np.mean([x.ir for x in a]), np.mean([x.ir for x in b])
-    assert ir_b > 1.25 * ir_a
-    assert np.mean([x.node_pair_precision for x in b]) > np.mean([x.node_pair_precision for x in a]) + 0.04
-    assert sum(y.ir < x.ir - 0.02 for x, y in zip(a, b)) <= 1

@@ -12,7 +12,8 @@ import torch
 import torch.nn.functional as F
 
 from riga.errors import InputError, WeightsError
-from riga.evaluation.node_matching import overlap_auc, roc_auc
+from riga.evaluation.metrics import descriptors_overlap_auc, roc_auc
+from riga.model.targets import node_overlap
 from riga.config import RigaConfig
 from riga.model.matching import hub_corrected_node_pairs, overlap_prior, ranked_node_pairs, top_node_pairs
 from riga.model.riga import RIGA
@@ -103,6 +104,12 @@ def test_a_tiny_model_learns_which_nodes_overlap(tmp_path):
         stats = tr.train_step([0, 1], 0)
     after = np.nanmean([overlap_auc(tr.model, *f, cfg.training.overlap_threshold) for f in frames])
     assert math.isfinite(stats["overlap"]) and after > 0.85, (before, after)
+
+
+@torch.no_grad()
+def overlap_auc(model, src, tgt, T, overlap_threshold):
+    ds, dt = model.describe(src, tgt)
+    return descriptors_overlap_auc(ds, dt, node_overlap(src, tgt, T, overlap_threshold))
 
 
 def test_roc_auc_hand_values():

@@ -15,7 +15,7 @@ from riga.training.datasets import build_datasets, prepare_training_pair
 from riga.training.trainer import Trainer
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ROOT / "configs" / "train-tiny.yaml"
+TINY = ROOT / "tests" / "fixtures" / "train-tiny.yaml"
 
 
 def _config(tmp_path: Path, **run) -> Path:

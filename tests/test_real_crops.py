@@ -13,7 +13,7 @@ from riga.data.real_crops import DEFAULT_VIEWS, VALIDATION_VIEWS, MixedPairs, Re
 from riga.errors import InputError
 from riga.training.config import DataConfig
 
-TINY = Path(__file__).resolve().parents[1] / "configs" / "train-tiny.yaml"
+TINY = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "train-tiny.yaml"
 
 
 def _view(n: int = 20000, seed: int = 0) -> np.ndarray:

@@ -21,7 +21,7 @@ from riga.model.riga import RIGA
 from _shapes import bumpy_sphere
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ROOT / "configs" / "train-tiny.yaml"
+TINY = ROOT / "tests" / "fixtures" / "train-tiny.yaml"
 
 
 def _vectors(rng, n):

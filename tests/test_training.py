@@ -23,7 +23,7 @@ from riga.training.losses import circle_loss, coarse_loss, fine_nll, node_global
 from riga.model.targets import fine_targets, node_overlap, sample_node_pairs
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ROOT / "configs" / "train-tiny.yaml"
+TINY = ROOT / "tests" / "fixtures" / "train-tiny.yaml"
 
 
 # ----------------------------------------------------------------------------- toy data
@@ -567,28 +567,6 @@ def test_max_minutes_ends_a_time_boxed_run_with_weights(tmp_path, monkeypatch):
     assert 1 <= tr.step < 4, tr.step
     assert tr.export_weights().is_file()
     tr.close()
-
-
-def test_gpu_script_dry_run_on_cpu(tmp_path):
-    """scripts/gpu_train.py, the prepared GPU run: pool fill by worker processes, a time-boxed
-    training, weights in --out. Run here on the CPU with the tiny config."""
-    import yaml
-
-    raw = yaml.safe_load(TINY.read_text())
-    raw["data"].update(train_pairs=4, val_pairs=0)
-    raw["run"].update(val_every=0, checkpoint_every=0)
-    cfg = tmp_path / "tiny.yaml"
-    cfg.write_text(yaml.safe_dump(raw))
-    out = tmp_path / "out"
-    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "gpu_train.py"), "--config", str(cfg),
-                        "--fill-minutes", "1", "--train-minutes", "0.05", "--out", str(out), "--device", "cpu",
-                        "--workers", "2"], capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr[-2000:]
-    assert "pool: 4 of 4 training pairs" in r.stdout
-    from riga.model.weights import read_weights
-
-    state, meta = read_weights(out / "riga-final.safetensors")
-    assert state and "riga_config" in meta
 
 
 def test_sigterm_stops_riga_train_at_a_step_with_a_checkpoint(tmp_path):

@@ -20,6 +20,11 @@ interrupted run of this script resumes.
 
 from __future__ import annotations
 
+import sys as _sys
+from pathlib import Path as _Path
+
+_sys.path.insert(0, str(_Path(__file__).resolve().parents[1]))  # experiments/: the lab package
+
 import argparse
 import csv
 import re
@@ -57,7 +62,7 @@ def rotated_real_pairs(seed: int = 0, motions: int = 3):
 
 
 def measure(weights: str, walk_pairs, real_pairs) -> dict:
-    from riga.evaluation.fine_level import ir_breakdown
+    from lab.fine_level import ir_breakdown
     from riga.evaluation.metrics import rmse_rms
     from riga.pipeline import Registrator, resolve_config
 

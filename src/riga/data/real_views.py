@@ -3,7 +3,7 @@
 Crops of one view (``real-crops``) share their viewpoint, so their occlusions match. Two
 different views of a room do not: each sees what the other misses, with its own sampling and
 noise, as in every real registration pair. ``train-real/`` has such views but no poses; their
-relative poses come from ``scripts/self_labelled_pairs.py`` (RIGA and FPFH + SC², each refined
+relative poses come from ``experiments/tuning-sets/self_labelled_pairs.py`` (RIGA and FPFH + SC², each refined
 by ICP, kept only where the two agree within 5 mm RMS), shipped as ``train_real_views.json``.
 
 Pair i is deterministic in (seed, i):
@@ -41,7 +41,7 @@ LABELS_NAME = "train_real_views.json"
 
 
 def default_labels() -> Path:
-    """The shipped labels: pairs of ``train-real/`` views registered by ``scripts/self_labelled_pairs.py``."""
+    """The shipped labels: pairs of ``train-real/`` views registered by ``experiments/tuning-sets/self_labelled_pairs.py``."""
     return Path(str(resources.files("riga.data") / LABELS_NAME))
 
 

@@ -23,6 +23,8 @@ from riga.errors import InputError
 from riga.geometry.se3 import point_distances, transform_points
 
 __all__ = [
+    "roc_auc",
+    "descriptors_overlap_auc",
     "relative_rotation_error",
     "relative_translation_error",
     "rmse_rms",
@@ -287,3 +289,29 @@ def ranking_auc(positive: np.ndarray, negative: np.ndarray) -> float:
     if len(pos) == 0 or len(neg) == 0:
         return float("nan")
     return float(np.mean((pos[:, None] > neg[None]) + 0.5 * (pos[:, None] == neg[None])))
+
+
+def roc_auc(score: np.ndarray, label: np.ndarray) -> float:
+    """ROC AUC of scores against bool labels (ties count half; Mann-Whitney U); NaN with one class."""
+    from scipy.stats import rankdata
+
+    label = np.asarray(label, dtype=bool)
+    npos, nneg = int(label.sum()), int((~label).sum())
+    if npos == 0 or nneg == 0:
+        return float("nan")
+    ranks = rankdata(np.asarray(score, dtype=np.float64))
+    return float((ranks[label].sum() - npos * (npos + 1) / 2) / (npos * nneg))
+
+
+def descriptors_overlap_auc(ds, dt, overlap) -> float:
+    """ROC AUC of described frames' overlap logits (``FrameDescriptors.overlap``) against
+    :func:`~riga.model.targets.overlap_labels` of ``overlap`` (a NodeOverlap or its ratios), over
+    both frames' nodes; NaN without a head or with one class."""
+    import torch
+
+    from riga.model.targets import overlap_labels
+
+    if ds.overlap is None:
+        return float("nan")
+    label = np.concatenate(overlap_labels(overlap))
+    return roc_auc(torch.cat([ds.overlap, dt.overlap]).double().cpu().numpy(), label)

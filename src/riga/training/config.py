@@ -16,7 +16,7 @@ from riga.config import RigaConfig, build_dataclass, deep_merge, preset_dict, re
 
 LOSS_KEYS = ("node_pair_weighting", "circle_overlap_weighting", "circle_normalize", "fine_reduction", "coarse_loss",
              "coarse_temperature", "coarse_global_weight")
-DATA_KINDS = ("synthetic-indoor", "synthetic-object", "real-crops", "real-views", "real-posed", "posed-fragments", "mixed", "modelnet", "3dmatch", "kitti")
+DATA_KINDS = ("synthetic-indoor", "synthetic-object", "real-crops", "real-views", "posed-fragments", "mixed", "modelnet", "3dmatch", "kitti")
 
 
 # ============================================================================ configuration
@@ -26,13 +26,13 @@ DATA_KINDS = ("synthetic-indoor", "synthetic-object", "real-crops", "real-views"
 class DataConfig:
     """The ``data:`` section of a training YAML.
 
-    kind: synthetic-indoor | synthetic-object | real-crops | real-views | real-posed | mixed |
-        modelnet | 3dmatch | kitti.
+    kind: synthetic-indoor | synthetic-object | real-crops | real-views | posed-fragments | mixed |
+        modelnet | 3dmatch | kitti, or "package.module:ClassName", a data set class of your own
+        (called as ``ClassName(root=, n=, seed=, **options)``; pairs are RegistrationPair).
         real-crops: two crops of one real view of ``train-real/`` (riga.data.real_crops;
         validation on views training never reads); real-views: two different real views of
         ``train-real/`` under self-made labels, cut to a drawn overlap (riga.data.real_views;
-        validation: other cuts of the same labelled pairs); real-posed: the posed Kinect
-        frames (riga.data.posed_frames; for tuning); posed-fragments: fragments fused from a posed
+        validation: other cuts of the same labelled pairs); posed-fragments: fragments fused from a posed
         depth sequence (riga.data.posed_fragments; default the HoloLens office walk of
         train-real, its last fifth held out for validation); mixed: ``options.parts`` is a list of
         ``{kind, share, options}``, pair i drawn from one part by the shares.
@@ -158,8 +158,9 @@ def setup_from_dict(raw: dict) -> TrainSetup:
     base = raw.pop("base", None)
     cfg_dict = deep_merge(preset_dict(base), raw) if base else raw
     cfg = RigaConfig.from_dict(cfg_dict).validate()
-    if data.kind not in DATA_KINDS:
-        raise InputError(f"data.kind must be one of {', '.join(DATA_KINDS)}, got {data.kind!r}")
+    if data.kind not in DATA_KINDS and ":" not in str(data.kind):
+        raise InputError(f"data.kind must be one of {', '.join(DATA_KINDS)} or package.module:ClassName, "
+                         f"got {data.kind!r}")
     return TrainSetup(cfg, data, run)
 
 

@@ -82,9 +82,10 @@ def build_datasets(data: DataConfig) -> tuple[Any, Any]:
         train = Pairs(root=data.root, n=200 if data.train_pairs is None else int(data.train_pairs), seed=data.seed,
                       **opts)
         return train, Pairs(root=data.root, n=int(data.val_pairs or 0), seed=data.validation_seed, **vopts)
-    if kind == "real-posed":
-        Pairs = _lazy("riga.data.posed_frames", "PosedFramePairs", kind)
-        train = Pairs(root=data.root, n=30 if data.train_pairs is None else int(data.train_pairs), seed=data.seed,
+    if ":" in kind:  # a data set class of your own, "package.module:ClassName" (importable)
+        module, _, name = kind.partition(":")
+        Pairs = _lazy(module, name, kind)
+        train = Pairs(root=data.root, n=200 if data.train_pairs is None else int(data.train_pairs), seed=data.seed,
                       **opts)
         return train, Pairs(root=data.root, n=int(data.val_pairs or 0), seed=data.validation_seed, **vopts)
     if kind == "posed-fragments":
@@ -129,7 +130,7 @@ def build_datasets(data: DataConfig) -> tuple[Any, Any]:
 def held_out_sets(data: DataConfig, n: int, val_overlap: tuple[float, float] | None = None) -> tuple[Any, Any]:
     """(train set, validation set) of ``data`` with at least ``n`` validation pairs, drawn in
     the overlap range ``val_overlap`` when given (``data`` is updated to say so, so pools key
-    them right). For the measuring scripts (``scripts/node_hit_rate.py`` and its siblings)."""
+    them right). For the measuring scripts (``experiments/tools/node_hit_rate.py`` and its siblings)."""
     if val_overlap is not None:
         data.with_val_overlap(val_overlap)
     data.val_pairs = max(int(data.val_pairs or 0), int(n))

@@ -463,7 +463,7 @@ class Trainer:
 
     def _validate(self) -> dict:
         from riga.evaluation.metrics import feature_match_recall, inlier_ratio, rmse_rms
-        from riga.evaluation.node_matching import descriptors_overlap_auc
+        from riga.evaluation.metrics import descriptors_overlap_auc
 
         model = self.model
         was_training = model.training
