@@ -87,6 +87,7 @@ def _riga_only(cfg):
     return Registrator(cfg.replace(matching={"fpfh_pose": False}), weights=shipped_weights("indoor"))
 
 
+@pytest.mark.slow
 def test_arbiter_in_the_pipeline_returns_the_pose_and_correspondences_it_chose():
     """The ``indoor`` preset against the two registrations it chooses between
     (``configs/indoor-ranking.yaml`` and ``configs/indoor-consensus.yaml``), shipped weights,
@@ -136,6 +137,7 @@ def test_arbiter_in_the_pipeline_returns_the_pose_and_correspondences_it_chose()
     assert arbitrated == ["cross support", "poses agree"]
 
 
+@pytest.mark.slow
 def test_without_icp_the_arbiter_keeps_the_rankings_pose():
     """Cross support on unrefined SC² poses chose right on 2 of 8 disagreeing tuning pairs, so
     with ``icp=False`` the arbiter hands back the ranking's pose and correspondences."""

@@ -2,9 +2,12 @@
 FPFH + SC² runs the SC² consensus on those same matches."""
 
 import numpy as np
+import pytest
 
 from riga.data import synthetic as S
 from riga.evaluation.baselines import fpfh_correspondences, fpfh_ransac
+
+pytestmark = pytest.mark.slow  # each test registers a virtual pair with FPFH (5-25 s on a loaded 2-core machine)
 
 
 def test_fpfh_ransac_correspondences_are_the_feature_matches():

@@ -75,6 +75,7 @@ def test_store_keeps_one_row_per_pair(tmp_path):
         ResultStore(tmp_path / "junk.sqlite").statuses()
 
 
+@pytest.mark.slow
 def test_bad_scans_are_recorded_as_failed(scans, reference, tmp_path, capsys):
     folder = tmp_path / "scans"
     folder.mkdir()
@@ -112,6 +113,7 @@ def test_bad_scans_are_recorded_as_failed(scans, reference, tmp_path, capsys):
     assert "5 to register" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_two_workers_give_the_same_est_log(scans, reference, tmp_path):
     out = tmp_path / "w2"
     t = time.perf_counter()
@@ -138,6 +140,7 @@ def _wait_rows(db: Path, at_least: int, proc, timeout: float = 240.0) -> int:
     raise AssertionError("batch made no progress")
 
 
+@pytest.mark.slow
 def test_killed_batch_resumes_without_losing_or_repeating_pairs(scans, reference, tmp_path):
     out = tmp_path / "killed"
     db = out / "results.sqlite"
@@ -162,6 +165,7 @@ def test_killed_batch_resumes_without_losing_or_repeating_pairs(scans, reference
     assert_same_est_log(_est(out, scans.name), _est(reference, scans.name))
 
 
+@pytest.mark.slow
 def test_riga_evaluate_scores_the_est_log(scans, reference, tmp_path, capsys):
     seq = sequence(4)
     scene = scans.name
@@ -185,6 +189,7 @@ def test_riga_evaluate_scores_the_est_log(scans, reference, tmp_path, capsys):
     assert doc["scenes"][scene]["recall"] == pytest.approx(ok / 3)
 
 
+@pytest.mark.slow
 def test_limit_below_one_is_refused_before_any_work(tmp_path):
     lst = tmp_path / "pairs.txt"
     lst.write_text("a.ply b.ply\n")

@@ -69,6 +69,7 @@ def real_scans(tmp_path_factory, data_root):
     return out
 
 
+@pytest.mark.slow
 def test_real_scans_outputs(real_scans):
     text = _check_markdown(real_scans / "real-scans.md")
     for word in ("3DMatch", "3DLoMatch", "original", "rotated", "RIGA + RANSAC", "RIGA + LGR", "RIGA + SVD",
@@ -106,6 +107,7 @@ def test_real_scans_outputs(real_scans):
                                               "3DLoMatch/rotated"}
 
 
+@pytest.mark.slow  # shares the real_scans benchmark run (~2.5 min here) with test_real_scans_outputs
 def test_real_scans_png(real_scans):
     import matplotlib.image as mpimg
 
@@ -114,6 +116,7 @@ def test_real_scans_png(real_scans):
     assert float(img[..., :3].std()) > 0.01  # not blank
 
 
+@pytest.mark.slow
 def test_objects_suite(tmp_path, data_root, capsys):
     out = _run(["--suite", "objects", "--limit", "1", "--pairs-per-mesh", "1", "--out", str(tmp_path),
                 "--data-root", str(data_root), "--methods", "riga-ransac", "riga-lgr", "fpfh-ransac", "icp"],
@@ -130,6 +133,7 @@ def test_objects_suite(tmp_path, data_root, capsys):
         ("noise", "[0, 180°]")}
 
 
+@pytest.mark.slow
 def test_runtime_suite(tmp_path, data_root, capsys):
     _run(["--suite", "runtime", "--limit", "1", "--no-warmup", "--out", str(tmp_path), "--data-root",
           str(data_root), "--methods", "riga-ransac", "fpfh-ransac", "icp", "--json"], capsys)
@@ -330,6 +334,7 @@ def test_score_pair_maps_moved_estimate_back():
     assert not r2.success and not r2.success_info and r2.ir < 1.0
 
 
+@pytest.mark.slow
 def test_ablations_suite(tmp_path, data_root, capsys):
     from riga.model.weights import save_weights
     from riga.registration.pipeline import Registrator

@@ -44,6 +44,7 @@ def _sensor_args():
     return ["--target-sensor", *map(str, MOTION[:3, 3])]
 
 
+@pytest.mark.slow
 def test_cli_registers_moved_copy_json(pair_files, tmp_path):
     src, tgt = pair_files
     out_t, out_a, out_d = tmp_path / "T.txt", tmp_path / "aligned.ply", tmp_path / "desc.npz"
@@ -76,6 +77,7 @@ def test_cli_registers_moved_copy_json(pair_files, tmp_path):
     assert np.allclose(d["src_node_final"], d["tgt_node_final"], atol=1e-4)
 
 
+@pytest.mark.slow
 def test_cli_prints_rigid_matrix(pair_files):
     src, tgt = pair_files
     proc = subprocess.run([sys.executable, "-m", "riga.cli", "register", str(src), str(tgt), "--weights", "none",
@@ -89,6 +91,7 @@ def test_cli_prints_rigid_matrix(pair_files):
     assert rre < 1.0 and rte < 0.01
 
 
+@pytest.mark.slow
 def test_api_registers_moved_copy(pair_files):
     src, _ = pair_files
     cloud = load_cloud(src)
@@ -108,6 +111,7 @@ def test_api_registers_moved_copy(pair_files):
     assert res.num_correspondences > 0
 
 
+@pytest.mark.slow
 def test_reestimate_applies_icp_like_register(pair_files):
     from dataclasses import replace
 
@@ -187,6 +191,7 @@ def test_missing_file_exit_2(pair_files, capsys):
     assert code == 2 and "not found" in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_partial_nan_is_dropped_with_warning(pair_files, tmp_path, capsys):
     pts = load_cloud(pair_files[0]).points.copy()
     pts[::50] = np.nan

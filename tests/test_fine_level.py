@@ -123,6 +123,7 @@ def _tiny_setup(tmp_path: Path, features: str, steps: int):
     return load_train_config(p)
 
 
+@pytest.mark.slow
 def test_fine_only_training_leaves_the_node_descriptors_alone(tmp_path):
     from riga.training.datasets import build_datasets
     from riga.training.trainer import Trainer
@@ -163,6 +164,7 @@ class _Crops:
         return RegistrationPair(PointCloud(src @ Ti[:3, :3].T + Ti[:3, 3]), PointCloud(tgt), T, name="crops")
 
 
+@pytest.mark.slow
 def test_point_features_tell_the_points_of_a_vicinity_apart(tmp_path):
     """Trained the same way on one pair (fine level only, same start, same steps), Ψf gives
     more correct correspondences per node pair than the paper's interpolation, which gives
@@ -190,6 +192,7 @@ def test_point_features_tell_the_points_of_a_vicinity_apart(tmp_path):
 STEPS = 150
 
 
+@pytest.mark.slow
 def test_ir_breakdown_separates_node_pairs_from_the_fine_level():
     """scripts/where_ir_is_lost.py's per-pair numbers, on the built-in demo pair with the
     shipped indoor weights. Measured (hub-corrected node pairs alone, configs/indoor-ranking.yaml):

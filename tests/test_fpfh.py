@@ -64,6 +64,7 @@ def test_mutual_matches_of_a_moved_copy_are_mostly_right(scan):
     assert (np.linalg.norm(transform_points(T, pts[top]) - pm[tt], axis=1) < VOXEL).mean() >= right.mean() - 0.02
 
 
+@pytest.mark.slow
 def test_matching_among_a_subset_of_points(scan):
     """``points``: features of all points, matches among a random subset of each cloud's rows:
     exactly the mutual matches of those rows' features, the same for the same seed, and all
@@ -124,6 +125,7 @@ def test_fpfh_refuses_bad_input(scan):
         fpfh_features(pts, nrm[:-1], VOXEL)
 
 
+@pytest.mark.slow
 def test_registrator_adds_fpfh_matches_as_their_own_groups(scan):
     pair = scan[0]
     base = Registrator(RigaConfig.preset("indoor").replace(matching={"fpfh_pose": False}), weights=None)

@@ -45,6 +45,7 @@ def _registrator(**m):
     return Registrator(cfg, weights=shipped_weights("indoor"))
 
 
+@pytest.mark.slow
 def test_both_poses_are_estimated_and_agree_on_a_moved_copy(moved_scan):
     src, tgt, T = moved_scan
     res = _registrator().register(src, tgt)
@@ -60,6 +61,7 @@ def test_both_poses_are_estimated_and_agree_on_a_moved_copy(moved_scan):
     assert np.abs(res.transformation - T).max() < 0.01
 
 
+@pytest.mark.slow
 def test_the_trigger_skips_the_fpfh_pose_when_riga_has_enough_inliers(moved_scan):
     src, tgt, _ = moved_scan
     n = _registrator().register(src, tgt).num_inliers
@@ -68,6 +70,7 @@ def test_the_trigger_skips_the_fpfh_pose_when_riga_has_enough_inliers(moved_scan
     assert _registrator(fpfh_pose_below=n + 1).register(src, tgt).info["fpfh_pose"]["estimated"]
 
 
+@pytest.mark.slow
 def test_the_fpfh_pose_replaces_a_wrong_riga_pose(moved_scan):
     """RIGA's pose replaced by the identity (wrong by the scan's motion): the FPFH pose is right,
     RIGA's own correspondences lie near it and FPFH's matches do not lie near the identity."""
@@ -86,6 +89,7 @@ def test_the_fpfh_pose_replaces_a_wrong_riga_pose(moved_scan):
     assert rows.shape == (fproblem.num_correspondences, 2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scales, thresholds", [(None, (0.2, 0.1, 0.05)), ([1], (0.05,)), ([2, 1], (0.1, 0.05)),
                                                ([], None)])
 def test_the_fpfh_pose_is_refined_at_its_own_icp_scales(moved_scan, scales, thresholds):
@@ -115,6 +119,7 @@ def test_the_fpfh_pose_is_refined_at_its_own_icp_scales(moved_scan, scales, thre
         assert "icp_s" in pose.stages
 
 
+@pytest.mark.slow
 def test_the_fpfh_pose_can_match_among_fewer_points(moved_scan):
     """``matching.fpfh_pose_points``: the second pose matches among that many points of each
     cloud (fewer FPFH matches, the Registrator's seed draws them) and still finds the motion."""
@@ -162,6 +167,7 @@ def test_only_indoor_estimates_the_second_pose():
     assert not RigaConfig.preset("object").matching.fpfh_pose
 
 
+@pytest.mark.slow
 def test_estimators_sharing_one_matched_pair_give_what_register_gives(moved_scan, monkeypatch):
     """`match_pair` once, then `estimate_matched` per estimator (the benchmark's RIGA rows): each
     result is that estimator's `register` (the same correspondences, second-pose record and

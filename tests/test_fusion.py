@@ -76,6 +76,7 @@ def _fused(**m):
     return Registrator(cfg, weights=shipped_weights("indoor"))
 
 
+@pytest.mark.slow
 def test_fused_matches_of_a_moved_copy_are_mostly_right(moved_scan):
     src, tgt, T = moved_scan
     res = _fused(fpfh_fusion=0.5, coarse_to_fine=False).register(src, tgt, icp=False)
@@ -88,6 +89,7 @@ def test_fused_matches_of_a_moved_copy_are_mostly_right(moved_scan):
     assert "fpfh_s" in res.timings.stages
 
 
+@pytest.mark.slow
 def test_fusion_weight_zero_is_normalised_fpfh_and_a_weight_changes_the_matches(moved_scan):
     src, tgt, _ = moved_scan
     every = {"coarse_to_fine": False, "fpfh_matches": 100000, "fpfh_points": 100000}  # all matches, all points
@@ -104,6 +106,7 @@ def test_fusion_weight_zero_is_normalised_fpfh_and_a_weight_changes_the_matches(
     assert len(key(fused.correspondences) & key(zero.correspondences)) < 0.8 * len(fused.correspondences)
 
 
+@pytest.mark.slow
 def test_fpfh_points_bounds_the_matched_rows_and_is_deterministic(moved_scan):
     src, tgt, _ = moved_scan
     reg = _fused(coarse_to_fine=False, fpfh_fusion=0.5, fpfh_points=1500)
@@ -113,6 +116,7 @@ def test_fpfh_points_bounds_the_matched_rows_and_is_deterministic(moved_scan):
     assert len(np.unique(a.correspondences[:, 0])) <= 1500 < len(sp.points)
 
 
+@pytest.mark.slow
 def test_coarse_to_fine_on_keeps_rigas_matches_first(moved_scan):
     src, tgt, _ = moved_scan
     riga = Registrator(RigaConfig.preset("indoor").replace(matching={"consensus_candidates": 0}),
@@ -135,6 +139,7 @@ def test_fusion_settings_are_checked(m, msg):
         RigaConfig.preset("indoor").replace(matching=m).validate()
 
 
+@pytest.mark.slow
 def test_the_fused_preset_file_gets_the_shipped_weights_and_registers(moved_scan):
     src, tgt, T = moved_scan
     path = Path(__file__).resolve().parents[1] / "configs" / "indoor-fused.yaml"

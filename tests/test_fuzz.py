@@ -232,12 +232,13 @@ _keys = {"sampling": ["voxel_size", "num_nodes", "support_radius", "support_poin
          "run": ["max_steps", "num_workers", "checkpoint_every", "device", "dtype", "grad_clip"]}
 
 
+@pytest.mark.slow
 @FEW
 @given(section=st.sampled_from(sorted(_keys)), data=st.data())
 def test_train_yaml_values(tmp_path_factory, monkeypatch, capsys, section, data):
     import yaml
 
-    import riga.training.trainer as trainer
+    import riga.training.datasets as datasets
 
     key = data.draw(st.sampled_from(_keys[section]))
     value = data.draw(_values)
@@ -246,7 +247,7 @@ def test_train_yaml_values(tmp_path_factory, monkeypatch, capsys, section, data)
     cfg = yaml.safe_load(text)
     cfg.setdefault(section, {})[key] = value
     (d / "t.yaml").write_text(yaml.safe_dump(cfg))
-    monkeypatch.setattr(trainer, "build_datasets", lambda *a, **k: (_ for _ in ()).throw(_Started()))
+    monkeypatch.setattr(datasets, "build_datasets", lambda *a, **k: (_ for _ in ()).throw(_Started()))
     code, err = _run_cli(["train", "--config", str(d / "t.yaml"), "--out", str(d / "run")], monkeypatch, capsys)
     assert code in (None, 2), (code, err)
     if code == 2:

@@ -274,7 +274,12 @@ def _run(case: Case, d: Path, capsys) -> tuple[int, list[str]]:
     return code, capsys.readouterr().err.splitlines()
 
 
-@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+# the cases that run a whole registration (4-11 s each on a loaded 2-core machine): pytest -m "not slow" skips them
+SLOW_CASES = {"pcd-bc-points-x3", "json-full-device", "stdout-closed"}
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) if c.id in SLOW_CASES else c for c in CASES],
+                         ids=[c.id for c in CASES])
 def test_hostile_case(case, tmp_path, capsys):
     t = time.perf_counter()
     code, err = _run(case, tmp_path, capsys)

@@ -79,11 +79,13 @@ def _bunny(data_root, seed):
     return type(c)(p / np.linalg.norm(p, axis=1).max())
 
 
+@pytest.mark.slow
 def test_fragment_float64(fragments):
     cfg = RigaConfig.preset("indoor").replace(sampling={"voxel_size": 0.0})
     _check(cfg, *fragments, torch.float64, 1e-4)
 
 
+@pytest.mark.slow
 def test_fragment_paper_global_signature_float64(fragments):
     # all other nodes in the global signature (the paper's rule), smaller clouds for speed
     cfg = RigaConfig.preset("indoor").replace(sampling={"voxel_size": 0.0, "global_partners": None,
@@ -92,6 +94,7 @@ def test_fragment_paper_global_signature_float64(fragments):
     _check(cfg, src, tgt, torch.float64, 1e-4, seed=3)
 
 
+@pytest.mark.slow
 def test_fragment_float32(fragments):
     cfg = RigaConfig.preset("indoor").replace(sampling={"voxel_size": 0.0})
     _check(cfg, *fragments, torch.float32, 1e-3, seed=1, min_jaccard=0.98)

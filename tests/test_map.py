@@ -81,6 +81,7 @@ def test_virtual_scanner_sequence_is_a_closed_loop():
     np.testing.assert_allclose(seq.relative(0, 1), inverse_transform(seq.poses[0]) @ seq.poses[1])
 
 
+@pytest.mark.slow
 def test_riga_map_cli(tmp_path_factory, capsys):
     base = tmp_path_factory.mktemp("map")
     scans = scan_folder(base, 4, move=True)

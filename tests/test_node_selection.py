@@ -186,6 +186,7 @@ def test_node_consensus_switch_and_its_validation():
 
 
 
+@pytest.mark.slow
 def test_node_consensus_in_the_pipeline_raises_the_demo_pairs_ir():
     """configs/indoor-consensus.yaml against configs/indoor-ranking.yaml (the preset's ranking
     alone), shipped weights, the built-in demo pairs
@@ -226,6 +227,7 @@ def _demo_breakdowns(config: str):
     return reg, tuple(ir_breakdown(reg, demo_pair("indoor", seed, True)[0]) for seed in (0, 1))
 
 
+@pytest.mark.slow
 def test_more_nodes_at_test_time_raise_the_demo_pairs_ir():
     """configs/indoor-768.yaml (768 nodes per cloud, its own file riga-indoor-768 named by its
     ``weights:`` key) and the shipped indoor file read at 768 nodes, against `indoor` (256 nodes),
@@ -249,6 +251,7 @@ def test_more_nodes_at_test_time_raise_the_demo_pairs_ir():
             assert b.ir > 1.3 * a.ir
 
 
+@pytest.mark.slow
 def test_1024_nodes_refine_the_768_config_on_the_demo_pairs():
     """configs/indoor-1024.yaml reads the same file as indoor-768 (riga-indoor-768) at 1024 nodes:
     smaller vicinities, so more of a node pair's correspondences lie within the inlier distance.
@@ -266,6 +269,7 @@ def test_1024_nodes_refine_the_768_config_on_the_demo_pairs():
         assert b.ir > a.ir
 
 
+@pytest.mark.slow
 def test_1536_nodes_with_all_node_pairs_by_consensus_raise_the_posed_frames_ir(data_root):
     """configs/indoor-1536-consensus.yaml against configs/indoor-1024.yaml (the same file,
     riga-indoor-768): 1536 nodes and all 256 node pairs chosen by node consensus among the

@@ -88,6 +88,7 @@ def test_shipped_weights_grow_a_head_that_changes_nothing_at_first():
     assert a.node_pairs.tgt.tolist() == b.node_pairs.tgt.tolist()
 
 
+@pytest.mark.slow
 def test_a_tiny_model_learns_which_nodes_overlap(tmp_path):
     """Trained 60 steps on two toy pairs, the head separates overlap nodes on them (AUC > 0.85 from 0.5)."""
     from riga.training.trainer import Trainer

@@ -37,7 +37,8 @@ def object_pair():
     return S.make_object_pair(4)
 
 
-@pytest.mark.parametrize("preset", SHIPPED)
+@pytest.mark.parametrize("preset", [pytest.param(p, marks=pytest.mark.slow) if p == "indoor" else p
+                                    for p in SHIPPED])  # the indoor demo pair: ~30 s on a loaded 2-core machine
 def test_shipped_weights_load_and_register_a_builtin_pair(preset, capsys):
     """`riga demo` with each shipped weight file: a large rotation, recovered."""
     cfg = weights_config(shipped_weights(preset))
@@ -97,6 +98,7 @@ def test_descriptors_are_rotation_invariant_on_virtual_scans(kind, structural_ne
         set(zip(out.src_rows.tolist(), out.tgt_rows.tolist()))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("estimator", ["ransac", "lgr", "sc2"])
 def test_registration_is_equivariant_and_recovers_the_pose(estimator, indoor_pair):
     """Moving the source by A moves the estimate by A⁻¹; with the shipped indoor weights the

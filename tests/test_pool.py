@@ -6,6 +6,7 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
+import pytest
 import torch
 import yaml
 
@@ -58,6 +59,7 @@ def test_pool_key_ignores_set_sizes_but_not_what_decides_a_pair(tmp_path):
     assert pool_key(d, s, 1, False) != k
 
 
+@pytest.mark.slow
 def test_filled_pool_gives_the_same_training_step(tmp_path):
     """Workers fill the pool; a trainer reading it takes exactly the step it would take
     preparing the pairs itself."""

@@ -7,6 +7,8 @@ import pytest
 
 ray = pytest.importorskip("ray", reason="Ray is the optional riga[cluster] extra")
 
+pytestmark = pytest.mark.slow  # starting a local Ray instance alone takes ~15 s
+
 from _scans import assert_same_est_log, scan_folder  # noqa: E402
 
 from riga.cli import main  # noqa: E402

@@ -98,6 +98,7 @@ def test_shipped_labels_close_their_loops():
         assert np.linalg.norm(E[:3, 3]) < 0.04
 
 
+@pytest.mark.slow
 def test_real_view_pairs_are_deterministic_moved_and_cut_to_their_overlap(data_root):
     from riga.training.datasets import build_datasets
 

@@ -41,6 +41,7 @@ def test_restarts_are_validated():
     assert restart_seed(7, 0) == 7 and len({restart_seed(7, k) for k in range(5)}) == 5
 
 
+@pytest.mark.slow
 def test_restarts_keep_the_run_with_most_inliers(pair):
     one = _riga_only(seed=3).register(pair.source, pair.target)
     reg = _riga_only(seed=3, restarts=3)
@@ -63,6 +64,7 @@ def test_restarts_keep_the_run_with_most_inliers(pair):
     assert many.timings.stages["network_s"] > one.timings.stages["network_s"]
 
 
+@pytest.mark.slow
 def test_restarts_from_the_one_call_api_and_the_cli(pair, tmp_path, capsys):
     res = register(pair.source, pair.target, preset=RIGA_ONLY, seed=1, restarts=2)
     assert len(res.info["restarts"]) == 2

@@ -1,8 +1,9 @@
-"""Log-domain Sinkhorn with slack (paper Sec. 3.6): marginals and padding."""
+"""Sinkhorn with slack (paper Sec. 3.6): marginals and padding, bad inputs, shapes, gradients."""
 
 import pytest
 import torch
 
+from riga.errors import InputError
 from riga.model.matching import SlackMatcher, log_sinkhorn, mutual_max_matches, sinkhorn_scaling
 
 
@@ -125,3 +126,131 @@ def test_stop_at_a_cycle_gives_every_iteration_exactly(dtype, scale, seed, monke
         assert torch.equal(fast, full), iterations
         if dtype == torch.float32 and scale < 1:
             assert steps < 60, steps
+
+
+# ---------------------------------------------------------------- Kornia's template: smoke, exception,
+# cardinality, gradcheck; over both Sinkhorn implementations and the two dtypes the network runs in
+
+SINKHORNS = pytest.mark.parametrize("sinkhorn", [log_sinkhorn, sinkhorn_scaling], ids=["log", "scaling"])
+DTYPES = pytest.mark.parametrize("dtype", [torch.float32, torch.float64], ids=["float32", "float64"])
+
+
+def _masks(P, R, C, seed, keep=0.7):
+    """Random padding with at least one valid row and column per pair."""
+    g = torch.Generator().manual_seed(seed)
+    row_mask, col_mask = torch.rand(P, R, generator=g) < keep, torch.rand(P, C, generator=g) < keep
+    row_mask[:, 0] = col_mask[:, 0] = True
+    return row_mask, col_mask
+
+
+def _check_marginals(z, row_mask, col_mask, atol):
+    """Valid rows and columns of Z sum to 1, the slack row to n and the slack column to m;
+    padded rows and columns carry no mass."""
+    R, C = row_mask.shape[1], col_mask.shape[1]
+    for p in range(z.shape[0]):
+        m, n = int(row_mask[p].sum()), int(col_mask[p].sum())
+        rows, cols = z[p].sum(1), z[p].sum(0)
+        assert torch.allclose(rows[:R][row_mask[p]], torch.ones(m, dtype=z.dtype), atol=atol), p
+        assert torch.allclose(cols[:C][col_mask[p]], torch.ones(n, dtype=z.dtype), atol=atol), p
+        assert abs(float(rows[R]) - n) < atol * max(n, 1) and abs(float(cols[C]) - m) < atol * max(m, 1), p
+        assert torch.all(z[p, :R][~row_mask[p]] == 0) and torch.all(z[p, :, :C][:, ~col_mask[p]] == 0), p
+
+
+@SINKHORNS
+@DTYPES
+def test_smoke_keeps_the_dtype_and_gives_a_transport_plan(sinkhorn, dtype):
+    scores = _scores(3, 6, 5, seed=21).to(dtype)
+    row_mask, col_mask = torch.ones(3, 6, dtype=torch.bool), torch.ones(3, 5, dtype=torch.bool)
+    log_z = sinkhorn(scores, row_mask, col_mask, 100)
+    assert log_z.dtype == dtype and log_z.shape == scores.shape and torch.isfinite(log_z).all()
+    _check_marginals(log_z.exp().double(), row_mask, col_mask, atol=1e-4 if dtype == torch.float32 else 1e-8)
+
+
+_GOOD = (_scores(2, 3, 4, seed=0), torch.ones(2, 3, dtype=torch.bool), torch.ones(2, 4, dtype=torch.bool), 10)
+
+
+@SINKHORNS
+@pytest.mark.parametrize("which, bad, message", [
+    (0, _GOOD[0][0], r"scores must be a \(P, R\+1, C\+1\) floating-point tensor, got a \(4, 5\) float64"),
+    (0, _GOOD[0].long(), r"floating-point tensor, got a \(2, 4, 5\) int64"),
+    (0, _GOOD[0].numpy(), r"floating-point tensor, got an object of type ndarray"),
+    (0, torch.zeros(2, 0, 5, dtype=torch.float64), r"floating-point tensor, got a \(2, 0, 5\)"),
+    (1, torch.ones(2, 4, dtype=torch.bool), r"row_mask must be a \(2, 3\) bool tensor .* got a \(2, 4\) bool"),
+    (1, torch.ones(3, 3, dtype=torch.bool), r"row_mask must be a \(2, 3\) bool tensor"),
+    (1, torch.ones(2, 3), r"row_mask must be a \(2, 3\) bool tensor .* got a \(2, 3\) float32"),
+    (2, torch.ones(2, 5, dtype=torch.bool), r"col_mask must be a \(2, 4\) bool tensor .* got a \(2, 5\) bool"),
+    (2, torch.ones(2, 4, dtype=torch.uint8), r"col_mask must be a \(2, 4\) bool tensor .* uint8"),
+    (3, -1, r"iterations must be an integer >= 0, got -1"),
+    (3, 2.5, r"iterations must be an integer >= 0, got 2.5"),
+    (3, True, r"iterations must be an integer >= 0, got True"),
+])
+def test_bad_inputs_raise_input_error(sinkhorn, which, bad, message):
+    args = list(_GOOD)
+    args[which] = bad
+    with pytest.raises(InputError, match=message):
+        sinkhorn(*args)
+
+
+def test_slack_matcher_refuses_bad_descriptors_and_modes():
+    with pytest.raises(InputError, match="sinkhorn_mode must be 'scaling' or 'log', got 'exp'"):
+        SlackMatcher(1.0, 10, mode="exp")
+    m = SlackMatcher(1.0, 10)
+    mask = torch.ones(2, 5, dtype=torch.bool)
+    with pytest.raises(InputError, match=r"descriptors \(P, R, C\) and \(P, Cy, C\), got a \(2, 5, 8\) float32 "
+                                         r"tensor and a \(2, 5, 6\) float32"):
+        m(torch.randn(2, 5, 8), torch.randn(2, 5, 6), mask, mask)
+    with pytest.raises(InputError, match=r"got a \(5, 8\) float32 tensor"):
+        m(torch.randn(5, 8), torch.randn(2, 5, 8), mask, mask)
+    with pytest.raises(InputError, match=r"row_mask must be a \(2, 5\) bool tensor .* got a \(2, 4\) bool"):
+        m(torch.randn(2, 5, 8), torch.randn(2, 5, 8), mask[:, :4], mask)
+
+
+@SINKHORNS
+@DTYPES
+@pytest.mark.parametrize("P, R, C", [(1, 1, 1), (1, 1, 7), (3, 9, 1), (4, 5, 6), (2, 16, 9), (0, 4, 3)])
+def test_cardinality_with_padding(sinkhorn, dtype, P, R, C):
+    """(P, R+1, C+1) out for (P, R+1, C+1) in, from one row or one column up, padded rows and
+    columns exactly empty, and no node pair at all (P = 0) an empty result."""
+    scores = _scores(P, R, C, seed=P * 100 + R * 10 + C).to(dtype)
+    row_mask, col_mask = _masks(P, R, C, seed=R + C)
+    log_z = sinkhorn(scores, row_mask, col_mask, 100)
+    assert log_z.shape == (P, R + 1, C + 1) and log_z.dtype == dtype
+    assert not torch.isnan(log_z).any()
+    _check_marginals(log_z.exp().double(), row_mask, col_mask, atol=2e-3 if dtype == torch.float32 else 1e-5)
+
+
+@SINKHORNS
+def test_a_pair_with_every_row_padded_sends_all_column_mass_to_the_slack_row(sinkhorn):
+    scores = _scores(2, 4, 3, seed=5)
+    row_mask, col_mask = torch.ones(2, 4, dtype=torch.bool), torch.ones(2, 3, dtype=torch.bool)
+    row_mask[1] = False
+    z = sinkhorn(scores, row_mask, col_mask, 100).exp()
+    assert not torch.isnan(z).any()
+    assert torch.allclose(z[1, 4, :3], torch.ones(3, dtype=torch.float64), atol=1e-9)
+    assert float(z[1].sum()) == pytest.approx(3.0, abs=1e-9)  # nothing but the slack row's n = 3
+    _check_marginals(z[:1], row_mask[:1], col_mask[:1], atol=1e-5)  # the other pair unaffected
+
+
+@SINKHORNS
+def test_gradcheck(sinkhorn):
+    scores = _scores(2, 3, 2, seed=9).requires_grad_(True)
+    row_mask = torch.tensor([[True, True, False], [True, True, True]])
+    col_mask = torch.tensor([[True, True], [True, False]])
+    assert torch.autograd.gradcheck(lambda s: sinkhorn(s, row_mask, col_mask, 10), (scores,))
+
+
+@pytest.mark.parametrize("mode", ["scaling", "log"])
+def test_slack_matcher_gradcheck(mode):
+    """Through the similarity, the slack α and the Sinkhorn, with padded rows and columns."""
+    g = torch.Generator().manual_seed(13)
+    fx = torch.randn(2, 3, 4, generator=g, dtype=torch.float64, requires_grad=True)
+    fy = torch.randn(2, 2, 4, generator=g, dtype=torch.float64, requires_grad=True)
+    alpha = torch.tensor(0.5, dtype=torch.float64, requires_grad=True)
+    m = SlackMatcher(0.5, 10, mode).double()
+    mask_x = torch.tensor([[True, True, False], [True, True, True]])
+    mask_y = torch.tensor([[True, True], [True, False]])
+
+    def f(a, b, slack):
+        return torch.func.functional_call(m, {"alpha": slack}, (a, b, mask_x, mask_y))
+
+    assert torch.autograd.gradcheck(f, (fx, fy, alpha))

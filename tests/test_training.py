@@ -466,13 +466,14 @@ def test_keyboard_interrupt_writes_a_checkpoint(tmp_path):
 
 
 def test_cli_glue(tmp_path, monkeypatch):
-    from riga.training import trainer as T
+    from riga.training import command as T, datasets
+    from riga.training.config import DataConfig, load_train_config
 
     p = argparse.ArgumentParser()
     T.add_train_arguments(p)
     args = p.parse_args(["--config", str(TINY), "--out", str(tmp_path / "cli"), "--max-steps", "1", "--quiet"])
-    original = T.build_datasets
-    monkeypatch.setattr(T, "build_datasets", lambda data: (Toy(2), None))
+    original = datasets.build_datasets
+    monkeypatch.setattr(datasets, "build_datasets", lambda data: (Toy(2), None))
     assert T.run_train(args) == 0
     assert (tmp_path / "cli" / "riga-final.safetensors").is_file()
     assert (tmp_path / "cli" / "checkpoints" / "step-000001" / "state.pt").is_file()
@@ -481,11 +482,11 @@ def test_cli_glue(tmp_path, monkeypatch):
     assert T.run_train(args) == 0
     assert (tmp_path / "cli" / "checkpoints" / "step-000002").is_dir()
     with pytest.raises(InputError, match="needs data.root"):
-        original(T.DataConfig(kind="modelnet"))
+        original(DataConfig(kind="modelnet"))
     bad = tmp_path / "bad.yaml"
     bad.write_text("base: object\ndata: {kind: nonsense}\n")
     with pytest.raises(InputError):
-        T.load_train_config(bad)
+        load_train_config(bad)
 
 
 DDP_SCRIPT = """
@@ -504,6 +505,7 @@ tr.close()
 """
 
 
+@pytest.mark.slow
 def test_ddp_two_processes(tmp_path):
     out = tmp_path / "ddp"
     script = tmp_path / "ddp_train.py"
@@ -526,6 +528,7 @@ def test_ddp_two_processes(tmp_path):
     assert all(math.isfinite(float(r["loss"])) for r in rows)
 
 
+@pytest.mark.slow
 def test_two_identical_runs_are_bit_identical_and_resume_is_exact(tmp_path):
     """Deterministic algorithms + per-(seed, epoch, pair) generators: same weights to the bit,
     with two intra-op threads (they differed by 1.4e-5 before), also across a resume."""
@@ -552,7 +555,7 @@ def test_two_identical_runs_are_bit_identical_and_resume_is_exact(tmp_path):
 def test_max_minutes_ends_a_time_boxed_run_with_weights(tmp_path, monkeypatch):
     """run.max_minutes stops fit() after that much wall time (a clock that moves 30 s per
     reading, so a 1-minute box ends after a step or two of the 4) and the weights are written."""
-    import riga.training.trainer as trainer_mod
+    import riga.training.loop as trainer_mod
     from riga.training.trainer import Trainer
 
     s = tiny_setup()
@@ -569,6 +572,7 @@ def test_max_minutes_ends_a_time_boxed_run_with_weights(tmp_path, monkeypatch):
     tr.close()
 
 
+@pytest.mark.slow
 def test_gpu_script_dry_run_on_cpu(tmp_path):
     """scripts/gpu_train.py, the prepared GPU run: pool fill by worker processes, a time-boxed
     training, weights in --out. Run here on the CPU with the tiny config."""
@@ -591,6 +595,7 @@ def test_gpu_script_dry_run_on_cpu(tmp_path):
     assert state and "riga_config" in meta
 
 
+@pytest.mark.slow
 def test_sigterm_stops_riga_train_at_a_step_with_a_checkpoint(tmp_path):
     """`kill PID` on `riga train`: the handler only notes it, the step in hand finishes, a
     checkpoint is written and the exit code is 130."""

@@ -42,6 +42,7 @@ def test_bad_variants_exit_2_with_one_line(capsys):
     assert len(err) == 2 and "bad --variant" in err[0] and "fpfh_fusion" in err[1]
 
 
+@pytest.mark.slow
 def test_one_pair_end_to_end(tmp_path, capsys):
     out = tmp_path / "v.json"
     cfg = str(_ROOT / "configs" / "compare-attention-k2c.yaml")
@@ -76,6 +77,7 @@ def _second_pose_sweep():
     return mod
 
 
+@pytest.mark.slow
 def test_second_pose_sweep_equals_the_full_pipeline_per_variant(tmp_path, capsys, data_root):
     """Each variant's pose from the sweep (one registration a pair) is the pose of a full
     registration with that variant's settings; the preset's is the plain registration's."""

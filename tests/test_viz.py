@@ -71,6 +71,7 @@ def copy_result(moved_copy):
     return r
 
 
+@pytest.mark.slow
 def test_visualize_with_transform_file(real_pair, tmp_path, capsys):
     src, tgt, T = real_pair
     tfile = tmp_path / "T.txt"
@@ -111,6 +112,7 @@ def test_json_transform_and_bad_files(real_pair, tmp_path):
         _parse(["a", "b", "--out", str(tmp_path)])
 
 
+@pytest.mark.slow
 def test_tsne_deterministic_and_copy_consistent(copy_result):
     sd, td = copy_result.source_descriptors, copy_result.target_descriptors
     assert np.array_equal(sd.point_rows, td.point_rows)
@@ -126,6 +128,7 @@ def test_tsne_deterministic_and_copy_consistent(copy_result):
     assert np.array_equal(c1, c2)
 
 
+@pytest.mark.slow
 def test_save_registration_figures(copy_result, tmp_path):
     paths = save_registration_figures(copy_result, tmp_path, prefix="x_", size=SIZE, tsne_points=TSNE_SMALL)
     assert set(paths) == {"before_after", "correspondences", "tsne"}
@@ -136,6 +139,7 @@ def test_save_registration_figures(copy_result, tmp_path):
     assert green.sum() > 100  # the copy's correspondences are inliers
 
 
+@pytest.mark.slow
 def test_visualize_register(moved_copy, tmp_path, capsys):
     c, moved, T = moved_copy
     a, b = save_cloud(tmp_path / "a.npy", c), save_cloud(tmp_path / "b.npy", moved)

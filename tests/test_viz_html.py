@@ -69,6 +69,7 @@ def _segments(trace) -> np.ndarray:
     return np.stack([p[0::3], p[1::3]], 1)
 
 
+@pytest.mark.slow
 def test_page_is_self_contained_and_small(demo_page):
     import plotly
 
@@ -84,6 +85,7 @@ def test_page_is_self_contained_and_small(demo_page):
     assert not [n for n in os.listdir(path.parent) if n.endswith(".tmp")]  # the atomic write left nothing
 
 
+@pytest.mark.slow
 def test_header_modes_and_subsampling(demo, demo_page):
     pair, r = demo
     fig, _ = demo_page
@@ -103,6 +105,7 @@ def test_header_modes_and_subsampling(demo, demo_page):
     assert max(len(voxel_downsample(c.points, 0.9 * meta["voxel"])) for c in (r.source, r.target)) > CAP
 
 
+@pytest.mark.slow
 def test_traces_follow_the_poses(demo, demo_page):
     pair, r = demo
     fig, _ = demo_page
@@ -157,6 +160,7 @@ def _parse(argv):
     return add_visualize_arguments(argparse.ArgumentParser(prog="riga visualize")).parse_args(argv)
 
 
+@pytest.mark.slow
 def test_cli_html(demo, tmp_path, capsys):
     from riga import cli
     from riga.geometry.io import save_cloud
@@ -188,6 +192,7 @@ def test_cli_html(demo, tmp_path, capsys):
     assert not (tmp_path / "no").exists()
 
 
+@pytest.mark.slow
 def test_notebook_inline_figure(demo_page):
     import plotly.io as pio
 

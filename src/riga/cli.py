@@ -37,7 +37,7 @@ _PLUGINS = {
                  "score per-scene est.log files against a 3DMatch benchmark folder"),
     "benchmark": ("riga.evaluation.benchmark", "add_benchmark_arguments", "run_benchmark",
                   "the paper's tables on the data here, side by side with baselines"),
-    "train": ("riga.training.trainer", "add_train_arguments", "run_train",
+    "train": ("riga.training.command", "add_train_arguments", "run_train",
               "train RIGA (checkpoints, --resume, torchrun for several processes)"),
     "batch": ("riga.batch.run", "add_batch_arguments", "run_batch",
               "register many pairs (crash-safe results store, est.log per scene, --workers, --ray)"),

@@ -7,10 +7,13 @@ one learnable value α, log-domain Sinkhorn, and mutual maxima.
 
 from __future__ import annotations
 
+import numbers
 from typing import NamedTuple
 
 import torch
 from torch import nn
+
+from riga.errors import InputError
 
 # Large finite negative instead of -inf for padded entries: exp() of it is exactly 0 in
 # float32/64, and no inf - inf = NaN can appear in the forward or backward pass.
@@ -152,6 +155,27 @@ def _marginals(row_mask: torch.Tensor, col_mask: torch.Tensor, dtype) -> tuple[t
     return rmask, cmask, m, n
 
 
+def _describe(x) -> str:
+    if isinstance(x, torch.Tensor):
+        return f"a {tuple(x.shape)} {str(x.dtype).removeprefix('torch.')} tensor"
+    return f"an object of type {type(x).__name__}"
+
+
+def check_sinkhorn_inputs(scores, row_mask, col_mask, iterations) -> None:
+    """InputError unless ``scores`` is a (P, R+1, C+1) floating-point tensor, ``row_mask`` and
+    ``col_mask`` are (P, R) and (P, C) bool tensors, and ``iterations`` is an integer >= 0."""
+    if not (isinstance(scores, torch.Tensor) and scores.dim() == 3 and scores.is_floating_point()
+            and scores.shape[1] >= 1 and scores.shape[2] >= 1):
+        raise InputError(f"Sinkhorn scores must be a (P, R+1, C+1) floating-point tensor, got {_describe(scores)}")
+    P, R, C = scores.shape[0], scores.shape[1] - 1, scores.shape[2] - 1
+    for name, mask, n in (("row_mask", row_mask, R), ("col_mask", col_mask, C)):
+        if not (isinstance(mask, torch.Tensor) and mask.dtype == torch.bool and tuple(mask.shape) == (P, n)):
+            raise InputError(f"Sinkhorn {name} must be a ({P}, {n}) bool tensor for scores of shape "
+                             f"{tuple(scores.shape)}, got {_describe(mask)}")
+    if isinstance(iterations, bool) or not isinstance(iterations, numbers.Integral) or iterations < 0:
+        raise InputError(f"Sinkhorn iterations must be an integer >= 0, got {iterations!r}")
+
+
 def _cycle(v: torch.Tensor, previous: torch.Tensor, two_back: torch.Tensor | None) -> int:
     """1 when ``v`` equals the previous iterate bit for bit, 2 when it equals the one before
     (a 2-cycle), else 0."""
@@ -177,7 +201,10 @@ def sinkhorn_scaling(scores: torch.Tensor, row_mask: torch.Tensor, col_mask: tor
     2-cycle in the last bit, which float32 reaches after about 30-40 steps): every later
     step is known, so the result is exactly that of all ``iterations`` steps, in a third of
     the time.
+
+    Raises InputError for inputs of other shapes or types (:func:`check_sinkhorn_inputs`).
     """
+    check_sinkhorn_inputs(scores, row_mask, col_mask, iterations)
     dtype = scores.dtype
     tiny = torch.finfo(dtype).tiny
     rmask, cmask, m, n = _marginals(row_mask, col_mask, dtype)
@@ -226,7 +253,10 @@ def log_sinkhorn(scores: torch.Tensor, row_mask: torch.Tensor, col_mask: torch.T
         iterations: number of row+column normalisations (paper: 100).
     Returns:
         (P, R+1, C+1) log of the scaled assignment Z; padded entries are ≈ -1e4 (Z = 0).
+    Raises:
+        InputError: inputs of other shapes or types (:func:`check_sinkhorn_inputs`).
     """
+    check_sinkhorn_inputs(scores, row_mask, col_mask, iterations)
     dtype = scores.dtype
     rmask, cmask, m, n = _marginals(row_mask, col_mask, dtype)
     norm = -torch.log(m + n)
@@ -251,6 +281,8 @@ class SlackMatcher(nn.Module):
 
     def __init__(self, slack_init: float = 1.0, iterations: int = 100, mode: str = "scaling"):
         super().__init__()
+        if mode not in ("scaling", "log"):
+            raise InputError(f"matching.sinkhorn_mode must be 'scaling' or 'log', got {mode!r}")
         self.alpha = nn.Parameter(torch.tensor(float(slack_init)))
         self.iterations = iterations
         self.mode = mode  # "scaling" (exp domain, fast) or "log" (log domain, reference)
@@ -258,8 +290,13 @@ class SlackMatcher(nn.Module):
     def forward(self, fx: torch.Tensor, fy: torch.Tensor, mask_x: torch.Tensor, mask_y: torch.Tensor) -> torch.Tensor:
         """fx: (P, R, C), fy: (P, Cy, C) grouped point descriptors; masks (P, R), (P, Cy).
 
-        Returns (P, R+1, Cy+1) log confidence matrices.
+        Returns (P, R+1, Cy+1) log confidence matrices. InputError for descriptors of other
+        shapes (and masks, see :func:`check_sinkhorn_inputs`).
         """
+        if not (isinstance(fx, torch.Tensor) and isinstance(fy, torch.Tensor) and fx.dim() == fy.dim() == 3
+                and fx.shape[0] == fy.shape[0] and fx.shape[2] == fy.shape[2]):
+            raise InputError(f"SlackMatcher needs descriptors (P, R, C) and (P, Cy, C), got {_describe(fx)} "
+                             f"and {_describe(fy)}")
         P, R, C = fx.shape
         S = fx @ fy.transpose(1, 2) / C**0.5
         alpha = self.alpha.to(S.dtype)

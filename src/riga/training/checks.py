@@ -7,6 +7,7 @@ from pathlib import Path
 
 from riga import validate
 from riga.errors import InputError
+from riga.training.checkpoint import find_checkpoint, load_state
 
 # sections of a RigaConfig: a training YAML without ``base:`` must set the model itself
 MODEL_SECTIONS = ("sampling", "network", "matching", "estimator", "training")
@@ -61,31 +62,4 @@ def check_setup(setup, resume=None) -> None:
 
 def check_resume(checkpoints: Path, path=None) -> None:
     """The checkpoint to resume from exists and its state.pt loads (a truncated one is refused)."""
-    if path is None:
-        latest = checkpoints / "latest.txt"
-        cands = [checkpoints / latest.read_text().strip()] if latest.is_file() else []
-        cands += sorted(checkpoints.glob("step-*"), reverse=True)
-        d = next((c for c in cands if (c / "state.pt").is_file()), None)
-        if d is None:
-            raise InputError(f"no checkpoint to resume from in {checkpoints}")
-    else:
-        d = Path(path)
-        if d.is_file():
-            d = d.parent
-    if not (d / "state.pt").is_file() or not (d / "model.safetensors").is_file():
-        raise InputError(f"{d} is not a checkpoint folder (model.safetensors + state.pt)")
-    load_state(d / "state.pt")
-
-
-def load_state(path: Path) -> dict:
-    """``torch.load(weights_only=True)`` of a training state; InputError if it is corrupt."""
-    import torch
-
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # truncated zip, bad pickle: torch raises several types
-        raise InputError(f"cannot resume from {path}: the file is corrupt or truncated "
-                         f"({type(exc).__name__})") from None
-    if not isinstance(state, dict) or state.get("format") != "riga-train-state-1":
-        raise InputError(f"{path} is not a riga training state")
-    return state
+    load_state(find_checkpoint(checkpoints, path) / "state.pt")
