@@ -120,6 +120,7 @@ def _tiny_setup(tmp_path: Path, features: str, steps: int):
     return load_train_config(p)
 
 
+@pytest.mark.slow
 def test_fine_only_training_leaves_the_node_descriptors_alone(tmp_path):
     from riga.training.datasets import build_datasets
     from riga.training.trainer import Trainer

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import subprocess
 import sys
 from pathlib import Path
@@ -10,6 +12,7 @@ HERE = Path(__file__).resolve().parent
 TINY = HERE.parents[1] / "tests" / "fixtures" / "train-tiny.yaml"
 
 
+@pytest.mark.slow
 def test_gpu_script_dry_run_on_cpu(tmp_path):
     """gpu_train.py, the prepared GPU run: pool fill by worker processes, a time-boxed
     training, weights in --out. Run here on the CPU with the tiny config."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import warnings
 from pathlib import Path
 
@@ -11,6 +13,7 @@ from riga.model.weights import shipped_weights
 from riga.pipeline import Registrator
 
 
+@pytest.mark.slow
 def test_the_fused_preset_file_gets_the_shipped_weights_and_registers(moved_scan):
     src, tgt, T = moved_scan
     path = Path(__file__).resolve().parent / "indoor-fused.yaml"

@@ -3,6 +3,8 @@ interpolation, and where the IR is lost (experiments/tools/where_ir_is_lost.py).
 
 from __future__ import annotations
 
+import pytest
+
 import math
 from pathlib import Path
 
@@ -10,6 +12,7 @@ from lab.fine_level import fine_level_stats
 from test_point_features import STEPS, _Crops, _tiny_setup
 
 
+@pytest.mark.slow
 def test_point_features_tell_the_points_of_a_vicinity_apart(tmp_path):
     """Trained the same way on one pair (fine level only, same start, same steps), Ψf gives
     more correct correspondences per node pair than the paper's interpolation, which gives
@@ -34,6 +37,7 @@ def test_point_features_tell_the_points_of_a_vicinity_apart(tmp_path):
     assert b.given_correct_per_pair >= 0.6 and b.given_correct_per_pair > 3 * a.given_correct_per_pair + 0.3, (a, b)
 
 
+@pytest.mark.slow
 def test_ir_breakdown_separates_node_pairs_from_the_fine_level():
     """experiments/tools/where_ir_is_lost.py's per-pair numbers, on the built-in demo pair with the
     shipped indoor weights. Measured (hub-corrected node pairs alone, experiments/indoor-presets/indoor-ranking.yaml):
