@@ -257,3 +257,12 @@ def test_icp_keep_support_keeps_the_pose_the_correspondences_back():
     assert Icp.from_config(cfg).keep_support
     with pytest.raises(InputError, match="icp.keep_support"):
         RigaConfig.preset("indoor").replace(estimator={"icp": {"keep_support": "yes"}}).validate()
+
+
+def test_the_configs_estimator_names_are_the_registrys():
+    """riga.config checks estimator.method against ESTIMATOR_NAMES without importing the estimators
+    (the config sits below them); the two lists must name the same estimators."""
+    from riga.config import ESTIMATOR_NAMES
+    from riga.registration.estimators import ESTIMATORS
+
+    assert tuple(sorted(ESTIMATORS)) == ESTIMATOR_NAMES

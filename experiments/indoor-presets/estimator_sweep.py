@@ -27,7 +27,8 @@ import torch
 
 from riga.errors import InputError
 from riga.evaluation.metrics import rmse_rms
-from riga.pipeline import Registrator, restart_seed
+from riga.pipeline import Registrator
+from riga.registration.policies import restart_seed
 from riga.training.config import load_train_config
 from riga.training.datasets import held_out_pairs, held_out_sets
 
@@ -69,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--val-overlap", type=float, nargs=2, default=None, metavar=("LO", "HI"))
     ap.add_argument("--sampling-draw", type=int, nargs="+", default=[0], metavar="K",
                     help="pair i is sampled with the seed restart K of policies.restarts would use "
-                         "(riga.pipeline.restart_seed(i, K); 0: seed i, as before); several K "
+                         "(riga.registration.policies.restart_seed(i, K); 0: seed i, as before); several K "
                          "register every pair once per draw and pool them in RR and IR")
     ap.add_argument("--rr", type=float, default=None)
     ap.add_argument("--sc2-max-correspondences", type=int, default=None,

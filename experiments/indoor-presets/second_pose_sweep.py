@@ -31,6 +31,7 @@ import torch
 from riga.errors import InputError, RigaError
 from riga.evaluation.metrics import rmse_rms
 from riga.pipeline import Registrator
+from riga.registration.policies import SecondPose, build_pose_stage
 from riga.training.config import load_train_config
 from riga.training.datasets import add_held_out_arguments, held_out_pairs, held_out_sets
 
@@ -39,35 +40,40 @@ from variant_sweep import parse_variant  # noqa: E402
 
 
 class SweepRegistrator(Registrator):
-    """The preset's Registrator; its second pose is also estimated under each variant config,
-    whose final poses and second-pose records land in ``self.outcomes`` ({name: ((4, 4) pose,
-    info)}; the preset's record under "preset", its pose None: it is the result's)."""
+    """The preset's Registrator; its second pose is also estimated under each variant config
+    (each variant's :class:`~riga.registration.policies.SecondPose` policy run on the same RIGA
+    outcome), whose final poses and second-pose records land in ``self.outcomes`` ({name: ((4, 4)
+    pose, info)}; the preset's record under "preset", its pose None: it is the result's)."""
 
     def __init__(self, config, variants: dict, **kwargs):
         super().__init__(config, **kwargs)
         self.variants, self.outcomes = variants, {}
+        self.variant_policies = {name: build_pose_stage(c, self.estimator, self.seed).policy
+                                 for name, c in variants.items()}
 
-    def _fpfh_pose(self, d, est, pose, problem, say):
-        base = self.config
-        for name, config in self.variants.items():
-            self.config = config
+    def register_pair(self, source, target):
+        """``register``'s result of the pair, with every variant's second pose in ``self.outcomes``."""
+        pair = self.match_pair(source, target)
+        stage, _ = self.pose_stage()
+        if not isinstance(stage.policy, SecondPose):
+            raise InputError("the config's preset has no second pose (policies.second_pose.enabled: false)")
+        sets = stage.sets(pair, lambda msg: None)
+        inner = stage.policy.inner(pair, sets, lambda msg: None)
+        for name, policy in self.variant_policies.items():
             t = time.perf_counter()
-            try:
-                second, info, _ = super()._fpfh_pose(d, est, pose, problem, say)
-            finally:
-                self.config = base
+            second, info, _ = policy._second(pair, inner, lambda msg: None)
             info = {**info, "seconds": time.perf_counter() - t}  # FPFH matches shared with an earlier variant are not re-timed
-            self.outcomes[name] = (pose.transformation if second is None else second[0].transformation, info)
+            self.outcomes[name] = (inner.pose.transformation if second is None else second[0].transformation, info)
         t = time.perf_counter()
-        second, info, shared_s = super()._fpfh_pose(d, est, pose, problem, say)
-        self.outcomes["preset"] = (None, {**info, "seconds": time.perf_counter() - t})
-        return second, info, shared_s
+        res = self.estimate_matched(pair)
+        self.outcomes["preset"] = (None, {**res.info.get("fpfh_pose", {}), "seconds": time.perf_counter() - t})
+        return res
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_held_out_arguments(ap)
-    ap.add_argument("--variant", action="append", default=[], metavar="NAME:matching.key=value,...")
+    ap.add_argument("--variant", action="append", default=[], metavar="NAME:policies.second_pose.key=value,...")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--json", default=None)
     ap.add_argument("--set", action="append", default=[])
@@ -76,8 +82,9 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     try:
         variants = [parse_variant(v) for v in args.variant]
-        if any(set(changes) - {"matching"} for _, changes in variants):
-            raise InputError("a --variant may change matching.* settings only (the second pose's)")
+        if any(set(changes) - {"matching", "policies"} for _, changes in variants):
+            raise InputError("a --variant may change the second pose's settings only "
+                             "(policies.second_pose.*, or their older matching.fpfh_pose_* spellings)")
         setup = load_train_config(args.config, args.set)
         _, val = held_out_sets(setup.data, args.first + args.pairs, args.val_overlap)
         reg = SweepRegistrator(setup.config, {name: setup.config.replace(**changes) for name, changes in variants},
@@ -90,8 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     rr_thr = setup.run.rr_threshold
     t0 = time.perf_counter()
     for i, pair in held_out_pairs(val, args.first, args.pairs):
-        reg.outcomes = {}  # this pair's, filled by _fpfh_pose
-        res = reg.register(pair.source, pair.target)
+        reg.outcomes = {}  # this pair's, filled by register_pair
+        res = reg.register_pair(pair.source, pair.target)
         poses = {"preset": res.transformation}
         poses.update({n: reg.outcomes[n][0] if n in reg.outcomes else res.transformation for n in reg.variants})
         good = lambda T: bool(rmse_rms(pair.source.points, pair.transform, np.asarray(T)) < rr_thr)  # noqa: E731

@@ -41,7 +41,7 @@ def test_bad_variants_exit_2_with_one_line(capsys):
     assert main([cfg, "default", "--variant", "f:matching"]) == 2
     assert main([cfg, "default", "--variant", "f:matching.fpfh_fusion=0.5"]) == 2  # needs fpfh_matches
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 2 and "bad --variant" in err[0] and "fpfh_fusion" in err[1]
+    assert len(err) == 2 and "bad --variant" in err[0] and "fpfh_matches.fusion" in err[1]
 
 
 @pytest.mark.slow
@@ -116,4 +116,4 @@ def test_second_pose_sweep_equals_the_full_pipeline_per_variant(tmp_path, capsys
 def test_second_pose_sweep_refuses_other_sections_with_exit_2(capsys):
     cfg = str(_EXP / "tuning-sets" / "validate-real-fragments.yaml")
     assert _second_pose_sweep().main([cfg, "default", "--variant", "x:estimator.icp=false"]) == 2
-    assert "matching.* settings only" in capsys.readouterr().err
+    assert "the second pose's settings only" in capsys.readouterr().err

@@ -28,7 +28,8 @@ import yaml
 
 from riga.errors import InputError, RigaError
 from riga.evaluation.metrics import rmse_rms
-from riga.pipeline import Registrator, second_pose_candidates
+from riga.pipeline import Registrator
+from riga.registration.policies import second_pose_candidates
 from riga.training.config import load_train_config
 from riga.training.datasets import add_held_out_arguments, held_out_pairs, held_out_sets
 
