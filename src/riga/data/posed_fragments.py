@@ -53,9 +53,13 @@ def fuse_frames(seq, frames: list[int], voxel_size: float, tsdf_voxel: float = 0
             extrinsic = o3c.Tensor(np.linalg.inv(seq.poses[k]) @ first)  # fragment frame -> camera k
             blocks = grid.compute_unique_block_coordinates(depth, K, extrinsic, seq.depth_scale, max_depth, trunc)
             grid.integrate(blocks, depth, K, extrinsic, seq.depth_scale, max_depth, trunc)
-        pts = grid.extract_point_cloud().point.positions.numpy().astype(np.float64)
+        try:  # surfaces seen by at least 3 frames (Open3D's weight threshold)
+            pts = grid.extract_point_cloud().point.positions.numpy().astype(np.float64)
+        except RuntimeError:  # Open3D refuses to build an empty cloud
+            pts = np.zeros((0, 3))
     if len(pts) == 0:
         raise InputError(f"{seq.root}: frames {frames[0]}-{frames[-1]} fuse to no points")
+    pts = pts[np.lexsort(pts.T[::-1])]  # Open3D's hash map returns the surface in no fixed order
     return pts[voxel_downsample(pts, voxel_size)]
 
 
