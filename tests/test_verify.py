@@ -1,0 +1,206 @@
+"""Hypothesis verification (riga.registration.verify): candidates, scores, the choice."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from riga.errors import InputError
+from riga.geometry.se3 import axis_angle_to_matrix, make_transform, random_rotation, rotation_angle, transform_points
+from riga.registration.sc2 import sc2_consensus
+from riga.registration.verify import (HypothesisVerifier, RangeImage, VerifyOptions, flip_candidates, free_space,
+                                      normal_agreement, sc2_hypotheses, verify_hypotheses)
+
+
+def _grid(nx: int, ny: int, step: float) -> np.ndarray:
+    x, y = np.meshgrid(np.arange(nx) * step, np.arange(ny) * step, indexing="ij")
+    return np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], 1)
+
+
+def _correspondences(seed: int, n_in: int = 60, n_out: int = 140, decoy: int = 0):
+    """n_in right correspondences under a random pose, n_out random ones, and ``decoy``
+    consistent ones under a second pose; returns src, tgt, T, T_decoy."""
+    rng = np.random.default_rng(seed)
+    T = make_transform(random_rotation(rng), rng.uniform(-1, 1, 3))
+    D = make_transform(random_rotation(rng), rng.uniform(-1, 1, 3))
+    a = rng.uniform(-2, 2, (n_in, 3))
+    b = rng.uniform(-2, 2, (decoy, 3))
+    src = np.concatenate([a, b, rng.uniform(-2, 2, (n_out, 3))])
+    tgt = np.concatenate([transform_points(T, a) + rng.normal(0, 0.005, a.shape), transform_points(D, b),
+                          rng.uniform(-2, 2, (n_out, 3))])
+    return src, tgt, T, D
+
+
+@pytest.mark.parametrize("grouped", [False, True])
+def test_sc2_hypotheses_first_is_sc2s_pose_and_the_rest_differ(grouped):
+    src, tgt, T, D = _correspondences(0, decoy=25)
+    groups = np.arange(len(src)) // 2 if grouped else None
+    ref = sc2_consensus(src, tgt, inlier_threshold=0.05, groups=groups)
+    hy = sc2_hypotheses(src, tgt, inlier_threshold=0.05, groups=groups, top=4)
+    np.testing.assert_allclose(hy.transformations[0], ref.transformation, atol=1e-9)
+    assert rotation_angle(hy.transformations[0][:3, :3].T @ T[:3, :3]) < 1.0
+    # the decoy motion's 25 consistent correspondences make a distinct second hypothesis
+    err_decoy = [np.degrees(rotation_angle(P[:3, :3].T @ D[:3, :3])) for P in hy.transformations[1:]]
+    assert min(err_decoy) < 1.0
+    # distinct: no two kept hypotheses put the source correspondences within the threshold
+    for i in range(len(hy.transformations)):
+        for j in range(i):
+            d = np.linalg.norm(transform_points(hy.transformations[i], src) - transform_points(hy.transformations[j], src), axis=1)
+            assert np.sqrt(np.mean(d * d)) >= 0.05
+    assert hy.inliers[0] >= 55 and len(hy.seeds) == len(hy.transformations)
+
+
+def test_flip_candidates_turn_half_way_about_the_principal_axes():
+    rng = np.random.default_rng(1)
+    pts = rng.normal(size=(500, 3)) * [3.0, 1.0, 0.3]  # axes x > y > z
+    T = make_transform(random_rotation(rng), [1.0, 2.0, 3.0])
+    flips = flip_candidates(T, pts)
+    assert len(flips) == 3
+    moved = transform_points(T, pts)
+    for k, (F, axis) in enumerate(zip(flips, np.eye(3))):
+        rel = F @ np.linalg.inv(T)  # the flip in the target frame
+        assert np.degrees(rotation_angle(rel[:3, :3])) == pytest.approx(180.0, abs=1e-4)
+        # about the k-th largest axis of the moved cloud, through its centroid
+        a = T[:3, :3] @ axis
+        assert abs(rel[:3, :3] @ a @ a) == pytest.approx(1.0, abs=1e-2)
+        np.testing.assert_allclose(transform_points(rel, moved.mean(0)[None])[0], moved.mean(0), atol=1e-9)
+    with pytest.raises(InputError):
+        flip_candidates(np.eye(3), pts)
+
+
+def test_range_image_knows_what_the_sensor_saw_through():
+    wall = _grid(60, 60, 0.05) - [1.5, 1.5, -2.0]  # a 3 x 3 m wall 2 m in front (z = 2)
+    view = RangeImage(wall, np.zeros(3))
+    probe = np.array([[0.0, 0.0, 1.0], [0.2, 0.1, 2.0], [0.0, 0.0, 3.0], [0.0, 5.0, 1.0]])
+    seen, front = view.in_front(probe, margin=0.1)
+    assert seen.tolist() == [True, True, True, False]  # the last looks where nothing returned
+    assert front.tolist() == [True, False, False, False]  # in front / on / behind the wall
+
+
+def _box_scan(step: float = 0.1):
+    """The inside of a 12 x 4 x 3 m hall seen from a sensor at (2, 2, 1.5), 1 m from one
+    end, walls only where the sensor sees them (all of them: it is inside); outward normals
+    toward the inside."""
+    pts, nrm = [], []
+    L, W, H = 12.0, 4.0, 3.0
+    for axis, size in ((0, L), (1, W), (2, H)):
+        others = [a for a in range(3) if a != axis]
+        dims = {0: L, 1: W, 2: H}
+        u = np.arange(0, dims[others[0]], step)
+        v = np.arange(0, dims[others[1]], step)
+        uu, vv = np.meshgrid(u, v, indexing="ij")
+        for side in (0.0, size):
+            p = np.zeros((uu.size, 3))
+            p[:, others[0]], p[:, others[1]], p[:, axis] = uu.ravel(), vv.ravel(), side
+            n = np.zeros_like(p)
+            n[:, axis] = 1.0 if side == 0 else -1.0
+            pts.append(p)
+            nrm.append(n)
+    return np.concatenate(pts), np.concatenate(nrm), np.array([1.0, 2.0, 1.5])
+
+
+def test_free_space_tells_a_slide_along_a_hall_from_the_truth():
+    pts, nrm, sensor = _box_scan()
+    # the target sees only the first 8 m of the hall: the source sees the whole of it
+    keep = pts[:, 0] <= 8.0
+    view_t, view_s = RangeImage(pts[keep], sensor), RangeImage(pts, sensor)
+    slide = make_transform(np.eye(3), [-3.0, 0.0, 0.0])
+    true = free_space(np.eye(3 + 1), pts, view_t, pts[keep], view_s, margin=0.3)
+    slid = free_space(slide, pts, view_t, pts[keep], view_s, margin=0.3)
+    # the truth puts nothing in seen-through space; the slide puts the target's end wall (6 %
+    # of the hall's surface, half of it in the source's view) in front of the source's far wall
+    assert true == 0.0 and slid > 0.02
+
+
+def test_verification_keeps_the_truth_over_a_slide_along_the_hall():
+    pts, nrm, sensor = _box_scan()
+    keep = pts[:, 0] <= 8.0
+    slide = make_transform(np.eye(3), [-3.0, 0.0, 0.0])
+    v = verify_hypotheses([slide, np.eye(4)], pts, nrm, sensor, pts[keep], nrm[keep], sensor,
+                          VerifyOptions(threshold=0.1))
+    s_slide, s_true = v.scores
+    assert v.index == 1 and np.allclose(v.transformation[:3, 3], 0.0, atol=0.05)
+    assert s_true.free_space < 0.01 < 0.02 < s_slide.free_space
+    assert s_true.score == pytest.approx(s_true.fitness - 2.0 * s_true.free_space)
+
+
+def test_without_sensors_there_is_no_free_space_term():
+    pts, nrm, sensor = _box_scan()
+    keep = pts[:, 0] <= 8.0
+    slide = make_transform(np.eye(3), [-3.0, 0.0, 0.0])
+    opts = VerifyOptions(threshold=0.1, icp_scales=())
+    seen = verify_hypotheses([slide], pts, nrm, sensor, pts[keep], nrm[keep], sensor, opts).scores[0]
+    blind = verify_hypotheses([slide], pts, nrm, None, pts[keep], nrm[keep], sensor, opts).scores[0]
+    assert seen.free_space > 0.02 and blind.free_space == 0.0
+    assert blind.fitness == pytest.approx(seen.fitness) and blind.score == pytest.approx(blind.fitness)
+    with pytest.raises(InputError):
+        verify_hypotheses([slide], pts, nrm, [0.0, np.nan, 0.0], pts[keep], nrm[keep], sensor, opts)
+
+
+def test_normal_agreement_of_a_one_sided_sheet_flipped():
+    sheet = _grid(40, 40, 0.025) - [0.5, 0.5, 0.0]
+    up = np.tile([0.0, 0.0, 1.0], (len(sheet), 1))
+    flip = make_transform(axis_angle_to_matrix(np.array([1.0, 0, 0]), np.pi), np.zeros(3))
+    fit_t, agree_t = normal_agreement(np.eye(4), sheet, up, sheet, up, 0.02)
+    fit_f, agree_f = normal_agreement(flip, sheet, up, sheet, up, 0.02)
+    assert fit_t == pytest.approx(1.0) and fit_f == pytest.approx(1.0, abs=0.03)  # the fitness cannot tell
+    assert agree_t == pytest.approx(1.0) and agree_f == pytest.approx(0.0)
+
+
+def test_verification_keeps_the_true_pose_over_the_flip_the_fitness_cannot_tell():
+    # a sheet with a small bump, seen from above by both sensors; the flip about x puts the
+    # sheet on itself with its normals reversed
+    rng = np.random.default_rng(3)
+    sheet = _grid(40, 40, 0.025) - [0.5, 0.5, 0.0]
+    sheet[:, 2] = 0.02 * np.exp(-((sheet[:, 0] - 0.1) ** 2 + sheet[:, 1] ** 2) / 0.02)
+    from riga.geometry.normals import estimate_normals
+
+    n = estimate_normals(sheet, k=12)
+    T = make_transform(random_rotation(rng), rng.uniform(-1, 1, 3))
+    tgt, tn, ts = transform_points(T, sheet), n @ T[:3, :3].T, transform_points(T, np.array([[0, 0, 5.0]]))[0]
+    wrong = flip_candidates(T, sheet)[1]  # 180° about the sheet's second in-plane axis
+    opts = VerifyOptions(threshold=0.02, score="normals")
+    v = verify_hypotheses([wrong, T], sheet, n, np.array([0, 0, 5.0]), tgt, tn, ts, opts)
+    assert v.index == 1
+    assert np.degrees(rotation_angle(v.transformation[:3, :3].T @ T[:3, :3])) < 1.0
+    s_wrong, s_true = v.scores
+    assert s_true.normal_agreement > 0.9 > 0.1 > s_wrong.normal_agreement
+    # the verifier adds the flips of the first hypothesis itself
+    v2 = HypothesisVerifier(opts)([wrong], sheet, n, np.array([0, 0, 5.0]), tgt, tn, ts)
+    assert len(v2.scores) == 4 and np.degrees(rotation_angle(v2.transformation[:3, :3].T @ T[:3, :3])) < 1.0
+
+
+def test_keep_margin_keeps_the_estimators_pose():
+    sheet = _grid(20, 20, 0.05)
+    up = np.tile([0.0, 0.0, 1.0], (len(sheet), 1))
+    shifted = make_transform(np.eye(3), [0.01, 0.0, 0.0])
+    cands = [shifted, np.eye(4)]
+    opts = VerifyOptions(threshold=0.02, icp_scales=(), score="fitness")
+    assert verify_hypotheses(cands, sheet, up, [0, 0, 1.0], sheet, up, [0, 0, 1.0], opts).index == 0  # a tie
+    far = make_transform(np.eye(3), [0.025, 0.0, 0.0])  # no point within 0.02: fitness 0 against 1
+    v = verify_hypotheses([far, np.eye(4)], sheet, up, [0, 0, 1.0], sheet, up, [0, 0, 1.0], opts)
+    assert v.index == 1 and v.scores[0].fitness == 0.0
+    kept = verify_hypotheses([far, np.eye(4)], sheet, up, [0, 0, 1.0], sheet, up, [0, 0, 1.0],
+                             VerifyOptions(threshold=0.02, icp_scales=(), score="fitness", keep_margin=1.0))
+    assert kept.index == 0 and np.array_equal(kept.transformation, far)
+
+
+def test_bad_input_is_refused():
+    pts = _grid(5, 5, 0.1)
+    up = np.tile([0.0, 0.0, 1.0], (len(pts), 1))
+    with pytest.raises(InputError):
+        VerifyOptions(score="votes")
+    with pytest.raises(InputError):
+        VerifyOptions(threshold=0.0)
+    with pytest.raises(InputError):
+        verify_hypotheses([], pts, up, None, pts, up, None)
+    with pytest.raises(InputError):
+        verify_hypotheses([np.eye(3)], pts, up, None, pts, up, None)
+    with pytest.raises(InputError):
+        verify_hypotheses([np.eye(4)], pts, up[:3], None, pts, up, None)
+    with pytest.raises(InputError):
+        verify_hypotheses([np.eye(4)], pts * np.nan, up, None, pts, up, None)
+    src, tgt, _, _ = _correspondences(2)
+    for bad in (dict(top=0), dict(inlier_threshold=0.0), dict(groups=np.zeros(3))):
+        with pytest.raises(InputError):
+            sc2_hypotheses(src, tgt, **bad)
