@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -204,3 +206,69 @@ def test_bad_input_is_refused():
     for bad in (dict(top=0), dict(inlier_threshold=0.0), dict(groups=np.zeros(3))):
         with pytest.raises(InputError):
             sc2_hypotheses(src, tgt, **bad)
+
+
+# ------------------------------------------------------------------ the policy in the pipeline
+
+
+def _bunny_pair():
+    import riga
+    from riga.geometry.cloud import PointCloud
+    from riga.paths import data_root
+
+    path = data_root() / "objects" / "scanned-and-cad-models" / "stanford-bunny.obj"
+    if not path.is_file():
+        pytest.skip("no shared meshes")
+    pts = riga.load_cloud(path).points
+    pts = (pts - pts.mean(0)) / np.abs(pts - pts.mean(0)).max()
+    rng = np.random.default_rng(3)
+    T = make_transform(random_rotation(rng), rng.uniform(-0.5, 0.5, 3))
+    src = PointCloud(pts[:2500])
+    return src, PointCloud(transform_points(T, pts[800:3300])), T
+
+
+def test_the_verified_policy_replaces_a_flipped_pose_by_the_truth():
+    """The object preset's stage with its inner policy replaced by one that answers the true pose
+    turned 180° about the cloud's long axis (what a near-symmetric shape gives SC²): the flips of
+    that pose include the truth, and the clouds say so."""
+    from riga.pipeline import Registrator
+    from riga.registration.policies import Outcome, Verified
+    from riga.registration.estimators import PoseEstimate
+
+    src, tgt, T = _bunny_pair()
+    reg = Registrator("object")
+    stage, _ = reg.pose_stage()
+    assert isinstance(stage.policy, Verified) and stage.policy.options.threshold == 0.03
+    pair = reg.match_pair(src, tgt)
+    sets = stage.sets(pair, lambda m: None)
+    c = src.points.mean(0)
+    axis = np.linalg.svd(src.points - c)[2][0]
+    F = make_transform(axis_angle_to_matrix(axis, np.pi), c - axis_angle_to_matrix(axis, np.pi) @ c)
+
+    class Flipped:
+        name = "flipped"
+
+        def __call__(self, pair, sets, say):
+            return Outcome(PoseEstimate(T @ F, np.zeros(0, bool)), sets[0], {})
+
+    out = dataclasses.replace(stage.policy, inner=Flipped())(pair, sets, lambda m: None)
+    assert out.info["verification"]["replaced"] and out.info["verification"]["index"] > 0
+    rre = np.degrees(np.arccos(np.clip((np.trace(out.pose.transformation[:3, :3].T @ T[:3, :3]) - 1) / 2, -1, 1)))
+    assert rre < 3.0 and np.linalg.norm(out.pose.transformation[:3, 3] - T[:3, 3]) < 0.05
+    assert "verify_s" in out.pose.stages
+
+
+def test_verification_keeps_a_right_pose_and_is_switchable():
+    from riga.config import RigaConfig
+    from riga.pipeline import Registrator
+    from riga.registration.policies import Verified
+
+    src, tgt, T = _bunny_pair()
+    on = Registrator("object").register(src, tgt)
+    assert on.info["verification"]["index"] == 0  # the estimator's pose was right and stays
+    assert np.abs(on.transformation - T).max() < 0.05
+    off = Registrator(RigaConfig.preset("object").replace(policies={"verify": {"enabled": False}}))
+    assert not isinstance(off.pose_stage()[0].policy, Verified)
+    assert "verification" not in off.register(src, tgt).info
+    with pytest.raises(InputError, match="policies.verify.score"):
+        RigaConfig.preset("object").replace(policies={"verify": {"score": "votes"}})

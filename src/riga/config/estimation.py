@@ -10,9 +10,12 @@ FPFH's own matches, FPFH matches beside RIGA's, and restarts.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+
+from riga.errors import InputError
 
 MAX_RESTARTS = 64  # each restart costs about one registration
+VERIFY_SCORES = ("fitness", "normals", "visibility", "combined")
 
 
 def _num(x, lo=None, hi=None, integer=False, strict_lo=False) -> bool:
@@ -185,6 +188,79 @@ class FpfhMatchesOptions:
                 (not self.only or self.count > 0, "policies.fpfh_matches.only needs count > 0 (else nothing is matched)")]
 
 
+@dataclass(frozen=True)
+class VerifyOptions:
+    """Hypothesis verification (``policies.verify``; riga.registration.verify; not in the paper):
+    candidate poses scored by what the whole clouds say, the best kept. Lengths are multiples of
+    ``threshold`` (τ, in the clouds' units).
+
+    enabled: the policy is on (riga.registration.policies.Verified).
+    sc2_hypotheses: candidates from SC²'s best distinct hypotheses (with estimator.method sc2).
+    node_pair_hypotheses: candidates from the best node-pair poses (local hypotheses).
+    threshold: τ, the ICP and match radius (null: estimator.inlier_threshold).
+    score: which score ranks the candidates (higher is better, ties: lower rmse, then the
+        earlier candidate): ``fitness``; ``normals`` (fitness × normal agreement: the share
+        of source points matched with agreeing normals); ``visibility`` (fitness minus
+        ``free_space_weight`` × the free-space share); ``combined`` (fitness × normal
+        agreement minus ``free_space_weight`` × the free-space share).
+    free_space_weight: w above.
+    icp_scales: the ICP radii from each candidate, in τ, coarse to fine (empty: score it as it is).
+    icp_iterations: point-to-plane iterations at each radius.
+    normal_angle_deg: θ of the normal test.
+    free_space_margin: how far in front of the other cloud's surface (in τ) a point must lie
+        to count as in free space.
+    pixel_spacings: cube-map pixel width, in median angular point spacings.
+    max_points: source (and target) points scored, evenly spaced rows (0: all).
+    keep_margin: the first candidate (the estimator's pose) is replaced only by one whose
+        score is higher by more than this.
+    flip_angles_deg: :class:`HypothesisVerifier` adds the first candidate turned by each of
+        these about each principal axis (:func:`flip_candidates`; empty: no flips).
+    flip_search: the grid of axis positions each flip tries (``search``; 1: the centroid).
+    """
+
+    enabled: bool = False
+    sc2_hypotheses: int = 3
+    node_pair_hypotheses: int = 0
+    threshold: float | None = None
+    score: str = "visibility"
+    free_space_weight: float = 2.0
+    icp_scales: tuple[float, ...] = (4.0, 2.0, 1.0)
+    icp_iterations: int = 10
+    normal_angle_deg: float = 45.0
+    free_space_margin: float = 1.0
+    pixel_spacings: float = 2.0
+    max_points: int = 1000
+    keep_margin: float = 0.0
+    flip_angles_deg: tuple[float, ...] = (180.0,)
+    flip_search: int = 9
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.enabled, bool):
+            raise InputError(f"policies.verify.enabled must be true or false, got {self.enabled!r}")
+        if not (_num(self.sc2_hypotheses, 0, 100, True) and _num(self.node_pair_hypotheses, 0, 100, True)):
+            raise InputError("policies.verify.sc2_hypotheses and node_pair_hypotheses must be integers in [0, 100]")
+        if self.threshold is not None and not _num(self.threshold, 0, strict_lo=True):
+            raise InputError(f"policies.verify.threshold must be positive or null, got {self.threshold!r}")
+        if self.score not in VERIFY_SCORES:
+            raise InputError(f"policies.verify.score must be one of {', '.join(VERIFY_SCORES)}, got {self.score!r}")
+        if self.icp_iterations < 0 or self.max_points < 0 or any(not x > 0 for x in self.icp_scales):
+            raise InputError("policies.verify: icp_iterations and max_points must be non-negative, icp_scales positive")
+        if not 0 < self.normal_angle_deg < 180:
+            raise InputError(f"policies.verify.normal_angle_deg must be in (0, 180), got {self.normal_angle_deg!r}")
+        if self.free_space_margin <= 0 or self.pixel_spacings <= 0 or not self.free_space_weight >= 0:
+            raise InputError("policies.verify: free_space_margin and pixel_spacings must be positive, free_space_weight >= 0")
+        if self.flip_search < 1 or not all(math.isfinite(float(a)) for a in self.flip_angles_deg):
+            raise InputError("policies.verify: flip_search must be at least 1 and flip_angles_deg finite")
+
+
+    def checks(self):
+        return []  # checked when built (__post_init__), so a direct VerifyOptions(...) is checked too
+
+    def resolved(self, threshold: float) -> "VerifyOptions":
+        """These options with ``threshold`` set (the estimator's inlier threshold when null)."""
+        return self if self.threshold is not None else replace(self, threshold=float(threshold))
+
+
 @dataclass
 class PoliciesConfig:
     """Choices beyond the paper around the estimator, each a wrapper (riga.registration.policies)."""
@@ -198,6 +274,7 @@ class PoliciesConfig:
     # register this many times, each with its own node sampling, keep the result with most inlier
     # correspondences (about R times slower; docs/presets.md, "Restarts")
     restarts: int = 1
+    verify: VerifyOptions = field(default_factory=VerifyOptions)
 
     def checks(self):
         return [(isinstance(self.arbiter, bool), "policies.arbiter must be true or false"),

@@ -24,3 +24,5 @@ estimator:
   min_inliers: 5
   sc2: {distinct_groups: true}
   icp: {enabled: true, scales: [4, 2, 1]}
+policies:
+  verify: {enabled: true, sc2_hypotheses: 3}   # flips of near-symmetric shapes, told apart by the clouds

@@ -18,5 +18,6 @@ estimator:
 policies:
   arbiter: false
   second_pose: {enabled: false}
+  verify: {enabled: true, sc2_hypotheses: 5, node_pair_hypotheses: 10, flip_angles_deg: []}   # far pairs that turn or slide
 training:
   overlap_threshold: 0.45

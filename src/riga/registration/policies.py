@@ -16,6 +16,8 @@ descriptors and one or two sets of RIGA's correspondences. The stage turns it in
      with more cross support kept (``policies.arbiter``; :mod:`riga.registration.arbiter`);
    * :class:`SecondPose` — a second pose from FPFH's own matches when RIGA's has little support,
      kept when it has more inliers over both sets (``policies.second_pose``);
+   * :class:`Verified` — several candidate poses (the pose, SC²'s and the node pairs' hypotheses,
+     its 180° flips) scored on the whole clouds, the best kept (``policies.verify``);
 3. the :class:`~riga.registration.result.RegistrationResult` of the chosen pose.
 
 Restarts (``policies.restarts``) repeat the whole registration with another sampling and keep
@@ -267,6 +269,70 @@ class SecondPose:
         return ((fpose, fset) if use else None), record, shared_s
 
 
+@dataclass(frozen=True)
+class Verified:
+    """Hypothesis verification after ``inner`` (``policies.verify``; not in the paper;
+    :mod:`riga.registration.verify`): the inner pose, SC²'s best distinct hypotheses and the best
+    node-pair poses of the chosen correspondences, and the 180° flips of the first, each scored
+    on the whole prepared clouds after a short ICP (fitness minus free space seen through by the
+    other cloud's sensor, by default); the best replaces the inner pose. On near-symmetric shapes
+    and long halls the flipped or slid pose gathers as many correspondence inliers as the true
+    one, while the clouds still tell them apart (experiments/flip-analysis/README.md)."""
+
+    inner: Any
+    options: Any  # riga.config.VerifyOptions, threshold resolved
+    sc2: Any  # riga.config.Sc2Options of the preset (its hypotheses' settings)
+    lgr: Any  # riga.config.LgrOptions (the node-pair hypotheses' settings)
+    inlier_threshold: float
+    unknown_sensor: bool  # a cloud without a sensor has none (the preset orients normals otherwise)
+    seed: int = 0
+
+    @property
+    def name(self) -> str:
+        return self.inner.name
+
+    def candidates(self, pose: np.ndarray, problem: PoseProblem) -> list[np.ndarray]:
+        """The inner pose first, then SC²'s and the node pairs' hypotheses (the flips are the verifier's)."""
+        from riga.registration.estimators import local_hypotheses
+        from riga.registration.verify import sc2_hypotheses
+
+        o, hyps = self.options, [pose]
+        if problem.num_correspondences < 3:
+            return hyps
+        if o.sc2_hypotheses > 0:
+            s = self.sc2
+            hyps += list(sc2_hypotheses(
+                problem.src, problem.tgt, problem.confidence, inlier_threshold=s.threshold or self.inlier_threshold,
+                num_seeds=s.seeds, k1=s.k1, k2=s.k2, max_correspondences=s.max_correspondences,
+                refine_iterations=s.refine_iterations, seed=self.seed,
+                groups=problem.groups if s.distinct_groups else None, top=o.sc2_hypotheses).transformations)
+        if o.node_pair_hypotheses > 0:
+            hyps += local_hypotheses(problem.src, problem.tgt, problem.group_ids(), problem.confidence,
+                                     self.lgr.inlier_threshold, o.node_pair_hypotheses, self.lgr.min_correspondences)
+        return hyps
+
+    def __call__(self, pair: PosePair, sets: list[CorrespondenceSet], say) -> Outcome:
+        from riga.registration.verify import HypothesisVerifier
+
+        out = self.inner(pair, sets, say)
+        say("verifying the pose against the whole clouds")
+        sp, tp = pair.source_frame, pair.target_frame
+        problem = out.chosen.problem
+        # a cloud's own sensor; else its origin where the preset orients normals toward a sensor, else
+        # unknown (no free-space term; the verifier orients the normals toward a known sensor itself)
+        sensor = lambda f: f.sensor if f.sensor is not None else (None if self.unknown_sensor else np.zeros(3))  # noqa: E731
+        v = HypothesisVerifier(self.options)(self.candidates(out.pose.transformation, problem), sp.points, sp.normals,
+                                             sensor(sp), tp.points, tp.normals, sensor(tp))
+        info = {**out.info, "verification": {
+            "index": int(v.index), "candidates": len(v.scores), "replaced": bool(v.index != 0),
+            "scores": [{"fitness": s.fitness, "free_space": s.free_space, "score": s.score} for s in v.scores]}}
+        stages = {**(out.pose.stages or {}), "verify_s": v.seconds}
+        if v.index == 0:
+            return Outcome(out.pose._replace(stages=stages), out.chosen, info, out.shared_s)
+        inl = correspondence_inliers(v.transformation, problem.src, problem.tgt, self.inlier_threshold)
+        return Outcome(PoseEstimate(v.transformation, inl, stages), out.chosen, info, out.shared_s)
+
+
 # ---------------------------------------------------------------------------- the stage
 
 
@@ -347,6 +413,9 @@ def build_pose_stage(config, est: Estimator, seed: int = 0) -> PoseStage:
         voxel = config.sampling.voxel_size or e.inlier_threshold / 4  # 2.5 cm at indoor's 10 cm, the baseline's ratio
         policy = SecondPose(policy, second_pose_estimator(est, config, seed), p.second_pose.below, p.second_pose.points,
                             voxel, e.inlier_threshold, agree_below, seed)
+    if p.verify.enabled:
+        policy = Verified(policy, p.verify.resolved(e.inlier_threshold), e.sc2, e.lgr, e.inlier_threshold,
+                          config.sampling.normal_orientation != "sensor", seed)
     return PoseStage(policy, config.name, e.inlier_threshold, e.min_inliers, p.fpfh_matches,
                      config.sampling.voxel_size)
 

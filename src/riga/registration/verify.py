@@ -42,6 +42,7 @@ import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
+from riga.config.estimation import VERIFY_SCORES as SCORES, VerifyOptions  # noqa: F401 (the options live with the config)
 from riga.errors import InputError
 from riga.geometry.normals import orient_normals
 from riga.geometry.se3 import (axis_angle_to_matrix, make_transform, point_distances, rotate_vectors,
@@ -52,61 +53,6 @@ from riga.registration import sc2 as _sc2
 # cost more to start than they save (0.12 s of 0.44 s a pair on 2 cores), so they run on one
 _WORKERS = 1
 
-SCORES = ("fitness", "normals", "visibility", "combined")
-
-
-@dataclass(frozen=True)
-class VerifyOptions:
-    """How candidates are scored. Lengths are multiples of ``threshold`` (τ, in the clouds'
-    units: the estimator's inlier threshold is a good τ).
-
-    threshold: τ, the ICP and match radius.
-    score: which score ranks the candidates (higher is better, ties: lower rmse, then the
-        earlier candidate): ``fitness``; ``normals`` (fitness × normal agreement: the share
-        of source points matched with agreeing normals); ``visibility`` (fitness minus
-        ``free_space_weight`` × the free-space share); ``combined`` (fitness × normal
-        agreement minus ``free_space_weight`` × the free-space share).
-    free_space_weight: w above.
-    icp_scales: the ICP radii from each candidate, in τ, coarse to fine (empty: score it as it is).
-    icp_iterations: point-to-plane iterations at each radius.
-    normal_angle_deg: θ of the normal test.
-    free_space_margin: how far in front of the other cloud's surface (in τ) a point must lie
-        to count as in free space.
-    pixel_spacings: cube-map pixel width, in median angular point spacings.
-    max_points: source (and target) points scored, evenly spaced rows (0: all).
-    keep_margin: the first candidate (the estimator's pose) is replaced only by one whose
-        score is higher by more than this.
-    flip_angles_deg: :class:`HypothesisVerifier` adds the first candidate turned by each of
-        these about each principal axis (:func:`flip_candidates`; empty: no flips).
-    flip_search: the grid of axis positions each flip tries (``search``; 1: the centroid).
-    """
-
-    threshold: float = 0.05
-    score: str = "visibility"
-    free_space_weight: float = 2.0
-    icp_scales: tuple[float, ...] = (4.0, 2.0, 1.0)
-    icp_iterations: int = 10
-    normal_angle_deg: float = 45.0
-    free_space_margin: float = 1.0
-    pixel_spacings: float = 2.0
-    max_points: int = 1000
-    keep_margin: float = 0.0
-    flip_angles_deg: tuple[float, ...] = (180.0,)
-    flip_search: int = 9
-
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.threshold) and self.threshold > 0):
-            raise InputError(f"verification threshold must be positive, got {self.threshold!r}")
-        if self.score not in SCORES:
-            raise InputError(f"verification score must be one of {', '.join(SCORES)}, got {self.score!r}")
-        if self.icp_iterations < 0 or self.max_points < 0 or any(not x > 0 for x in self.icp_scales):
-            raise InputError("icp_iterations and max_points must be non-negative, icp_scales positive")
-        if not 0 < self.normal_angle_deg < 180:
-            raise InputError(f"normal_angle_deg must be in (0, 180), got {self.normal_angle_deg!r}")
-        if self.free_space_margin <= 0 or self.pixel_spacings <= 0 or not self.free_space_weight >= 0:
-            raise InputError("free_space_margin and pixel_spacings must be positive, free_space_weight >= 0")
-        if self.flip_search < 1 or not all(np.isfinite(float(a)) for a in self.flip_angles_deg):
-            raise InputError("flip_search must be at least 1 and flip_angles_deg finite")
 
 
 @dataclass
