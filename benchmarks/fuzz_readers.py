@@ -72,7 +72,7 @@ def main() -> int:
     with atheris.instrument_imports():
         from riga.errors import RigaError
         from riga.geometry import io as rio
-        from riga.geometry import pcd, ply  # noqa: F401
+        from riga.geometry.io import arrays, e57, las, meshes, pcd, ply, text  # noqa: F401
 
     work = Path(tempfile.mkdtemp(prefix="riga-fuzz-"))
     corpus = work / "corpus"

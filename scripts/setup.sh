@@ -29,5 +29,5 @@ fi
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip 2>&1 | grep -v "^WARNING: Location" || true
 .venv/bin/python -m pip install -q "torch==2.13.0" 2>&1 | grep -v "^WARNING: Location" || true
-.venv/bin/python -m pip install -q -e ".[dev,cluster]" 2>&1 | grep -v "^WARNING: Location" || true
-.venv/bin/python -c "import torch, open3d, riga, ray; print('riga', riga.__version__, '| torch', torch.__version__, '| open3d', open3d.__version__, '| ray', ray.__version__)"
+.venv/bin/python -m pip install -q -e ".[dev,cluster,survey]" 2>&1 | grep -v "^WARNING: Location" || true
+.venv/bin/python -c "import torch, open3d, riga, ray, laspy, lazrs, pye57; print('riga', riga.__version__, '| torch', torch.__version__, '| open3d', open3d.__version__, '| ray', ray.__version__, '| laspy', laspy.__version__)"

@@ -389,9 +389,9 @@ def test_missing_directory_unknown(tmp_path):
         load_cloud(tmp_path / "nothere.ply")
     with pytest.raises(InputError, match="is a directory"):
         load_cloud(str(tmp_path))
-    (tmp_path / "a.las").write_text("x")
-    with pytest.raises(InputError, match=r"a\.las: unknown extension '\.las'; supported: \.ply, \.pcd"):
-        load_cloud(tmp_path / "a.las")
+    (tmp_path / "a.las2").write_text("x")
+    with pytest.raises(InputError, match=r"a\.las2: unknown extension '\.las2'; supported: \.ply, \.pcd"):
+        load_cloud(tmp_path / "a.las2")
     with pytest.raises(InputError, match="cannot load a point cloud from a list"):
         load_cloud([[0.0, 0.0, 0.0]])
     with pytest.raises(InputError, match="mesh_samples"):

@@ -41,6 +41,71 @@ def voxel_downsample(points: np.ndarray, voxel_size: float) -> np.ndarray:
     return np.sort(first).astype(np.int64)
 
 
+class VoxelStream:
+    """:func:`voxel_downsample` over a cloud that arrives in chunks (a large file read
+    piece by piece): feeding the chunks in file order keeps exactly the points that
+    ``voxel_downsample`` keeps on the whole array, in the same order, while only the kept
+    points and one integer per occupied voxel stay in memory.
+
+    Voxel keys are packed into one int64 (21 bits an axis around the first chunk's
+    voxels: +-2**20 voxels, 52 km at 5 cm); a cloud wider than that switches, once, to an
+    exact lexicographic merge of the three keys.
+    """
+
+    _BITS = 21
+    _HALF = 1 << 20
+
+    def __init__(self, voxel_size: float) -> None:
+        self.voxel_size = float(voxel_size)
+        self._origin: np.ndarray | None = None
+        self._seen = np.zeros(0, dtype=np.int64)  # sorted packed keys (fast path)
+        self._seen3: np.ndarray | None = None  # (S, 3) keys (wide clouds)
+
+    def keep(self, points: np.ndarray) -> np.ndarray:
+        """(M,) int64 sorted rows of ``points`` ((C, 3) float64, the next chunk) that open
+        a voxel no earlier point occupies."""
+        pts = np.asarray(points, dtype=np.float64)
+        if self.voxel_size <= 0 or len(pts) == 0:
+            return np.arange(len(pts), dtype=np.int64)
+        scaled = pts / self.voxel_size
+        if not np.all(np.abs(scaled) < 2.0**62):
+            raise InputError(f"coordinates reach {np.abs(pts).max():.3g}: too large for voxels of {self.voxel_size:g}")
+        keys = np.floor(scaled).astype(np.int64)
+        if self._origin is None:
+            self._origin = keys.min(0)
+        if self._seen3 is None:
+            rel = keys - self._origin + self._HALF
+            if rel.min() >= 0 and rel.max() < (1 << self._BITS):
+                return self._keep_packed((rel[:, 0] << 42) | (rel[:, 1] << 21) | rel[:, 2])
+            self._seen3 = self._unpack(self._seen)  # too wide to pack: from now on, three keys
+        return self._keep_wide(keys)
+
+    def _keep_packed(self, packed: np.ndarray) -> np.ndarray:
+        uniq, first = np.unique(packed, return_index=True)
+        pos = np.searchsorted(self._seen, uniq)
+        new = np.ones(len(uniq), dtype=bool)
+        if len(self._seen):
+            new = ~((pos < len(self._seen)) & (self._seen[np.minimum(pos, len(self._seen) - 1)] == uniq))
+        self._seen = np.insert(self._seen, pos[new], uniq[new])
+        return np.sort(first[new]).astype(np.int64)
+
+    def _unpack(self, packed: np.ndarray) -> np.ndarray:
+        mask = (1 << self._BITS) - 1
+        rel = np.stack([packed >> 42, (packed >> 21) & mask, packed & mask], axis=1)
+        return rel - self._HALF + self._origin
+
+    def _keep_wide(self, keys: np.ndarray) -> np.ndarray:
+        both = np.concatenate([self._seen3, keys])
+        order = np.lexsort((both[:, 2], both[:, 1], both[:, 0]))  # stable: earlier rows first in a voxel
+        ranked = both[order]
+        opens = np.ones(len(both), dtype=bool)
+        opens[1:] = np.any(ranked[1:] != ranked[:-1], axis=1)
+        rows = order[opens]
+        rows = np.sort(rows[rows >= len(self._seen3)]) - len(self._seen3)
+        self._seen3 = np.concatenate([self._seen3, keys[rows]])
+        return rows.astype(np.int64)
+
+
 def farthest_point_sampling(points: np.ndarray, num_samples: int, start_index: int = 0) -> np.ndarray:
     """Greedy farthest point sampling (Qi et al., PointNet++).
 

@@ -12,6 +12,11 @@ WIDTH HEIGHT VIEWPOINT POINTS DATA``; ``binary`` data is row-major packed
 records; ``binary_compressed`` is ``uint32 compressed size, uint32 raw size``,
 then LZF-compressed column-major data (each field's values for every point in
 a row).
+
+PCL's own writer of ``binary_compressed`` stretches the file to one memory page
+past the compressed block (``getpagesize() + size``, forgetting the header), so
+its files end in ``page - header`` zero bytes: exactly that padding is accepted,
+any other byte after the data is refused.
 """
 
 from __future__ import annotations
@@ -21,13 +26,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from riga.errors import InputError
+from pathlib import Path
 
-__all__ = ["PcdHeader", "parse_pcd_header", "read_pcd"]
+from riga.errors import InputError
+from riga.geometry.cloud import PointCloud
+from riga.geometry.io._base import INTENSITY_NAMES, finish
+
+__all__ = ["PcdHeader", "load_pcd", "parse_pcd_header", "read_pcd"]
 
 _MAX_HEADER = 1 << 20  # bytes; a PCD header is a dozen short lines
 _TYPES = {("F", 4): "f4", ("F", 8): "f8", ("I", 1): "i1", ("I", 2): "i2", ("I", 4): "i4", ("I", 8): "i8",
           ("U", 1): "u1", ("U", 2): "u2", ("U", 4): "u4", ("U", 8): "u8"}
+_PAGE_SIZES = (4096, 16384, 65536)  # the pages PCL's writer pads binary_compressed files to
 
 
 @dataclass(frozen=True)
@@ -37,6 +47,44 @@ class PcdHeader:
     points: int
     data: str  # "ascii" | "binary" | "binary_compressed"
     data_offset: int
+
+
+def load_pcd(path: Path, label: str, use_file_normals: bool, extra: dict) -> PointCloud:
+    """The cloud of a PCD file: colours (packed ``rgb``) carried, normals on request,
+    intensity in ``extra``."""
+    header, rec = read_pcd(path.read_bytes(), label)
+    if len(rec) == 0:
+        raise InputError(f"{label} contains no points (its header declares 0)")
+    xyz, normals, colors, fields = _columns(header, rec, label)
+    intensity = next((fields[k] for k in INTENSITY_NAMES if k in fields), None)
+    if intensity is not None:
+        extra["intensity"] = intensity
+    return finish(label, xyz, normals=normals if use_file_normals else None, colors=colors, extra=extra)
+
+
+def _columns(header: PcdHeader, rec: np.ndarray, label: str):
+    """(xyz, normals, colors, scalar fields) of PCD records."""
+    names = {n.lower(): n for n in rec.dtype.names}
+    if not all(k in names for k in "xyz"):
+        raise InputError(f"could not read {label}: PCD fields need x, y, z (have {', '.join(header.fields)[:60]})")
+
+    def col(k):
+        return np.asarray(rec[names[k]], dtype=np.float64).reshape(len(rec), -1)[:, 0]
+
+    xyz = np.stack([col(k) for k in "xyz"], axis=1)
+    normals = None
+    for keys in (("normal_x", "normal_y", "normal_z"), ("nx", "ny", "nz")):
+        if all(k in names for k in keys):
+            normals = np.stack([col(k) for k in keys], axis=1)
+            break
+    colors = None
+    for key in ("rgb", "rgba"):
+        if key in names and rec[names[key]].dtype.itemsize == 4 and rec[names[key]].ndim == 1:
+            packed = np.ascontiguousarray(rec[names[key]]).view("<u4")
+            colors = np.stack([(packed >> s) & 255 for s in (16, 8, 0)], axis=1).astype(np.float64) / 255.0
+            break
+    fields = {k: col(k) for k in names if rec[names[k]].dtype.kind in "iuf" and rec[names[k]].ndim == 1}
+    return xyz, normals, colors, fields
 
 
 def parse_pcd_header(raw: bytes, label: str) -> PcdHeader:
@@ -145,6 +193,12 @@ def _decompress(payload: memoryview, h: PcdHeader, label: str) -> np.ndarray:
         raise InputError(
             f"could not read {label}: {_mismatch(usize < n * rec)} (its header declares {n} points of {rec} bytes ({n * rec} bytes), "
             f"the compressed data holds {usize} bytes)"
+        )
+    tail = payload[8 + csize:]
+    if len(tail) and (len(tail) + h.data_offset not in _PAGE_SIZES or any(bytes(tail))):
+        raise InputError(
+            f"could not read {label}: the file holds {len(tail)} bytes after its compressed data "
+            "(more data than its header declares, and not the zero padding of PCL's writer)"
         )
     if n == 0:
         return np.zeros(0, dtype=h.dtype)

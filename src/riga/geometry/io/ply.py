@@ -18,8 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from riga.errors import InputError
+from riga.geometry.cloud import PointCloud
+from riga.geometry.io._base import INTENSITY_NAMES, finish
 
-__all__ = ["PlyVertices", "read_ply"]
+__all__ = ["PlyVertices", "load_ply", "read_ply"]
 
 _NORMALS = (("nx", "ny", "nz"), ("normal_x", "normal_y", "normal_z"))
 _COLORS = (("red", "green", "blue"), ("r", "g", "b"), ("diffuse_red", "diffuse_green", "diffuse_blue"))
@@ -34,6 +36,18 @@ class PlyVertices:
     colors: np.ndarray | None
     fields: dict[str, np.ndarray] = field(default_factory=dict)
     faces: np.ndarray | None = None  # (F, 3) int64 triangles (polygons fan-triangulated), if any
+
+
+def load_ply(path: Path, label: str, use_file_normals: bool, extra: dict) -> PointCloud:
+    """The cloud of a PLY file: colours carried, normals on request, intensity in ``extra``;
+    a PLY mesh gives its vertices."""
+    v = read_ply(path, label)
+    if len(v.points) == 0:
+        raise InputError(f"{label} contains no points (its header declares 0)")
+    intensity = next((v.fields[k] for k in INTENSITY_NAMES if k in v.fields), None)
+    if intensity is not None:
+        extra["intensity"] = intensity
+    return finish(label, v.points, normals=v.normals if use_file_normals else None, colors=v.colors, extra=extra)
 
 
 def read_ply(path: Path, label: str, *, faces: bool = False) -> PlyVertices:
