@@ -12,12 +12,14 @@ the file calls valid refuses the file. Scans are read in chunks, voxelised
 chunk by chunk when a voxel is asked for.
 
 libE57 checks each page's CRC and the file's length, so a truncated or padded
-file is refused; the records read must also match each scan's declared count.
+file is refused; the records read, and the records each scan's data packets hold
+(:mod:`~riga.geometry.io._e57_sections`), must also match its declared count.
 Intensity is kept in ``extra["intensity"]`` when every scan has it.
 """
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +27,7 @@ import numpy as np
 from riga.errors import InputError
 from riga.geometry.cloud import PointCloud
 from riga.geometry.io._base import finish, first_line, read_head, warn
+from riga.geometry.io._e57_sections import declared_sections, records_held
 from riga.geometry.sampling import VoxelStream
 
 CHUNK_POINTS = 1_000_000
@@ -52,11 +55,13 @@ def load_e57(path: Path, label: str, extra: dict, *, voxel_size: float = 0.0,
         scans = e57.scan_count
         if scans == 0:
             raise InputError(f"{label} contains no points (it holds no scans)")
+        sections = _sections(path)
         stream = VoxelStream(voxel_size) if voxel_size > 0 else None
         parts: list[tuple[np.ndarray, np.ndarray | None]] = []
         invalid = 0
         for i in range(scans):
-            invalid += _read_scan(e57, i, label, stream, int(chunk_points), parts)
+            section = sections[i] if len(sections) == scans else None
+            invalid += _read_scan(e57, i, label, stream, int(chunk_points), parts, path, section)
     except InputError:
         raise
     except Exception as exc:
@@ -74,12 +79,45 @@ def load_e57(path: Path, label: str, extra: dict, *, voxel_size: float = 0.0,
     return finish(label, np.concatenate([p[0] for p in parts]), extra=extra)
 
 
-def _read_scan(e57, i: int, label: str, stream: VoxelStream | None, chunk: int, parts: list) -> int:
+def _sections(path: Path) -> list[tuple[int, int]]:
+    try:
+        with open(path, "rb") as fh:
+            return declared_sections(fh)
+    except (ValueError, EOFError, OSError, struct.error):
+        return []  # libE57 itself judges a file whose XML this cannot find
+
+
+def _check_count(path: Path, header, i: int, declared: int, section, label: str) -> None:
+    """Refuse a scan whose data packets hold another number of records than it declares."""
+    from pye57 import libe57
+
+    if section is None or section[1] != declared:
+        return
+    proto = libe57.StructureNode(header.points.prototype())
+    sizes: list[int | None] = []
+    for k in range(proto.childCount()):
+        node = proto.get(k)
+        single = node.type() == libe57.NodeType.E57_FLOAT and libe57.FloatNode(node).precision() == libe57.E57_SINGLE
+        sizes.append((4 if single else 8) if node.type() == libe57.NodeType.E57_FLOAT else None)
+    try:
+        with open(path, "rb") as fh:
+            held = records_held(fh, section[0], sizes)
+    except (ValueError, EOFError, OSError, struct.error) as exc:
+        raise InputError(f"could not read {label}: scan {i}'s point section is corrupt ({first_line(exc)})") from None
+    if held is not None and held != declared:
+        what = "the file is truncated" if 0 <= held < declared else "the file holds more data than it declares"
+        raise InputError(f"could not read {label}: {what} (scan {i} declares {declared} points, its data "
+                         f"packets hold {held if held >= 0 else 'a partial record'})")
+
+
+def _read_scan(e57, i: int, label: str, stream: VoxelStream | None, chunk: int, parts: list, path: Path,
+               section: tuple[int, int] | None) -> int:
     """Append scan ``i``'s valid points (in the file's frame) to ``parts``; the number of
     points the file marks invalid."""
     header = e57.get_header(i)
     fields = set(header.point_fields)
     declared = int(header.point_count)
+    _check_count(path, header, i, declared, section, label)
     if set(_CARTESIAN) <= fields:
         coords, state = _CARTESIAN, "cartesianInvalidState"
     elif set(_SPHERICAL) <= fields:
