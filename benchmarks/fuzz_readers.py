@@ -1,6 +1,6 @@
 """Bounded coverage-guided fuzzing of riga's readers with atheris (one process, one thread).
 
-The first byte of an input picks the format (one of 9 extensions), the rest is the file,
+The first byte of an input picks the format (one of 12 extensions), the rest is the file,
 written under that extension and loaded with ``riga.load_cloud``:
 the only allowed outcomes are a PointCloud of finite points or RigaError. Anything else
 (another exception, a crash) stops the run with the input saved under --crashes.
@@ -9,7 +9,8 @@ the only allowed outcomes are a PointCloud of finite points or RigaError. Anythi
     python benchmarks/fuzz_readers.py --runs 100000 --max-seconds 1500
 
 Seeds: one valid file per format (PLY ascii/binary, PCD ascii/binary/binary_compressed,
-npy, pth, KITTI bin, xyz, OFF), which atheris mutates. Prints the machine, the count of
+npy, pth, KITTI bin, xyz, OFF, and with the optional survey readers installed LAS, LAZ and
+E57), which atheris mutates. Prints the machine, the count of
 inputs tried, inputs per second per format family and the number of crashes.
 """
 
@@ -27,7 +28,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-EXTS = (".ply", ".pcd", ".npy", ".pth", ".bin", ".xyz", ".off", ".pts", ".xyzn")
+EXTS = (".ply", ".pcd", ".npy", ".pth", ".bin", ".xyz", ".off", ".pts", ".xyzn", ".las", ".laz", ".e57")
 
 
 def seeds(d: Path) -> list[bytes]:
@@ -53,7 +54,33 @@ def seeds(d: Path) -> list[bytes]:
     out.append(b"OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 3\n")
     fmt = [0, 0, 1, 1, 1, 2, 3, 4, 5, 6]
     out = [bytes([k]) + s for k, s in zip(fmt, out)] + [bytes([7]) + out[8], bytes([8]) + out[8]]
-    return out
+    return out + survey_seeds(d, pts)
+
+
+def survey_seeds(d: Path, pts) -> list[bytes]:
+    """LAS, LAZ and E57 seeds (format bytes 9, 10, 11), when laspy / pye57 are installed."""
+    out = []
+    try:
+        import laspy
+    except ImportError:
+        laspy = None
+    if laspy is not None:
+        for k, ext in ((9, ".las"), (10, ".laz")):
+            h = laspy.LasHeader(point_format=1, version="1.2")
+            h.scales, h.offsets = [0.001] * 3, [0.0] * 3
+            las = laspy.LasData(h)
+            las.x, las.y, las.z = pts.T
+            las.write(str(d / f"s{ext}"))
+            out.append(bytes([k]) + (d / f"s{ext}").read_bytes())
+    try:
+        import pye57
+    except ImportError:
+        return out
+    e = pye57.E57(str(d / "s.e57"), mode="w")
+    e.write_scan_raw({"cartesianX": pts[:, 0], "cartesianY": pts[:, 1], "cartesianZ": pts[:, 2]},
+                     rotation=[0.6, 0.8, 0.0, 0.0], translation=[1.0, 2.0, 3.0])
+    e.close()
+    return out + [bytes([11]) + (d / "s.e57").read_bytes()]
 
 
 def main() -> int:

@@ -8,6 +8,7 @@ machines are shared).
 
 from __future__ import annotations
 
+import importlib.util
 import io
 import warnings
 from pathlib import Path
@@ -60,12 +61,47 @@ def _valid_files(d: Path) -> dict[str, tuple[bytes, np.ndarray]]:
     out["pth"] = (b.getvalue(), POINTS)
     out["bin"] = (np.hstack([POINTS, np.ones((len(POINTS), 1))]).astype("<f4").tobytes(), f32)
     out["xyz"] = ("".join(f"{float(x)!r} {float(y)!r} {float(z)!r}\n" for x, y, z in POINTS).encode(), POINTS)
+    return out | _survey_files(d)
+
+
+def _survey_files(d: Path) -> dict[str, tuple[bytes, np.ndarray]]:
+    """LAS / LAZ (scale 1 mm) and E57 (single floats, under a pose), where laspy / pye57 are installed."""
+    out: dict[str, tuple[bytes, np.ndarray]] = {}
+    try:
+        import laspy
+    except ImportError:
+        laspy = None
+    if laspy is not None:
+        mm = np.round(POINTS * 1000) / 1000
+        for ext in ("las", "laz"):
+            h = laspy.LasHeader(point_format=1, version="1.2")
+            h.scales, h.offsets = [0.001] * 3, [0.0] * 3
+            las = laspy.LasData(h)
+            las.x, las.y, las.z = POINTS.T
+            las.write(str(d / f"s.{ext}"))
+            read = laspy.read(str(d / f"s.{ext}"))
+            out[ext] = ((d / f"s.{ext}").read_bytes(), np.stack([read.x, read.y, read.z], axis=1))
+            assert np.abs(out[ext][1] - mm).max() < 1e-9
+    try:
+        import pye57
+    except ImportError:
+        return out
+    e = pye57.E57(str(d / "s.e57"), mode="w")  # pose: a half turn about x, then a shift
+    e.write_scan_raw({"cartesianX": POINTS[:, 0], "cartesianY": POINTS[:, 1], "cartesianZ": POINTS[:, 2]},
+                     rotation=np.array([0.0, 1.0, 0.0, 0.0]), translation=np.array([1.0, 2.0, 3.0]))
+    e.close()
+    f32 = POINTS.astype(np.float32).astype(np.float64)
+    out["e57"] = ((d / "s.e57").read_bytes(), f32 * [1, -1, -1] + [1.0, 2.0, 3.0])
     return out
 
 
 EXT = {"pcd-ascii": ".pcd", "pcd-binary": ".pcd", "pcd-binary_compressed": ".pcd", "ply-binary": ".ply",
-       "ply-ascii": ".ply", "npy": ".npy", "pth": ".pth", "bin": ".bin", "xyz": ".xyz"}
-COUNTED = {"pcd-ascii", "pcd-binary", "pcd-binary_compressed", "ply-binary", "ply-ascii", "npy", "pth"}
+       "ply-ascii": ".ply", "npy": ".npy", "pth": ".pth", "bin": ".bin", "xyz": ".xyz", "las": ".las",
+       "laz": ".laz", "e57": ".e57"}
+COUNTED = {"pcd-ascii", "pcd-binary", "pcd-binary_compressed", "ply-binary", "ply-ascii", "npy", "pth", "las",
+           "laz", "e57"}
+_SURVEY = {"las": "laspy", "laz": "laspy", "e57": "pye57"}
+NAMES = sorted(k for k in EXT if k not in _SURVEY or importlib.util.find_spec(_SURVEY[k]))  # installed readers
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +129,7 @@ def test_random_bytes_are_refused_or_read(tmp_path_factory, ext, data):
 
 
 @FUZZ
-@given(name=st.sampled_from(sorted(EXT)), cut=st.floats(0.0, 1.0, exclude_max=True))
+@given(name=st.sampled_from(NAMES), cut=st.floats(0.0, 1.0, exclude_max=True))
 def test_truncations_are_refused_or_exact(valid, tmp_path_factory, name, cut):
     raw, expected = valid[name]
     n = int(len(raw) * cut)
@@ -114,7 +150,7 @@ def test_truncations_are_refused_or_exact(valid, tmp_path_factory, name, cut):
 
 
 @FUZZ
-@given(name=st.sampled_from(sorted(EXT)), pos=st.floats(0.0, 1.0, exclude_max=True), byte=st.integers(0, 255))
+@given(name=st.sampled_from(NAMES), pos=st.floats(0.0, 1.0, exclude_max=True), byte=st.integers(0, 255))
 def test_flipped_bytes_never_crash(valid, tmp_path_factory, name, pos, byte):
     raw = bytearray(valid[name][0])
     raw[int(len(raw) * pos)] = byte

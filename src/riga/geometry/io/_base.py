@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import sys
+import tempfile
 import warnings
 from typing import Any
 
@@ -167,6 +168,45 @@ def warn(message: str) -> None:
     while frame is not None and os.path.dirname(os.path.abspath(frame.f_code.co_filename)) == _PACKAGE_DIR:
         frame, level = frame.f_back, level + 1
     warnings.warn(message, UserWarning, stacklevel=level)
+
+
+def library_error(exc: BaseException) -> bool:
+    """Whether a reading library raised ``exc`` for bad data: any Exception, or a Rust panic
+    surfaced by pyo3 (lazrs: "capacity overflow"), whose PanicException is a BaseException."""
+    return isinstance(exc, Exception) or type(exc).__name__ == "PanicException"
+
+
+class native_stderr:
+    """Hold what native code writes to file descriptor 2 while active, such as the report a
+    Rust panic prints before pyo3 turns it into an exception; on exit it is written back,
+    unless the block ends in an InputError (the one line riga prints instead)."""
+
+    def __enter__(self):
+        try:
+            sys.stderr.flush()
+            self._saved = os.dup(2)
+        except (OSError, AttributeError, ValueError):
+            self._saved = None  # no usable stderr: nothing to hold
+            return self
+        self._held = tempfile.TemporaryFile()
+        os.dup2(self._held.fileno(), 2)
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if self._saved is None:
+            return False
+        try:
+            sys.stderr.flush()
+        except (OSError, ValueError):
+            pass
+        os.dup2(self._saved, 2)
+        os.close(self._saved)
+        self._held.seek(0)
+        text = self._held.read()
+        self._held.close()
+        if text and not isinstance(exc, InputError):
+            os.write(2, text)
+        return False
 
 
 def first_line(exc: BaseException) -> str:

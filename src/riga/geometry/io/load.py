@@ -12,7 +12,7 @@ import numpy as np
 
 from riga.errors import InputError
 from riga.geometry.cloud import PointCloud
-from riga.geometry.io._base import finish, first_line, open3d, split_array
+from riga.geometry.io._base import finish, first_line, library_error, open3d, split_array
 from riga.geometry.sampling import voxel_downsample
 
 #: Extensions :func:`load_cloud` reads (lower case, with the dot).
@@ -167,7 +167,9 @@ def _load_path(path: Path, use_file_normals: bool, mesh_samples: int, seed: int,
         raise
     except (OSError, MemoryError) as exc:
         raise InputError(f"could not read {label}: {getattr(exc, 'strerror', None) or exc}") from exc
-    except Exception as exc:  # numpy / open3d / torch internals: never leak a deep trace
+    except BaseException as exc:  # numpy / open3d / torch / lazrs internals: never leak a deep trace
+        if not library_error(exc):
+            raise  # Ctrl-C, SystemExit
         raise InputError(f"could not read {label}: {type(exc).__name__}: {first_line(exc)}") from exc
 
 
