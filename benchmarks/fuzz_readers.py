@@ -59,6 +59,8 @@ def seeds(d: Path) -> list[bytes]:
 
 def survey_seeds(d: Path, pts) -> list[bytes]:
     """LAS, LAZ and E57 seeds (format bytes 9, 10, 11), when laspy / pye57 are installed."""
+    import numpy as np
+
     out = []
     try:
         import laspy
@@ -78,7 +80,7 @@ def survey_seeds(d: Path, pts) -> list[bytes]:
         return out
     e = pye57.E57(str(d / "s.e57"), mode="w")
     e.write_scan_raw({"cartesianX": pts[:, 0], "cartesianY": pts[:, 1], "cartesianZ": pts[:, 2]},
-                     rotation=[0.6, 0.8, 0.0, 0.0], translation=[1.0, 2.0, 3.0])
+                     rotation=np.array([0.6, 0.8, 0.0, 0.0]), translation=np.array([1.0, 2.0, 3.0]))
     e.close()
     return out + [bytes([11]) + (d / "s.e57").read_bytes()]
 

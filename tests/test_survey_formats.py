@@ -209,16 +209,74 @@ LAS_REFUSED = [
      r"the file is truncated or corrupt"),
     ("laz-truncated", lambda d: _cut(write_las(d / "a.laz", CLOUD), 5000), r"the file is truncated or corrupt"),
     ("laz-no-points", lambda d: write_las(d / "a.laz", CLOUD[:0]), r"a\.laz contains no points"),
+    # found by a byte-flip sweep: laspy loops over the VLR count as written; lazrs allocates
+    # what the chunk size and chunk count say (an abort), and panics on corrupt table entries
+    ("las-vlr-count-huge", lambda d: _set(write_las(d / "a.las", CLOUD), 100, "<I", 10_000_000),
+     r"bad LAS header \(header size 227, 10000000 VLRs and point data at byte"),
+    ("laz-chunk-size-huge", lambda d: _set(write_las(d / "a.laz", CLOUD), 227 + 54 + 12, "<I", 3_000_000_000),
+     r"its LASzip record declares chunks of 3000000000 points for 30000 points"),
+    ("laz-chunk-count-huge", lambda d: _set(_laz(d), _chunk_table(d / "a.laz") + 4, "<I", 2**31),
+     r"its header declares 30000 points, its LAZ chunk table holds 2147483648 chunks of 50000"),
+    ("laz-chunk-table-offset-outside", lambda d: _set(_laz(d), _point_data(d / "a.laz"), "<q", 10**12),
+     r"its LAZ chunk table offset 1000000000000 lies outside the"),
 ]
 
 
+def _laz(d: Path) -> Path:
+    return write_las(d / "a.laz", CLOUD)
+
+
+def _point_data(p: Path) -> int:
+    return struct.unpack_from("<I", p.read_bytes(), 96)[0]
+
+
+def _chunk_table(p: Path) -> int:
+    return struct.unpack_from("<q", p.read_bytes(), _point_data(p))[0]
+
+
+def _fill_after(p: Path, start: int, value: int) -> Path:
+    raw = p.read_bytes()
+    p.write_bytes(raw[:start] + bytes([value]) * (len(raw) - start))
+    return p
+
+
 @pytest.mark.parametrize("case", LAS_REFUSED, ids=[c[0] for c in LAS_REFUSED])
-def test_malformed_las_is_refused_with_one_line(case, tmp_path):
+def test_malformed_las_is_refused_with_one_line(case, tmp_path, capfd):
     _, build, message = case
     p = build(tmp_path)
+    capfd.readouterr()
     with pytest.raises(InputError, match=message) as err:
         load_cloud(p)
     assert "\n" not in str(err.value) and p.name in str(err.value)
+    assert capfd.readouterr() == ("", "")  # nothing of lazrs's own (a Rust panic prints a report)
+
+
+def test_lazrs_panic_is_one_line_from_the_cli(tmp_path):
+    """Corrupt chunk-table entries make lazrs panic ("capacity overflow"): pyo3 raises that as
+    a BaseException, and Rust prints a report with a backtrace to fd 2 first. The command must
+    still give exit 2 and one line (run as a user runs it: a fresh process, one thread)."""
+    import os
+    import subprocess
+
+    p = _fill_after(_laz(tmp_path), _chunk_table(tmp_path / "a.laz") + 8, 0xFF)
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src"), "RUST_BACKTRACE": "1"}
+    proc = subprocess.run([sys.executable, "-m", "riga.cli", "register", str(p), str(p)], capture_output=True,
+                          text=True, timeout=300, env=env)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.splitlines() == [f"riga: error: could not read source ({p}): the file is truncated or "
+                                        "corrupt (capacity overflow)"], proc.stderr
+
+
+def test_las_colours_carried_only_when_the_file_has_them(tmp_path):
+    rgb = RNG.integers(0, 65536, (len(CLOUD), 3)).astype(np.uint16)
+    h = laspy.LasHeader(point_format=3, version="1.2")
+    h.scales, h.offsets = [0.001] * 3, [0.0] * 3
+    las = laspy.LasData(h)
+    las.x, las.y, las.z = CLOUD.T
+    las.red, las.green, las.blue = rgb.T
+    las.write(str(tmp_path / "c.laz"))
+    np.testing.assert_array_equal(load_cloud(tmp_path / "c.laz").colors, rgb / 65535.0)
+    assert load_cloud(write_las(tmp_path / "z.laz", CLOUD)).colors is None  # format 3, colour fields all 0
 
 
 def test_laz_count_understating_whole_chunks_is_refused(tmp_path):

@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import sys
 import tempfile
+import threading
 import warnings
 from typing import Any
 
@@ -179,16 +180,27 @@ def library_error(exc: BaseException) -> bool:
 class native_stderr:
     """Hold what native code writes to file descriptor 2 while active, such as the report a
     Rust panic prints before pyo3 turns it into an exception; on exit it is written back,
-    unless the block ends in an InputError (the one line riga prints instead)."""
+    unless the block ends in an InputError (the one line riga prints instead).
+
+    Only in a process running one Python thread: fd 2 is the whole process's, and another
+    thread's output (a batch's progress) must not be held or lost, nor two holds cross."""
 
     def __enter__(self):
+        self._saved = None
+        if threading.active_count() != 1:
+            return self
         try:
             sys.stderr.flush()
             self._saved = os.dup(2)
         except (OSError, AttributeError, ValueError):
             self._saved = None  # no usable stderr: nothing to hold
             return self
-        self._held = tempfile.TemporaryFile()
+        try:
+            self._held = tempfile.TemporaryFile()
+        except OSError:
+            os.close(self._saved)
+            self._saved = None
+            return self
         os.dup2(self._held.fileno(), 2)
         return self
 
