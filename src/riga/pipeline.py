@@ -37,19 +37,27 @@ from riga.registration.policies import (
 from riga.registration.result import RegistrationResult, Timings
 
 
-def _as_cloud(x, name: str) -> PointCloud:
+SURVEY_SUFFIXES = (".las", ".laz", ".e57")  # read voxelised chunk by chunk: never whole in memory
+
+
+def _as_cloud(x, name: str, voxel: float = 0.0) -> PointCloud:
+    """A PointCloud of ``x``; a survey file (LAS/LAZ/E57) is voxelised at ``voxel`` while it is read
+    (the preset's own rule, so the points the network sees are the same; its rows index the
+    voxelised cloud)."""
     if isinstance(x, PointCloud):
         return x
     from riga.geometry.io import load_cloud
 
-    return load_cloud(x, name=name)
+    survey = isinstance(x, (str, Path)) and str(x).lower().endswith(SURVEY_SUFFIXES) and voxel > 0
+    return load_cloud(x, name=name, voxel_size=voxel if survey else None)
 
 
-def _load_pair(source, target, source_sensor=None, target_sensor=None) -> tuple[PointCloud, PointCloud, Timings]:
+def _load_pair(source, target, source_sensor=None, target_sensor=None,
+               voxel: float = 0.0) -> tuple[PointCloud, PointCloud, Timings]:
     """Both clouds read and checked (finite coordinates), with the given (validated) sensors,
     and Timings holding the seconds this took as ``load_s``."""
     t0 = time.perf_counter()
-    src_cloud, tgt_cloud = _as_cloud(source, "source"), _as_cloud(target, "target")
+    src_cloud, tgt_cloud = _as_cloud(source, "source", voxel), _as_cloud(target, "target", voxel)
     validate.coordinates(src_cloud.points, "source")
     validate.coordinates(tgt_cloud.points, "target")
     if source_sensor is not None:
@@ -243,7 +251,8 @@ class Registrator:
             raise InputError(f"progress must be a callable or None, got {progress!r}")
         say = progress or (lambda msg: None)
         t0 = time.perf_counter()
-        src_cloud, tgt_cloud, timings = _load_pair(source, target, source_sensor, target_sensor)
+        src_cloud, tgt_cloud, timings = _load_pair(source, target, source_sensor, target_sensor,
+                                                   self.config.sampling.voxel_size)
         restarts = self.config.policies.restarts
         runs = []
         for k in range(restarts):  # policies.restarts: each with its own node sampling
@@ -275,7 +284,7 @@ class Registrator:
         _, refined = self.pose_stage(estimator, validate.flag(icp, "icp"))
         use_file_normals = validate.flag(use_file_normals, "use_file_normals", allow_none=False)
         t0 = time.perf_counter()
-        src_cloud, tgt_cloud, timings = _load_pair(source, target)
+        src_cloud, tgt_cloud, timings = _load_pair(source, target, voxel=self.config.sampling.voxel_size)
         return self._describe_and_match(src_cloud, tgt_cloud, refined, use_file_normals, lambda msg: None, timings,
                                         t0, self.seed)
 
