@@ -191,5 +191,5 @@ def test_limit_below_one_is_refused_before_any_work(tmp_path):
     out = tmp_path / "out"
     r = riga_cli("batch", str(lst), "--out", str(out), "--limit", "0")
     assert r.returncode == 2
-    assert "--limit must be at least 1" in r.stderr and "Traceback" not in r.stderr
+    assert "--limit must be an integer in [1, " in r.stderr and "Traceback" not in r.stderr
     assert not out.exists()

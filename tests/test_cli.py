@@ -218,9 +218,10 @@ def test_bad_settings_exit_2(pair_files, capsys):
     src = str(pair_files[0])
     code, err = _run_main(["register", src, src, "--preset", "nosuchpreset", "--weights", "none"], capsys)
     assert code == 2 and "unknown preset" in err
-    with pytest.raises(SystemExit) as e:
-        main(["register", src, src, "--estimator", "magic"])
-    assert e.value.code == 2
+    code, err = _run_main(["register", src, src, "--estimator", "magic"], capsys)  # argparse: one line too
+    assert code == 2 and err.strip().splitlines() == [
+        "riga: error: --estimator: invalid choice: 'magic' (choose from 'lgr', 'ransac', 'sc2', 'svd') "
+        "(see 'riga register --help')"]
 
 
 def test_weights_roundtrip_and_non_finite_refused(tmp_path):

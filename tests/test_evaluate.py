@@ -101,8 +101,9 @@ def test_pair_counts_and_index0_quirk(threedmatch):
 def test_json_and_markdown(threedmatch):
     res = threedmatch["3DMatch"]["predator"]
     d = json.loads(res.to_json())
-    assert set(d) == {"scenes", "mean_recall", "mean_rre", "mean_rte", "mean_rre_floor"}
-    assert set(d["scenes"]["7-scenes-redkitchen"]) == {"recall", "rre", "rte", "n"}
+    assert set(d) == {"scenes", "mean_recall", "mean_rre", "mean_rte", "mean_rre_floor", "not_rigid"}
+    assert set(d["scenes"]["7-scenes-redkitchen"]) == {"recall", "rre", "rte", "n", "not_rigid"}
+    assert d["not_rigid"] == 0  # CoFiNet's published estimates are all rigid motions
     assert d["scenes"]["7-scenes-redkitchen"]["n"] == 449
     md = res.to_markdown()
     assert "| 7-scenes-redkitchen | 0.964 | 1.986 | 0.049 | 449 |" in md

@@ -218,11 +218,11 @@ CASES = [
     Case("train-labels-truncated", "refused", "a truncated real-views labels file",
          _labels_yaml('{"pairs": [{"source": "a.pcd", '), r"real-views: cannot read the labels file .*labels.json"),
     Case("register-restarts-0", "refused", "`riga register --restarts 0`", _reg("--restarts", "0"),
-         r"restarts must be >= 1, got 0"),
+         r"--restarts must be an integer in \[1, 64\], got 0"),
     Case("evaluate-rmse-negative", "refused", "`riga evaluate --rmse-threshold -1`",
-         _evaluate(None, "--rmse-threshold", "-1"), r"rmse threshold must be > 0, got -1"),
+         _evaluate(None, "--rmse-threshold", "-1"), r"--rmse-threshold must be in \(0, 100\], got -1"),
     Case("evaluate-rmse-nan", "refused", "`riga evaluate --rmse-threshold nan`",
-         _evaluate(None, "--rmse-threshold", "nan"), r"rmse threshold must be a finite number, got nan"),
+         _evaluate(None, "--rmse-threshold", "nan"), r"--rmse-threshold must be a finite number in \(0, 100\], got nan"),
     # 5. weights
     Case("weights-flipped-bytes", "weights", "a copy of the shipped weights with one tensor byte flipped",
          _flipped_weights, r"is corrupt: its tensors differ from the checksum saved with them"),
@@ -247,7 +247,7 @@ CASES = [
          r"source \(.*loop.ply\): symbolic link loop"),
     Case("tsne-points-negative", "messages", "`riga visualize --tsne-points -5`",
          lambda d: ["visualize", _cloud(d), _cloud(d), "--register", "--out", str(d / "v"), "--tsne-points", "-5"],
-         r"--tsne-points must be >= 1, got -5"),
+         r"--tsne-points must be an integer in \[1, 100000\], got -5"),
     Case("two-points-after-nan", "messages", "2 points left after NaN removal", _reg_file(_nan_rows),
          r"source has only 2 points; at least 16 are needed"),
 ]

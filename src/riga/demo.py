@@ -45,10 +45,15 @@ def demo_pair(preset: str, seed: int, trained: bool) -> tuple[RegistrationPair, 
 
 
 def run_demo(preset: str = "indoor", weights="default", seed: int = 0, estimator: str | None = None) -> dict:
+    from riga import validate
+    from riga.errors import InputError
     from riga.evaluation.metrics import relative_rotation_error, relative_translation_error, rmse_rms
     from riga.model.config import RigaConfig
     from riga.registration.pipeline import register
 
+    seed = validate.seed(seed, "seed")
+    if preset not in ("indoor", "object"):
+        raise InputError(f"the demo has an indoor and an object pair, not {preset!r}")
     if weights == "default":
         weights = shipped_weights(preset)
     pair, what = demo_pair(preset, seed, trained=weights is not None)

@@ -29,6 +29,15 @@ class DataGenerationError(RigaError, RuntimeError):
     the overlap range); the trainer skips such a pair deterministically."""
 
 
+class RunFailed(Exception):
+    """A command that ran and could not produce its result (``riga map`` whose registered pairs do
+    not connect the scans): one line, exit ``code`` (3), and no output written."""
+
+    def __init__(self, message: str, code: int = 3) -> None:
+        super().__init__(message)
+        self.code = code
+
+
 def exit_on_error(main, argv=None) -> int:
     """Run a script's ``main(argv)``; a :class:`RigaError` becomes one line on stderr and
     exit code 2, as on the command line (the scripts under ``scripts/`` and ``benchmarks/``)."""

@@ -17,11 +17,14 @@ import numpy as np
 
 from riga.errors import InputError
 
-__all__ = ["seed", "integer", "real", "flag", "vector3", "output_file", "output_dir", "coordinates",
-           "torch_device", "stdout"]
+__all__ = ["seed", "integer", "real", "flag", "vector3", "output_file", "output_files", "output_dir", "coordinates",
+           "torch_device", "stdout", "structured_file", "preset", "scale_fits_preset", "instance"]
 
-SEED_MAX = 2**32  # NumPy's legacy seeding and torch.manual_seed both accept [0, 2**32)
-MAX_COORDINATE = 1e12  # beyond this float64 no longer resolves sub-millimetre steps, and squares overflow
+from riga.argtypes import MAX_COORDINATE, MAX_RESTARTS, SEED_MAX  # noqa: F401 (one definition, the CLI's)
+
+MAX_DEPTH = 64  # nesting of a config, pair list or transform file: riga's own are 4 deep
+MAX_TEXT_BYTES = 64 << 20  # a config / pair list / transform file larger than this is not one
+MIN_EXTENT_RADII = 2.0  # a cloud narrower than this many support radii is in other units than the preset
 
 
 def is_int(value: Any) -> bool:
@@ -38,19 +41,22 @@ def seed(value: Any, name: str = "seed") -> int:
     return int(value)
 
 
-def integer(value: Any, name: str, *, minimum: int | None = None, allow_none: bool = False) -> int | None:
+def integer(value: Any, name: str, *, minimum: int | None = None, maximum: int | None = None,
+            allow_none: bool = False) -> int | None:
     if value is None and allow_none:
         return None
     if not is_int(value):
         raise InputError(f"{name} must be an integer, got {value!r}")
     if minimum is not None and int(value) < minimum:
         raise InputError(f"{name} must be >= {minimum}, got {int(value)}")
+    if maximum is not None and int(value) > maximum:
+        raise InputError(f"{name} must be <= {maximum}, got {int(value)}")
     return int(value)
 
 
 def real(value: Any, name: str, *, minimum: float | None = None, strict: bool = False,
-         allow_none: bool = False) -> float | None:
-    """A finite real number, optionally >= (or > with ``strict``) ``minimum``."""
+         allow_none: bool = False, maximum: float | None = None) -> float | None:
+    """A finite real number, optionally >= (or > with ``strict``) ``minimum`` and <= ``maximum``."""
     if value is None and allow_none:
         return None
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
@@ -60,6 +66,8 @@ def real(value: Any, name: str, *, minimum: float | None = None, strict: bool = 
         raise InputError(f"{name} must be a finite number, got {v}")
     if minimum is not None and (v <= minimum if strict else v < minimum):
         raise InputError(f"{name} must be {'>' if strict else '>='} {minimum:g}, got {v:g}")
+    if maximum is not None and v > maximum:
+        raise InputError(f"{name} must be <= {maximum:g}, got {v:g}")
     return v
 
 
@@ -88,19 +96,46 @@ def vector3(value: Any, name: str, *, allow_none: bool = True) -> np.ndarray | N
 
 
 def output_file(path: Any, name: str) -> Path | None:
-    """A file path riga can create or replace; checked before the work that fills it."""
+    """A file path riga can create or replace; checked before the work that fills it.
+
+    A symbolic link is followed; a character device or a FIFO with a reader is written into;
+    other special files are refused (:func:`riga.atomic.check_target`)."""
+    from riga.atomic import check_target
+
     if path is None:
         return None
     p = Path(os.fspath(path)).expanduser()
-    if p.is_dir():
-        raise InputError(f"{name}: {p} is a directory, not a file")
-    folder = p.parent if str(p.parent) else Path(".")
+    target, kind = check_target(p, name)
+    if kind == "stream":
+        if not os.access(target, os.W_OK):
+            raise InputError(f"{name}: {p} is not writable")
+        return p
+    folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise InputError(f"{name}: folder does not exist: {folder}")
     _probe(folder, name)
-    if p.exists() and not os.access(p, os.W_OK):
+    if target.exists() and not os.access(target, os.W_OK):
         raise InputError(f"{name}: {p} exists and is not writable")
     return p
+
+
+def output_files(paths: dict[str, Any]) -> dict[str, Path]:
+    """:func:`output_file` of each ``{option: path}`` given, refusing two options on one file."""
+    from riga.atomic import check_target
+
+    out: dict[str, Path] = {}
+    seen: dict[str, str] = {}
+    for name, path in paths.items():
+        p = output_file(path, name)
+        if p is None:
+            continue
+        target, kind = check_target(p, name)
+        key = str(target.resolve()) if kind == "file" else f"stream:{target}"
+        if key in seen and kind == "file":
+            raise InputError(f"{seen[key]} and {name} name the same file {p}: one output would overwrite the other")
+        seen[key] = name
+        out[name] = p
+    return out
 
 
 def _probe(folder: Path, name: str) -> None:
@@ -177,3 +212,127 @@ def stdout(what: str = "the result") -> None:
             closed = True
     if closed:
         raise InputError(f"standard output is closed: {what} would be lost (redirect it to a file)")
+
+
+def structured_file(path: Any, name: str, kind: str = "yaml") -> Any:
+    """The parsed content of a YAML or JSON file the user names: UTF-8 text of at most
+    ``MAX_TEXT_BYTES``, nested at most ``MAX_DEPTH`` deep; anything else an InputError."""
+    p = Path(os.fspath(path)).expanduser()
+    try:
+        size = p.stat().st_size
+        if size > MAX_TEXT_BYTES:
+            raise InputError(f"{name} {p}: {size} bytes is too large for a {kind.upper()} file "
+                             f"(at most {MAX_TEXT_BYTES >> 20} MiB)")
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise InputError(f"{name}: cannot read {p} ({exc.strerror or exc})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{name} {p} is not UTF-8 text (byte {exc.start}: {raw[exc.start:exc.start + 1]!r})") from None
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    too_deep = InputError(f"{name} {p} is nested more than {MAX_DEPTH} levels deep")
+    if _bracket_depth(text) > MAX_DEPTH:
+        raise too_deep
+    try:
+        if kind == "json":
+            import json
+
+            data = json.loads(text)
+        else:
+            import yaml
+
+            data = yaml.safe_load(text)
+    except RecursionError:
+        raise too_deep from None
+    except ValueError as exc:  # json.JSONDecodeError
+        raise InputError(f"{name} {p} is not valid JSON: {exc}") from None
+    except Exception as exc:  # yaml.YAMLError and its kin
+        import yaml
+
+        if isinstance(exc, yaml.YAMLError):
+            raise InputError(f"{name} {p} is not valid YAML: {' '.join(str(exc).split())}") from None
+        raise
+    if _depth(data) > MAX_DEPTH:
+        raise too_deep
+    return data
+
+
+def _bracket_depth(text: str) -> int:
+    """The deepest nesting of [ and { (flow YAML, JSON): refused before a recursive parser sees it."""
+    depth = best = 0
+    for ch in text:
+        if ch in "[{":
+            depth += 1
+            best = max(best, depth)
+        elif ch in "]}":
+            depth = max(0, depth - 1)
+    return best
+
+
+def _depth(obj: Any) -> int:
+    """Nesting depth of parsed YAML / JSON, without recursion."""
+    best, stack = 0, [(obj, 1)]
+    while stack:
+        o, d = stack.pop()
+        if isinstance(o, dict):
+            best = max(best, d)
+            if d <= MAX_DEPTH:
+                stack.extend((v, d + 1) for v in o.values())
+        elif isinstance(o, list):
+            best = max(best, d)
+            if d <= MAX_DEPTH:
+                stack.extend((v, d + 1) for v in o)
+    return best
+
+
+def preset(value: Any, name: str = "--preset") -> str:
+    """A preset name, or a YAML file that is readable UTF-8 and not absurdly nested (the
+    config reader, riga.model.config, then checks its content)."""
+    from riga.argtypes import preset_names
+
+    if not isinstance(value, (str, os.PathLike)):
+        raise InputError(f"{name} must be a preset name or a YAML path, got {value!r}")
+    text = os.fspath(value)
+    if text in preset_names() or not Path(text).expanduser().is_file():
+        return text
+    structured_file(text, name, "yaml")
+    return text
+
+
+def scale_fits_preset(clouds, preset_name: str, voxel_size: float | None = None, quiet: bool = False) -> float:
+    """Warn when the clouds are far smaller than the preset's scale: a cloud whose central 90 %
+    spans fewer than ``MIN_EXTENT_RADII`` support radii (3DMatch rooms under ``outdoor``: 0.9-1.1;
+    indoor data under ``indoor``: 5-13; KITTI under ``outdoor``: 15) is in other units than the
+    preset, and its descriptors each see the whole cloud. Returns the smallest ratio."""
+    import warnings
+
+    from riga.model.config import RigaConfig
+
+    p = Path(os.fspath(preset_name)).expanduser()
+    cfg = RigaConfig.from_yaml(p) if p.is_file() else RigaConfig.preset(str(preset_name))
+    radius = float(cfg.sampling.support_radius)
+    ratios = []
+    for pts in clouds:
+        pts = np.asarray(pts, dtype=np.float64)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        if len(pts) < 2:
+            continue
+        lo, hi = np.percentile(pts[:: max(1, len(pts) // 20000)], [5, 95], axis=0)
+        ratios.append(float(np.linalg.norm(hi - lo)) / radius)
+    worst = min(ratios) if ratios else float("inf")
+    if worst < MIN_EXTENT_RADII and not quiet:
+        warnings.warn(f"the clouds span only {worst:.2g} support radii of preset {str(preset_name)!r} "
+                      f"(support radius {radius:g}): they look smaller than this preset expects, and the "
+                      "result is unlikely to be right; check the preset (indoor: rooms in metres, outdoor: "
+                      "street-scale LiDAR in metres, object: shapes scaled to the unit sphere) and the units",
+                      stacklevel=2)
+    return worst
+
+
+def instance(value: Any, cls: type, name: str) -> Any:
+    """``value`` if it is a ``cls``, else an InputError naming what was given."""
+    if not isinstance(value, cls):
+        raise InputError(f"{name} must be a {cls.__name__}, got {type(value).__name__}")
+    return value

@@ -1,8 +1,25 @@
 """Many pairs: pair lists (:mod:`.pairs`), a crash-safe results store (:mod:`.store`),
-executors on this machine or a Ray cluster (:mod:`.executors`) and ``riga batch`` (:mod:`.run`)."""
+executors on this machine or a Ray cluster (:mod:`.executors`) and ``riga batch`` (:mod:`.run`).
 
-from riga.batch.executors import RegistrationSettings, make_executor, register_job
-from riga.batch.pairs import PairJob, jobs_from_input
-from riga.batch.store import ResultStore
+The names below load on first use (PEP 562), so the parser's :mod:`.options` imports no torch."""
+
+_LAZY = {"RegistrationSettings": "riga.batch.executors", "make_executor": "riga.batch.executors",
+         "register_job": "riga.batch.executors", "PairJob": "riga.batch.pairs", "jobs_from_input": "riga.batch.pairs",
+         "ResultStore": "riga.batch.store"}
 
 __all__ = ["PairJob", "jobs_from_input", "ResultStore", "RegistrationSettings", "make_executor", "register_job"]
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'riga.batch' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

@@ -20,11 +20,12 @@ from typing import Callable, Iterator
 
 import numpy as np
 
+from riga.batch.options import METHODS
 from riga.batch.pairs import PairJob
 from riga.batch.store import PairResult
 from riga.errors import RigaError
 
-METHODS = ("riga", "fpfh")
+RAY_CONNECT_TIMEOUT = 15.0  # seconds a cluster has to answer --ray ADDRESS
 
 
 @dataclass(frozen=True)
@@ -153,7 +154,13 @@ _PROCESS_WORKER: _Worker | None = None
 
 
 def _init_process(settings: RegistrationSettings) -> None:
+    import signal
+
     global _PROCESS_WORKER
+    # Ctrl-C and a closed terminal reach the whole process group: the driver decides (it stops
+    # after the pairs in hand, riga.interrupts), so a worker neither dies nor prints a traceback
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
     _PROCESS_WORKER = _Worker(settings)
 
 
@@ -236,7 +243,10 @@ class RayExecutor:
                 ray.init(num_cpus=num_cpus or workers or 2, include_dashboard=False, log_to_driver=False,
                          configure_logging=False)
             else:
-                ray.init(address=address, log_to_driver=False, configure_logging=False)
+                probe_ray_address(address)
+                with _deadline(RAY_CONNECT_TIMEOUT, f"--ray {address}: the cluster did not answer within "
+                                                    f"{RAY_CONNECT_TIMEOUT:g} s"):
+                    ray.init(address=address, log_to_driver=False, configure_logging=False)
             self._started = True
         n = workers or max(1, int(ray.cluster_resources().get("CPU", 1)) // max(1, settings.threads))
         actor = ray.remote(num_cpus=settings.threads)(_Worker)
@@ -270,6 +280,49 @@ class RayExecutor:
         self._actors = []
         if self._started:
             self.ray.shutdown()
+
+
+def probe_ray_address(address: str, timeout: float = 5.0) -> None:
+    """Refuse a ``host:port`` (or ``ray://host:port``) where nothing listens, at once: Ray itself
+    retries an unreachable address for minutes. ``auto`` is left to Ray (it fails fast)."""
+    if address == "auto":
+        return
+    hostport = address.split("://", 1)[-1].rstrip("/")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit() or not 0 < int(port) < 65536 or not host:
+        raise RigaError(f"--ray {address!r}: give auto, host:port or ray://host:port")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise RigaError(f"--ray {address}: no Ray cluster answers there "
+                        f"({exc.strerror or type(exc).__name__})") from None
+
+
+class _deadline:
+    """Within the block, a watchdog ends the process (exit 2, one line) after ``seconds``: for
+    library calls that retry without a bound of their own (ray.init on a silent cluster)."""
+
+    def __init__(self, seconds: float, message: str) -> None:
+        self.seconds, self.message = seconds, message
+        self._timer = None
+
+    def _expire(self) -> None:
+        from riga import atomic
+
+        atomic.discard_all()
+        os.write(2, f"riga: error: {self.message}\n".encode())
+        os._exit(2)
+
+    def __enter__(self):
+        import threading
+
+        self._timer = threading.Timer(self.seconds, self._expire)
+        self._timer.daemon = True
+        self._timer.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._timer.cancel()
 
 
 def make_executor(settings: RegistrationSettings, workers: int = 1, ray: str | None = None,

@@ -9,13 +9,13 @@ that maps fragment ``j`` (the source) into fragment ``i`` (the target).
 
 from __future__ import annotations
 
-import json
+import hashlib
+import os
 import re
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from riga.errors import InputError
-from riga.geometry.io import SUPPORTED_EXTENSIONS
 
 _BIN = re.compile(r"cloud_bin_(\d+)$")
 
@@ -35,6 +35,8 @@ class PairJob:
     target: str
     source_sensor: tuple[float, float, float] | None = None
     target_sensor: tuple[float, float, float] | None = None
+    source_digest: str | None = None  # SHA-256 of the files' bytes (file_digest), for resume
+    target_digest: str | None = None
 
     @property
     def key(self) -> str:
@@ -42,6 +44,38 @@ class PairJob:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+def file_digest(path: str | Path) -> str | None:
+    """SHA-256 of a file's bytes (None when it cannot be read: the pair is then recorded failed)."""
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as fh:
+            while chunk := fh.read(1 << 20):
+                h.update(chunk)
+    except OSError:
+        return None
+    return h.hexdigest()
+
+
+def with_digests(jobs: list[PairJob]) -> list[PairJob]:
+    """The jobs with the content digests of their two files (each file read once)."""
+    from dataclasses import replace
+
+    cache: dict[str, str | None] = {}
+
+    def digest(p: str) -> str | None:
+        if p not in cache:
+            cache[p] = file_digest(p)
+        return cache[p]
+
+    return [replace(j, source_digest=digest(j.source), target_digest=digest(j.target)) for j in jobs]
+
+
+def _extensions() -> tuple[str, ...]:
+    from riga.geometry.io import SUPPORTED_EXTENSIONS
+
+    return tuple(SUPPORTED_EXTENSIONS)
 
 
 def fragment_id(path: str | Path) -> int | None:
@@ -56,8 +90,9 @@ def scan_files(folder: str | Path) -> list[Path]:
     Missing or unreadable files are the executor's business: a folder lists what is there.
     """
     folder = Path(folder)
+    exts = _extensions()
     files = [p for p in folder.iterdir()
-             if p.is_file() and p.suffix.lower() in SUPPORTED_EXTENSIONS and not p.name.startswith(".")]
+             if p.is_file() and p.suffix.lower() in exts and not p.name.startswith(".")]
 
     def order(p: Path):
         k = fragment_id(p)
@@ -93,7 +128,7 @@ def jobs_from_folder(folder: str | Path, mode: str = "all", scene: str | None = 
 
 
 def _find_scan(folder: Path, k: int) -> str:
-    for ext in SUPPORTED_EXTENSIONS:
+    for ext in _extensions():
         p = folder / f"cloud_bin_{k}{ext}"
         if p.is_file():
             return str(p)
@@ -108,7 +143,15 @@ def jobs_from_gt_log(path: str | Path, scans: str | Path | None = None) -> list[
     path = Path(path)
     folder = Path(scans) if scans else path.parent
     scene = path.parent.name
-    return [PairJob(scene, r.i, r.j, r.n, _find_scan(folder, r.j), _find_scan(folder, r.i)) for r in read_log(path)]
+    records = read_log(path)
+    for r in records:
+        if r.i == r.j:
+            raise InputError(f"{path}: record {r.i} {r.j} {r.n} pairs fragment {r.i} with itself")
+        if not (0 <= r.i < r.n and 0 <= r.j < r.n):
+            raise InputError(f"{path}: record {r.i} {r.j} {r.n} names a fragment outside 0..{r.n - 1}")
+    if not records:
+        raise InputError(f"{path}: no pairs")
+    return [PairJob(scene, r.i, r.j, r.n, _find_scan(folder, r.j), _find_scan(folder, r.i)) for r in records]
 
 
 def jobs_from_list(path: str | Path) -> list[PairJob]:
@@ -116,29 +159,58 @@ def jobs_from_list(path: str | Path) -> list[PairJob]:
     The scene is the source's folder name; fragment ids from ``cloud_bin_N`` names, else
     each distinct path gets the next id in order of appearance."""
     path = Path(path)
+    try:
+        raw = path.read_bytes()
+        text = raw.decode("utf-8")
+    except OSError as exc:
+        raise InputError(f"pair list {path}: cannot read it ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"pair list {path} is not UTF-8 text (byte {exc.start}); give 'source target' lines, "
+                         "a gt.log or a pairs.json") from None
     rows = []
-    for ln, line in enumerate(path.read_text().splitlines(), 1):
+    for ln, line in enumerate(text.lstrip("\ufeff").splitlines(), 1):
         line = line.split("#", 1)[0].strip()
         if not line:
             continue
         parts = line.split()
         if len(parts) != 2:
             raise InputError(f"{path}:{ln}: expected 'source target', got {line!r}")
-        rows.append(tuple(str((path.parent / p) if not Path(p).is_absolute() else Path(p)) for p in parts))
+        row = tuple(os.path.abspath(path.parent / p) for p in parts)
+        if _same_file(*row):
+            raise InputError(f"{path}:{ln}: {parts[0]} is paired with itself")
+        rows.append(row)
     return _jobs_from_path_pairs(rows, path)
+
+
+def _same_file(a: str, b: str) -> bool:
+    if os.path.realpath(a) == os.path.realpath(b):
+        return True
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
 
 
 def jobs_from_pairs_json(path: str | Path) -> list[PairJob]:
     """The shared ``3dmatch/pairs.json`` (``source``/``target`` relative to its data root);
     pairs listed twice (3DMatch and 3DLoMatch) are registered once."""
+    from riga.validate import structured_file
+
     path = Path(path)
+    doc = structured_file(path, "pairs file", "json")
     try:
-        doc = json.loads(path.read_text())
         entries = doc["pairs"] if isinstance(doc, dict) else doc
         base = path.parent.parent
-        rows = [(str(base / e["source"]), str(base / e["target"])) for e in entries]
-    except (ValueError, KeyError, TypeError) as exc:
-        raise InputError(f"{path}: not a pairs file ({exc})") from exc
+        rows = []
+        for e in entries:
+            if not (isinstance(e["source"], str) and isinstance(e["target"], str)):
+                raise TypeError(f"source and target must be paths, got {e['source']!r}, {e['target']!r}")
+            rows.append((os.path.abspath(base / e["source"]), os.path.abspath(base / e["target"])))
+    except (ValueError, KeyError, TypeError, IndexError) as exc:
+        raise InputError(f"{path}: not a pairs file ({type(exc).__name__}: {exc})") from None
+    for s, t in rows:
+        if _same_file(s, t):
+            raise InputError(f"{path}: {s} is paired with itself")
     return _jobs_from_path_pairs(rows, path)
 
 

@@ -25,6 +25,13 @@ published ``result`` files for 3DMatch and 3DLoMatch (see tests/test_evaluate.py
 
 The 3DLoMatch home_md pair (23, 25) has an all-zero information matrix; its residual is
 NaN and it always fails, in every protocol (as in all reference code).
+
+Rigid motions only: an est.log matrix that is not a proper rigid motion to
+:data:`RIGID_TOLERANCE` (``max |RᵀR − I| ≤ 0.01``, ``det R > 0``, last row ``0 0 0 1``) is
+**counted as a failure** (a scaled or mirrored "pose" is a wrong answer; the run goes on
+and reports how many, ``SceneResult.n_not_rigid``). A gt.log matrix that is not is
+**refused** (InputError): the ground truth is corrupt. The published gt.log rotations
+deviate by at most 5e-4.
 """
 
 from __future__ import annotations
@@ -42,6 +49,7 @@ import numpy as np
 
 from riga.errors import InputError
 from riga.data.logio import LogRecord, read_info, read_log
+from riga.evaluation.options import add_evaluate_arguments  # noqa: F401 (re-exported)
 from riga.evaluation.metrics import (
     feature_match_recall,
     registration_success,
@@ -83,6 +91,23 @@ PROTOCOLS: dict[str, RecallProtocol] = {
 }
 
 
+RIGID_TOLERANCE = 0.01  # max |R^T R - I|: the published gt.log rotations reach 5.1e-4
+MAX_RMSE_THRESHOLD = 100.0  # metres (riga.evaluation.options)
+
+
+def rigid_problem(T: np.ndarray, tol: float = RIGID_TOLERANCE) -> str | None:
+    """Why (4, 4) ``T`` is not a proper rigid motion to ``tol``, or None when it is one."""
+    R = T[:3, :3]
+    dev = float(np.abs(R.T @ R - np.eye(3)).max())
+    if dev > tol:
+        return f"its rotation block is not orthonormal (|RᵀR − I| reaches {dev:.3g} > {tol:g}: scaled or sheared)"
+    if np.linalg.det(R) <= 0:
+        return "its rotation block is a reflection (det R < 0)"
+    if np.abs(T[3] - np.array([0.0, 0.0, 0.0, 1.0])).max() > 1e-6:
+        return f"its last row is {T[3].tolist()}, not 0 0 0 1"
+    return None
+
+
 def _fmt(x: float, digits: int = 3) -> str:
     return "nan" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
 
@@ -106,6 +131,7 @@ class SceneResult:
         n_estimated: counted pairs that had an estimate in est.log.
         flags: per est.log record, in file order, Predator's flag: 0 success, 1 failure,
            2 not counted (consecutive, index 0 under ``drop_first``, or not in gt.log).
+        n_not_rigid: counted estimates that were not rigid motions (failures, see the module doc).
     """
 
     name: str
@@ -116,6 +142,7 @@ class SceneResult:
     n_success: int = 0
     n_estimated: int = 0
     flags: list[int] = field(default_factory=list, repr=False)
+    n_not_rigid: int = 0
     # median RRE (degrees) a perfect estimate (est = gt) gets over the counted pairs: the
     # published gt rotations are orthonormal only to ~1e-4, so RRE cannot go below this
     rre_floor: float = float("nan")
@@ -126,7 +153,8 @@ class SceneResult:
         return self.n_success / self.n_estimated if self.n_estimated else 0.0
 
     def to_dict(self) -> dict:
-        return {"recall": _num(self.recall), "rre": _num(self.rre), "rte": _num(self.rte), "n": self.n}
+        return {"recall": _num(self.recall), "rre": _num(self.rre), "rte": _num(self.rte), "n": self.n,
+                "not_rigid": self.n_not_rigid}
 
 
 @dataclass
@@ -154,7 +182,12 @@ class BenchmarkResult:
             "mean_rre": _num(self.mean_rre),
             "mean_rte": _num(self.mean_rte),
             "mean_rre_floor": _num(self.mean_rre_floor),
+            "not_rigid": self.n_not_rigid,
         }
+
+    @property
+    def n_not_rigid(self) -> int:
+        return sum(s.n_not_rigid for s in self.scenes.values())
 
     def to_json(self, **kw) -> str:
         """JSON ``{"scenes": {name: {"recall","rre","rte","n"}}, "mean_recall","mean_rre","mean_rte"}``
@@ -180,6 +213,9 @@ class BenchmarkResult:
         rows += ["", f"RRE floor: {_fmt(self.mean_rre_floor, digits)}° (mean over scenes of the median RRE of "
                  "est = gt): the ground-truth rotations are not exactly orthonormal and are used as "
                  "published, so no estimate scores below it."]
+        if self.n_not_rigid:
+            rows += ["", f"{self.n_not_rigid} est.log matrices are not rigid motions (|RᵀR − I| > "
+                     f"{RIGID_TOLERANCE:g}, a reflection, or a last row other than 0 0 0 1): counted as failures."]
         return "\n".join(rows) + "\n"
 
     @property
@@ -227,11 +263,15 @@ def evaluate_scene(
             raise InputError(
                 f"scene {name}: record {idx} is pair ({g.i}, {g.j}) in gt.log but ({inf.i}, {inf.j}) in gt.info"
             )
+        problem = rigid_problem(g.matrix)
+        if problem is not None:
+            raise InputError(f"scene {name}: gt.log record {idx} (pair {g.i} {g.j}) is not a rigid motion: {problem}")
         if g.j - g.i > protocol.min_gap and not (protocol.drop_first and idx == 0):
             counted[(g.i, g.j)] = idx
     seen: set[tuple[int, int]] = set()
     rre, rte = [], []
     n_est = 0
+    not_rigid = 0
     flags: list[int] = []
     for e in est:
         key = (e.i, e.j)
@@ -243,6 +283,10 @@ def evaluate_scene(
             flags.append(2)
             continue
         n_est += 1
+        if rigid_problem(e.matrix) is not None:  # a scaled or mirrored "pose": a failed registration
+            not_rigid += 1
+            flags.append(1)
+            continue
         Tg = gt[idx].matrix
         err = transformation_residual(Tg, e.matrix, gt_info[idx].info)
         if registration_success(err, protocol.rmse_threshold, protocol.inclusive):
@@ -262,6 +306,7 @@ def evaluate_scene(
         n_success=good,
         n_estimated=n_est,
         flags=flags,
+        n_not_rigid=not_rigid,
         rre_floor=float(np.median([relative_rotation_error(gt[i].matrix[:3, :3], gt[i].matrix[:3, :3])
                                    for i in counted.values()])) if counted else float("nan"),
     )
@@ -298,7 +343,8 @@ def evaluate_registration_recall(
     """
     from riga import validate
 
-    rmse_threshold = validate.real(rmse_threshold, "rmse threshold", minimum=0.0, strict=True, allow_none=True)
+    rmse_threshold = validate.real(rmse_threshold, "rmse threshold", minimum=0.0, strict=True, allow_none=True,
+                                   maximum=MAX_RMSE_THRESHOLD)
     proto = _resolve(protocol, inclusive=inclusive, drop_first=drop_first, rmse_threshold=rmse_threshold)
     gt_dir, est_dir = Path(gt_dir), Path(est_dir)
     if not gt_dir.is_dir():
@@ -389,30 +435,6 @@ def aggregate_feature_matching(
 # --------------------------------------------------------------------------- CLI glue
 
 
-def add_evaluate_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Add the ``riga evaluate`` options to ``parser``.
-
-    ``--gt BENCHMARK_DIR --est EST_DIR [--json] [--protocol NAME] [--exclusive]
-    [--drop-first | --keep-first] [--rmse-threshold M]``.
-    """
-    parser.add_argument("--gt", required=True, metavar="BENCHMARK_DIR",
-                        help="benchmark folder with <scene>/gt.log and gt.info (e.g. benchmarks/3DMatch)")
-    parser.add_argument("--est", required=True, metavar="EST_DIR", help="folder with <scene>/est.log")
-    parser.add_argument("--json", action="store_true", help="print the result as JSON")
-    parser.add_argument("--protocol", choices=sorted(PROTOCOLS), default="predator",
-                        help="named protocol (default predator: <= 0.2^2, drops gt.log index 0)")
-    parser.add_argument("--exclusive", action="store_true",
-                        help="success if RMSE^2 < thr^2 (GeoTransformer) instead of <=")
-    g = parser.add_mutually_exclusive_group()
-    g.add_argument("--drop-first", dest="drop_first", action="store_const", const=True, default=None,
-                   help="drop the gt.log pair at index 0 of each scene (Predator quirk; on in predator)")
-    g.add_argument("--keep-first", dest="drop_first", action="store_const", const=False,
-                   help="keep the gt.log pair at index 0 (official toolbox)")
-    parser.add_argument("--rmse-threshold", type=float, default=None, metavar="M",
-                        help="RMSE threshold in metres (default 0.2)")
-    return parser
-
-
 def run_evaluate(args: argparse.Namespace) -> int:
     """Run the evaluation for parsed ``args``; print the table (or JSON); return 0.
 
@@ -427,5 +449,9 @@ def run_evaluate(args: argparse.Namespace) -> int:
         drop_first=getattr(args, "drop_first", None),
         rmse_threshold=getattr(args, "rmse_threshold", None),
     )
+    if res.n_not_rigid:
+        import warnings
+
+        warnings.warn(f"{res.n_not_rigid} est.log matrices are not rigid motions: counted as failures")
     sys.stdout.write(res.to_json(indent=2) + "\n" if args.json else res.to_markdown())
     return 0

@@ -5,25 +5,34 @@ odometry-only poses: for long sequences, where all pairs would be quadratic)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from riga.errors import InputError
 
+MAX_LOOP_RADIUS = 1e6
+
 
 def parse_loops(spec: str, n: int) -> tuple[str, float]:
-    """``auto`` (``all`` up to 15 scans, else ``spatial:3``), ``all``, ``none``, ``window:K``, ``spatial:R``."""
+    """``auto`` (``all`` up to 15 scans, else ``spatial:3``), ``all``, ``none``, ``window:K``
+    (K an integer >= 1), ``spatial:R`` (R a finite distance in (0, 1e6])."""
     if spec == "auto":
         return ("all", 0.0) if n <= 15 else ("spatial", 3.0)
     name, _, arg = spec.partition(":")
     if name in ("all", "none") and not arg:
         return name, 0.0
-    if name in ("window", "spatial"):
+    if name == "window":
+        if not arg.strip().isdigit() or not 1 <= int(arg) <= 10**9:
+            raise InputError(f"--loops {spec!r}: window needs a whole number of scans >= 1, e.g. window:3")
+        return name, float(int(arg))
+    if name == "spatial":
         try:
             v = float(arg)
         except ValueError:
-            raise InputError(f"--loops {spec!r}: {name} needs a number, e.g. {name}:3") from None
-        if v <= 0:
-            raise InputError(f"--loops {spec!r}: the number must be positive")
+            raise InputError(f"--loops {spec!r}: spatial needs a distance, e.g. spatial:3") from None
+        if not (math.isfinite(v) and 0 < v <= MAX_LOOP_RADIUS):
+            raise InputError(f"--loops {spec!r}: the distance must be a finite number in (0, {MAX_LOOP_RADIUS:g}]")
         return name, v
     raise InputError(f"--loops {spec!r}: use auto, all, none, window:K or spatial:R")
 

@@ -65,7 +65,10 @@ def save_top_down_png(path: str | Path, merged: np.ndarray, result: PoseGraphRes
     ax.set_aspect("equal")
     ax.set_xlabel("m")
     fig.tight_layout()
-    fig.savefig(path)
+    from riga.atomic import atomic_path
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png")
     plt.close(fig)
     return Path(path)
 
@@ -80,10 +83,10 @@ def write_map_outputs(out: str | Path, names: list[str], clouds: list[np.ndarray
     from riga.geometry.cloud import PointCloud
     from riga.geometry.io import save_cloud
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    from riga.atomic import atomic_open, atomic_write_text, make_dirs
+
+    out = make_dirs(out)
     n = len(result.poses)
-    from riga.atomic import atomic_open, atomic_write_text
 
     with atomic_open(out / "poses.txt", "w") as f:
         for name, P in zip(names, result.poses):

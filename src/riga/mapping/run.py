@@ -6,7 +6,7 @@ SCANS are scan files in sequence order (or one folder, read in fragment-id order
 
 from __future__ import annotations
 
-import argparse
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,10 +15,14 @@ import numpy as np
 
 from riga.batch.pairs import PairJob, scan_files
 from riga.batch.store import PairResult
-from riga.errors import RigaError
+from riga.errors import InputError, RigaError, RunFailed
 from riga.geometry.se3 import transform_points
 from riga.mapping.edges import loop_pairs, odometry_pairs, parse_loops
+from riga.mapping.options import add_map_arguments  # noqa: F401 (re-exported)
 from riga.mapping.posegraph import Edge, PoseGraphResult, optimize_pose_graph, spanning_tree_poses
+
+OUTPUT_NAMES = ("poses.txt", "poses.npy", "trajectory.log", "edges.json", "map.ply", "map.png")
+MIN_EXTENT_VOXELS = 10.0  # the map voxel must be below a tenth of the largest scan's extent
 
 
 @dataclass
@@ -54,12 +58,16 @@ def build_map(paths: list[str], executor, loops: str = "auto", voxel: float = 0.
         sensors: (n, 3) each scan's sensor position in its own frame (default: its origin).
         progress: callable(done, total) per finished pair.
     """
-    from riga import load_cloud
+    from riga import interrupts, load_cloud
 
     n = len(paths)
     if n < 2:
         raise RigaError(f"riga map needs at least two scans, got {n}")
     clouds = [load_cloud(p, name=f"scan {k}") for k, p in enumerate(paths)]
+    extent = max(float(np.ptp(c.points, axis=0).max()) for c in clouds)
+    if not voxel * MIN_EXTENT_VOXELS <= extent:
+        raise InputError(f"--map-voxel {voxel:g} is too large for scans of extent {extent:.4g} (the largest): "
+                         f"the map would hold a handful of points; give at most {extent / MIN_EXTENT_VOXELS:.3g}")
     if sensors is not None:
         sensors = np.asarray(sensors, dtype=np.float64)
         if sensors.shape != (n, 3):
@@ -79,6 +87,7 @@ def build_map(paths: list[str], executor, loops: str = "auto", voxel: float = 0.
             got.append((r, kind))
             if progress:
                 progress(done0 + len(got), total)
+            interrupts.checkpoint()  # a signal: stop after the pair in hand
         return got
 
     odo = odometry_pairs(n)
@@ -95,46 +104,114 @@ def build_map(paths: list[str], executor, loops: str = "auto", voxel: float = 0.
     results.sort(key=lambda rk: (rk[0].job.i, rk[0].job.j))
     edges = [e for e in (_edge(r, k) for r, k in results) if e is not None and (e.success or e.kind == "odometry")]
     edges += list(extra_edges or [])
+    _check_linked(n, edges, [r for r, _ in results], paths)
     result = optimize_pose_graph(n, edges, max_correspondence_distance=1.5 * voxel,
                                  edge_prune_threshold=prune_threshold, preference_loop_closure=preference_loop_closure)
     return MapRun(result, [str(p) for p in paths], pts, anchors, [r for r, _ in results], voxel)
 
 
-def add_map_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    from riga.batch.run import add_executor_arguments
+def _check_linked(n: int, edges: list[Edge], pairs: list[PairResult], paths) -> None:
+    """Refuse a graph in which some scans are linked to scan 0 by no edge: their poses would be
+    the identity, and the map a pile of unregistered scans."""
+    linked, frontier = {0}, [0]
+    adj: dict[int, set[int]] = {k: set() for k in range(n)}
+    for e in edges:
+        adj[e.source].add(e.target)
+        adj[e.target].add(e.source)
+    while frontier:
+        for v in adj[frontier.pop()] - linked:
+            linked.add(v)
+            frontier.append(v)
+    lost = [k for k in range(n) if k not in linked]
+    if lost:
+        failed = sum(r.status == "failed" for r in pairs)
+        names = ", ".join(Path(str(paths[k])).name for k in lost[:5]) + (" ..." if len(lost) > 5 else "")
+        reason = f"{failed} of {len(pairs)} pairs failed" if failed else "no pair linking them registered"
+        raise RunFailed(f"scans {names} are linked to scan 0 by no registered pair ({reason}); no map written")
 
-    p.add_argument("scans", nargs="+", metavar="SCANS", help="scan files in sequence order, or one folder")
-    p.add_argument("--out", required=True, metavar="DIR", help="poses, trajectory.log, map.ply, map.png go here")
-    p.add_argument("--loops", default="auto",
-                   help="loop-closure candidates: auto (all up to 15 scans, else spatial:3), all, none, "
-                        "window:K (up to K apart), spatial:R (centroids within R m under odometry)")
-    p.add_argument("--map-voxel", type=float, default=0.025, metavar="M",
-                   help="voxel of the merged map and of the edges' information matrices (default 0.025)")
-    p.add_argument("--sensors", metavar="FILE",
-                   help="text file, one 'x y z' line per scan: its sensor position in its own frame "
-                        "(default: each scan's origin)")
-    p.add_argument("--html", metavar="FILE", help="also an interactive view (riga.viz.save_map_html)")
-    add_executor_arguments(p)
-    return p
 
-
-def run_map(args) -> int:
-    from riga.batch.run import executor_from_args
-    from riga.mapping.output import write_map_outputs
-
-    paths = [str(p) for p in scan_files(args.scans[0])] if len(args.scans) == 1 and Path(args.scans[0]).is_dir() \
-        else list(args.scans)
+def _scan_paths(scans: list[str]) -> list[str]:
+    paths = [str(p) for p in scan_files(scans[0])] if len(scans) == 1 and Path(scans[0]).is_dir() else list(scans)
     for p in paths:
         if not Path(p).is_file():
             raise RigaError(f"scan not found: {p}")
-    sensors = None
-    if args.sensors:
+    seen: dict[tuple, str] = {}
+    for p in paths:
+        st = os.stat(p)
+        key = (st.st_dev, st.st_ino)
+        if key in seen:
+            raise InputError(f"scan {p} is given twice (as {seen[key]}): each scan is one node of the map")
+        seen[key] = p
+    return paths
+
+
+def _sensors(path: str | None, n: int) -> np.ndarray | None:
+    if not path:
+        return None
+    from riga import validate
+
+    p = Path(path)
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except OSError as e:
+        raise InputError(f"--sensors {path}: cannot read ({e.strerror or e})") from None
+    except UnicodeDecodeError as e:
+        raise InputError(f"--sensors {path} is not UTF-8 text (byte {e.start})") from None
+    rows = []
+    for ln, line in enumerate(text.splitlines(), 1):
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
         try:
-            sensors = np.loadtxt(args.sensors, ndmin=2)
-        except (OSError, ValueError) as e:
-            raise RigaError(f"--sensors {args.sensors}: cannot read ({e})") from e
+            row = [float(v) for v in line.split()]
+            if len(row) != 3:
+                raise ValueError
+        except ValueError:
+            raise InputError(f"--sensors {path}:{ln}: expected 'x y z', got {line!r}") from None
+        rows.append(row)
+    arr = np.asarray(rows, dtype=np.float64).reshape(-1, 3)
+    if len(arr) != n:
+        raise InputError(f"--sensors {path}: {len(arr)} positions for {n} scans (one 'x y z' line per scan)")
+    if not np.isfinite(arr).all():
+        raise InputError(f"--sensors {path}: positions must be finite numbers")
+    validate.coordinates(arr, f"--sensors {path}")
+    return arr
+
+
+def check_map_outputs(out, html) -> tuple[Path, Path | None]:
+    """Where ``riga map`` writes, checked before any work: a folder it can create or write, an
+    HTML file it can write that is none of the folder's own outputs."""
+    from riga import validate
+
+    folder = validate.output_dir(out, "--out")
+    page = None
+    if html:
+        if Path(html).suffix.lower() not in (".html", ".htm"):
+            raise InputError(f"--html must end in .html or .htm, got {str(html)!r}")
+        parent = Path(os.path.abspath(html)).parent
+        if parent == Path(os.path.abspath(folder)) and not parent.exists():  # inside the folder the map creates
+            page = Path(html)
+        else:
+            page = validate.output_file(html, "--html")
+        own = {os.path.abspath(folder / name) for name in OUTPUT_NAMES}
+        if os.path.abspath(os.path.realpath(page)) in {os.path.realpath(o) for o in own}:
+            raise InputError(f"--html {html} is one of the map's own outputs in {out}")
+    return folder, page
+
+
+def run_map(args) -> int:
+    from riga import validate
+    from riga.atomic import atomic_path
+    from riga.batch.run import executor_from_args
+    from riga.mapping.output import write_map_outputs
+
+    out, html = check_map_outputs(args.out, args.html)
+    paths = _scan_paths(args.scans)
+    mode, _value = parse_loops(args.loops, len(paths))
+    sensors = _sensors(args.sensors, len(paths))
+    validate.preset(args.preset)
     save_html = None
-    if args.html:
+    if html is not None:
         try:
             from riga.viz import save_map_html as save_html  # provided by riga.viz (HTML views)
         except ImportError as e:
@@ -149,19 +226,26 @@ def run_map(args) -> int:
         bar.total = total
         bar.update(done - bar.n)
 
-    executor = executor_from_args(args, information=True)
+    from riga import interrupts
+
+    executor = None
     try:
-        m = build_map(paths, executor, args.loops, args.map_voxel, progress=progress if bar else None,
-                      sensors=sensors)
+        with interrupts.graceful():
+            executor = executor_from_args(args, information=True)
+            interrupts.checkpoint()
+            m = build_map(paths, executor, args.loops, args.map_voxel, progress=progress if bar is not None else None,
+                          sensors=sensors)
     finally:
-        executor.close()
-        if bar:
+        if executor is not None:
+            executor.close()
+        if bar is not None:  # a tqdm bar without a total has no truth value
             bar.close()
-    files = write_map_outputs(args.out, m.names, m.clouds, m.result, _in_map(m), args.map_voxel)
+    files = write_map_outputs(out, m.names, m.clouds, m.result, _in_map(m), args.map_voxel)
     if save_html is not None:
         edges = [(e.target, e.source, ("odometry" if e.kind == "odometry" else "loop") if kept else "pruned")
                  for e, kept in zip(m.result.edges, m.result.kept)]
-        save_html(m.clouds, m.result.poses, edges, args.html, names=[Path(p).name for p in m.names])
+        with atomic_path(html, keep_name=True) as tmp:
+            save_html(m.clouds, m.result.poses, edges, tmp, names=[Path(p).name for p in m.names])
     failed = [r for r in m.pairs if r.status == "failed"]
     for r in failed:
         print(f"riga: failed {r.job.j} -> {r.job.i}: {r.error}", file=sys.stderr)

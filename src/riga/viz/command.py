@@ -4,33 +4,34 @@ registration it runs first (:func:`run_visualize`; flags in :func:`add_visualize
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from riga.errors import InputError
-from riga.viz.render import DEFAULT_SIZE, as_transform, parse_size
+from riga.viz.options import add_visualize_arguments  # noqa: F401 (re-exported)
+from riga.viz.render import as_transform, parse_size
 from riga.viz.report import save_pair_figures, save_registration_figures
 from riga.viz.summary import result_tsne_colors
-from riga.viz.tsne import TSNE_POINTS
 
 
 def load_transform(path) -> np.ndarray:
     """A 4x4 transform from a text file (``np.savetxt``) or JSON (``{"transformation": ...}``)."""
+    from riga.validate import structured_file
+
     p = Path(path)
     if not p.is_file():
         raise InputError(f"transform file {p} does not exist")
     try:
-        text = p.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read transform file {p}: {exc}") from None
-    if p.suffix.lower() == ".json" or text.lstrip().startswith(("{", "[")):
-        try:
-            obj = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise InputError(f"transform file {p} is not valid JSON: {exc}") from None
+        raw = p.read_bytes()
+        text = raw.decode("utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read transform file {p}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"transform file {p} is not UTF-8 text (byte {exc.start})") from None
+    if p.suffix.lower() == ".json" or text.lstrip("\ufeff \t\r\n").startswith(("{", "[")):
+        obj = structured_file(p, "transform file", "json")
         if isinstance(obj, dict):
             if "transformation" not in obj:
                 raise InputError(f"transform file {p}: JSON has no key 'transformation' (keys: {sorted(obj)[:8]})")
@@ -48,55 +49,17 @@ def load_transform(path) -> np.ndarray:
     return as_transform(T, f"transform in {p}")
 
 
-def _size_arg(text: str) -> tuple[int, int]:
-    try:
-        return parse_size(text)
-    except InputError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def add_visualize_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Arguments of ``riga visualize`` (used by riga.cli)."""
-    parser.add_argument("source", metavar="SOURCE", help="source cloud file")
-    parser.add_argument("target", metavar="TARGET", help="target cloud file")
-    how = parser.add_mutually_exclusive_group(required=True)
-    how.add_argument("--transform", metavar="FILE",
-                     help="4x4 source->target transform: text (np.savetxt) or JSON with key 'transformation'")
-    how.add_argument("--register", action="store_true",
-                     help="register the pair with RIGA first (adds correspondences.png and tsne.png)")
-    parser.add_argument("--preset", default="indoor", help="configuration preset for --register (default indoor)")
-    parser.add_argument("--weights", default="default",
-                        help="weights for --register: 'default', 'none' (untrained) or a .safetensors path")
-    parser.add_argument("--voxel-size", type=float, default=None, help="override the preset's voxel size")
-    parser.add_argument("--seed", type=int, default=0, help="seed of registration, subsampling and t-SNE")
-    parser.add_argument("--source-sensor", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None)
-    parser.add_argument("--target-sensor", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None)
-    parser.add_argument("--gt", metavar="FILE", default=None,
-                        help="ground-truth transform (as --transform): judges the correspondences (--register) "
-                             "and adds RRE/RTE to the titles")
-    parser.add_argument("--tsne-points", type=int, default=TSNE_POINTS,
-                        help=f"descriptors embedded by t-SNE, the rest coloured by nearest neighbour "
-                             f"(default {TSNE_POINTS}; t-SNE dominates the run time)")
-    parser.add_argument("--out", metavar="DIR", help="output folder for the PNGs")
-    parser.add_argument("--html", metavar="FILE.html",
-                        help="write one self-contained, offline HTML page to turn the pair around in 3-D "
-                             "(before/after/t-SNE, correspondences); --out and/or --html is required")
-    parser.add_argument("--view-points", type=int, default=None, metavar="N",
-                        help="HTML view: voxel-subsample each cloud to at most N points (default 30000)")
-    parser.add_argument("--size", type=_size_arg, default=DEFAULT_SIZE, metavar="WxH",
-                        help=f"image size in pixels (default {DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]})")
-    return parser
-
-
 def run_visualize(args: argparse.Namespace) -> int:
     """``riga visualize``: write the PNGs and/or the HTML page and print their paths, one per line."""
     from riga import validate
     from riga.geometry.io import load_cloud
 
+    from riga.atomic import atomic_path, make_dirs
+
     html_out = getattr(args, "html", None)
     if args.out is None and html_out is None:
         raise InputError("give --out DIR (PNGs) and/or --html FILE.html")
-    if args.out is not None:
+    if args.out is not None:  # every output checked before the (slow) registration
         validate.output_dir(args.out, "--out")
     validate.seed(args.seed, "--seed")
     validate.integer(args.tsne_points, "--tsne-points", minimum=1)
@@ -104,11 +67,16 @@ def run_visualize(args: argparse.Namespace) -> int:
     if html_out is not None:
         from riga.viz.html import VIEW_POINTS, _check_html_path
 
-        _check_html_path(html_out)  # before the (slow) registration
+        _check_html_path(html_out)
+        validate.output_file(html_out, "--html")
         view_points = VIEW_POINTS if args.view_points is None else args.view_points
         if view_points < 1:
             raise InputError(f"--view-points must be at least 1, got {view_points}")
+    if args.register:
+        validate.preset(args.preset)
     size = parse_size(args.size)
+    if args.out is not None:
+        make_dirs(args.out)
     paths: dict[str, Path] = {}
     if args.transform is not None:
         T = load_transform(args.transform)
@@ -120,7 +88,9 @@ def run_visualize(args: argparse.Namespace) -> int:
             from riga.viz.html import save_pair_html
 
             gt = None if args.gt is None else load_transform(args.gt)
-            paths["html"] = save_pair_html(src, tgt, T, html_out, gt_transform=gt, max_points=view_points)
+            with atomic_path(html_out, keep_name=True) as tmp:  # staged with the PNGs: all or none
+                save_pair_html(src, tgt, T, tmp, gt_transform=gt, max_points=view_points)
+            paths["html"] = Path(html_out)
     else:
         from riga.model.weights import parse_weights
         from riga.registration.pipeline import register
@@ -135,7 +105,8 @@ def run_visualize(args: argparse.Namespace) -> int:
             from riga.viz.html import save_html
 
             colors = result_tsne_colors(result, args.seed, args.tsne_points)[2:]  # one t-SNE for PNG and HTML
-            save_html(result, html_out, gt_transform=gt, max_points=view_points, colors=colors, seed=args.seed)
+            with atomic_path(html_out, keep_name=True) as tmp:
+                save_html(result, tmp, gt_transform=gt, max_points=view_points, colors=colors, seed=args.seed)
         if args.out is not None:
             paths = save_registration_figures(result, Path(args.out), gt_transform=gt, size=size, seed=args.seed,
                                               tsne_points=args.tsne_points, tsne_colors=colors)
