@@ -18,7 +18,7 @@ can remove them all without unwinding the program.
 Targets that are not regular files are never replaced: a symbolic link is followed (the
 file it points at is written, as a shell's ``>`` does), a character device (``/dev/null``)
 or a FIFO with a reader is written into at commit, and block devices, sockets and FIFOs
-without a reader are refused (:func:`check_target`).
+without a reader are refused (:func:`check_target`; the FIFO when it is committed).
 """
 
 from __future__ import annotations
@@ -54,10 +54,11 @@ def committing() -> bool:
 
 def check_target(path: str | os.PathLike, name: str = "output") -> tuple[Path, str]:
     """``(path to write, kind)`` for an output path, kind ``file`` (a regular file, or none yet)
-    or ``stream`` (a character device or a FIFO with a reader: written into, never replaced).
+    or ``stream`` (a character device or a FIFO: written into, never replaced).
 
     A symbolic link resolves to the file it points at (a dangling link to the file it names).
-    Raises InputError for a link loop, a block device, a socket or a FIFO no process reads.
+    Raises InputError for a link loop, a block device or a socket. A FIFO that no process reads
+    is refused when the output is committed (opened without blocking: riga never waits on one).
     """
     p = Path(os.fspath(path)).expanduser()
     try:
@@ -80,14 +81,7 @@ def check_target(path: str | os.PathLike, name: str = "output") -> tuple[Path, s
         raise InputError(f"{name}: {p} is a directory, not a file")
     if stat.S_ISCHR(mode):
         return real, "stream"
-    if stat.S_ISFIFO(mode):
-        try:
-            fd = os.open(real, os.O_WRONLY | os.O_NONBLOCK)
-        except OSError as exc:
-            if exc.errno == errno.ENXIO:
-                raise InputError(f"{name}: {p} is a FIFO that no process reads (riga would wait forever)") from None
-            raise InputError(f"{name}: {p}: {exc.strerror or exc}") from None
-        os.close(fd)
+    if stat.S_ISFIFO(mode):  # not opened here: opening and closing it would end its reader's input
         return real, "stream"
     what = "a block device" if stat.S_ISBLK(mode) else "a socket" if stat.S_ISSOCK(mode) else "a special file"
     raise InputError(f"{name}: {p} is {what}; riga writes regular files, character devices and FIFOs")
@@ -135,7 +129,7 @@ def _entry(tmp: Path) -> Path:
 
 def _forget(tmp: Path) -> None:
     entry = _entry(tmp)
-    if entry != tmp:
+    if entry != tmp or (tmp.is_dir() and not tmp.is_symlink()):  # a temporary folder (keep_name)
         import shutil
 
         shutil.rmtree(entry, ignore_errors=True)
@@ -177,7 +171,7 @@ def _commit_stream(tmp: Path, target: Path) -> None:
         fd = os.open(target, os.O_WRONLY | os.O_NONBLOCK)
     except OSError as exc:
         if exc.errno == errno.ENXIO:
-            raise InputError(f"{target} is a FIFO that no process reads any more") from None
+            raise InputError(f"{target} is a FIFO that no process reads (riga does not wait for one)") from None
         raise
     try:
         flags = fcntl.fcntl(fd, fcntl.F_GETFL)

@@ -305,9 +305,12 @@ def _main(words: list[str], command: str | None) -> int:
         _set_threads(args.command)
         if args.command not in _TRANSACTIONAL:
             code = _run(args)
-            if interrupts.requested():  # the trainer stopped on a signal and wrote its checkpoint
-                print(interrupts.message(interrupts.requested()), file=sys.stderr)
-                return interrupts.exit_code(interrupts.requested())
+            signum = interrupts.requested()
+            if signum is None and code == 130:  # the trainer's own SIGTERM handler stopped it (checkpoint written)
+                signum = signal.SIGTERM
+            if signum is not None:
+                print(interrupts.message(signum), file=sys.stderr)
+                return interrupts.exit_code(signum)
             return code
         with atomic.transaction() as tx:
             code = _run(args)
@@ -349,6 +352,10 @@ def _set_threads(command: str) -> None:
 
 
 def _run(args) -> int:
+    if args.command == "train" and getattr(args, "config", None) and Path(args.config).is_file():
+        from riga import validate
+
+        validate.structured_file(args.config, "--config", "yaml")  # UTF-8, not absurdly nested
     if getattr(args, "_plugin", None):
         _opts, _add, module, run, _help = _PLUGINS[args._plugin]
         try:

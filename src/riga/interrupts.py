@@ -78,19 +78,21 @@ def install() -> bool:
 
 
 def _train_handler(signum, frame) -> None:
-    # riga train checkpoints on KeyboardInterrupt and on its own SIGTERM flag (riga.training.trainer)
-    _STATE["requested"] = signum
-    if signum != signal.SIGINT:
-        other = signal.getsignal(signal.SIGTERM)
-        if callable(other) and other is not _train_handler:
-            other(signal.SIGTERM, frame)
-            return
-    raise KeyboardInterrupt
+    # riga train stops after the step in hand and writes a checkpoint when its own SIGTERM handler
+    # (riga.training.trainer) has run; before the trainer installs it there is nothing to keep
+    other = signal.getsignal(signal.SIGTERM)
+    if callable(other) and other is not _train_handler:
+        _STATE["requested"] = signum
+        other(signal.SIGTERM, frame)
+        return
+    stop_now(signum)
 
 
 def install_for_train() -> bool:
-    """``riga train``: SIGINT is a KeyboardInterrupt (the trainer writes a checkpoint and stops);
-    SIGHUP goes to the trainer's SIGTERM handler; the exit code is still 128 + the signal."""
+    """``riga train``: SIGINT and SIGHUP go to the trainer's SIGTERM handler once it has one (it
+    stops after the step in hand and writes a checkpoint), else stop at once; the exit code is
+    still 128 + the signal. Never a KeyboardInterrupt: raised inside an import (Open3D's) it
+    broke the import with a traceback."""
     if threading.current_thread() is not threading.main_thread():
         return False
     for s in SIGNALS:

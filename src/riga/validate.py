@@ -239,21 +239,19 @@ def structured_file(path: Any, name: str, kind: str = "yaml") -> Any:
         if kind == "json":
             import json
 
-            data = json.loads(text)
+            try:
+                data = json.loads(text)
+            except ValueError as exc:  # json.JSONDecodeError
+                raise InputError(f"{name} {p} is not valid JSON: {exc}") from None
         else:
             import yaml
 
-            data = yaml.safe_load(text)
+            try:
+                data = yaml.safe_load(text)
+            except (yaml.YAMLError, ValueError, TypeError, OverflowError) as exc:  # bad timestamps raise ValueError
+                raise InputError(f"{name} {p} is not valid YAML: {' '.join(str(exc).split())[:300]}") from None
     except RecursionError:
         raise too_deep from None
-    except ValueError as exc:  # json.JSONDecodeError
-        raise InputError(f"{name} {p} is not valid JSON: {exc}") from None
-    except Exception as exc:  # yaml.YAMLError and its kin
-        import yaml
-
-        if isinstance(exc, yaml.YAMLError):
-            raise InputError(f"{name} {p} is not valid YAML: {' '.join(str(exc).split())}") from None
-        raise
     if _depth(data) > MAX_DEPTH:
         raise too_deep
     return data
@@ -272,18 +270,17 @@ def _bracket_depth(text: str) -> int:
 
 
 def _depth(obj: Any) -> int:
-    """Nesting depth of parsed YAML / JSON, without recursion."""
-    best, stack = 0, [(obj, 1)]
+    """Nesting depth of parsed YAML / JSON, without recursion; each container is visited once
+    (YAML aliases share them: a "billion laughs" document is a few hundred containers)."""
+    best, stack, seen = 0, [(obj, 1)], set()
     while stack:
         o, d = stack.pop()
-        if isinstance(o, dict):
-            best = max(best, d)
-            if d <= MAX_DEPTH:
-                stack.extend((v, d + 1) for v in o.values())
-        elif isinstance(o, list):
-            best = max(best, d)
-            if d <= MAX_DEPTH:
-                stack.extend((v, d + 1) for v in o)
+        if not isinstance(o, (dict, list)) or (id(o), d) in seen:
+            continue
+        seen.add((id(o), d))
+        best = max(best, d)
+        if d <= MAX_DEPTH:
+            stack.extend((v, d + 1) for v in (o.values() if isinstance(o, dict) else o))
     return best
 
 

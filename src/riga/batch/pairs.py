@@ -175,6 +175,8 @@ def jobs_from_list(path: str | Path) -> list[PairJob]:
         parts = line.split()
         if len(parts) != 2:
             raise InputError(f"{path}:{ln}: expected 'source target', got {line!r}")
+        if "\x00" in line:
+            raise InputError(f"{path}:{ln}: a NUL byte in a file name")
         row = tuple(os.path.abspath(path.parent / p) for p in parts)
         if _same_file(*row):
             raise InputError(f"{path}:{ln}: {parts[0]} is paired with itself")
@@ -203,7 +205,8 @@ def jobs_from_pairs_json(path: str | Path) -> list[PairJob]:
         base = path.parent.parent
         rows = []
         for e in entries:
-            if not (isinstance(e["source"], str) and isinstance(e["target"], str)):
+            if not (isinstance(e["source"], str) and isinstance(e["target"], str)) or \
+                    "\x00" in e["source"] + e["target"]:
                 raise TypeError(f"source and target must be paths, got {e['source']!r}, {e['target']!r}")
             rows.append((os.path.abspath(base / e["source"]), os.path.abspath(base / e["target"])))
     except (ValueError, KeyError, TypeError, IndexError) as exc:
@@ -215,30 +218,28 @@ def jobs_from_pairs_json(path: str | Path) -> list[PairJob]:
 
 
 def _jobs_from_path_pairs(rows: list[tuple[str, str]], where: Path) -> list[PairJob]:
+    """One job per distinct pair; a pair's scene is its source's folder name, and the scans of each
+    scene are numbered by their ``cloud_bin_N`` ids when those are distinct, else in order of
+    appearance, so the ids of a scene's est.log never collide."""
     if not rows:
         raise InputError(f"{where}: no pairs")
-    paths = list(dict.fromkeys(p for s, t in rows for p in (t, s)))
-    ids = {p: fragment_id(p) for p in paths}
-    clash = len({(Path(p).parent.name, ids[p]) for p in paths}) != len(paths)
-    if clash or any(k is None for k in ids.values()):
-        # not all 3DMatch-named: number each scene's scans in order of appearance
-        count: dict[str, int] = {}
-        for p in paths:
-            sc = Path(p).parent.name
-            ids[p] = count.get(sc, 0)
-            count[sc] = ids[p] + 1
-    named: dict[str, int] = ids  # type: ignore[assignment]
-    out, seen = [], set()
+    by_scene: dict[str, list[tuple[str, str]]] = {}
     for s, t in rows:
-        scene = Path(s).parent.name
-        job = PairJob(scene, named[t], named[s], 0, s, t)
-        if job.key not in seen:
-            seen.add(job.key)
-            out.append(job)
-    n = {}
-    for jb in out:
-        n[jb.scene] = max(n.get(jb.scene, 0), jb.i + 1, jb.j + 1)
-    return [PairJob(jb.scene, jb.i, jb.j, n[jb.scene], jb.source, jb.target) for jb in out]
+        by_scene.setdefault(Path(s).parent.name, []).append((s, t))
+    out: list[PairJob] = []
+    for scene, pairs in by_scene.items():
+        paths = list(dict.fromkeys(p for s, t in pairs for p in (t, s)))
+        ids = {p: fragment_id(p) for p in paths}
+        if any(k is None for k in ids.values()) or len(set(ids.values())) != len(paths):
+            ids = {p: k for k, p in enumerate(paths)}  # not all 3DMatch-named: in order of appearance
+        n = max(ids.values()) + 1  # type: ignore[type-var]
+        seen: set[str] = set()
+        for s, t in pairs:
+            job = PairJob(scene, ids[t], ids[s], n, s, t)  # type: ignore[arg-type]
+            if job.key not in seen:
+                seen.add(job.key)
+                out.append(job)
+    return out
 
 
 def jobs_from_input(spec: str | Path, mode: str = "all", scans: str | Path | None = None) -> list[PairJob]:

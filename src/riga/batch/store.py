@@ -209,11 +209,13 @@ def _result(row) -> PairResult | None:
     M = _parse_matrix(T)
     if status == "ok" and M is None:
         return None  # a torn or tampered record: never trusted, registered again
+    if not all(type(v) is int for v in (i, j, n)) or status not in ("ok", "failed"):
+        return None  # fragment ids a foreign writer put there: not a record of this store
     try:
-        job = PairJob(str(scene), int(i), int(j), int(n), str(s), str(t), source_digest=sd, target_digest=td)
+        job = PairJob(str(scene), i, j, n, str(s), str(t), source_digest=sd, target_digest=td)
         return PairResult(job, status, M, None if ok is None else bool(ok), fit, ninl, ir, err,
                           float(sec or 0.0), str(worker or ""))
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         return None
 
 

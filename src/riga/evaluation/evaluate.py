@@ -98,12 +98,13 @@ MAX_RMSE_THRESHOLD = 100.0  # metres (riga.evaluation.options)
 def rigid_problem(T: np.ndarray, tol: float = RIGID_TOLERANCE) -> str | None:
     """Why (4, 4) ``T`` is not a proper rigid motion to ``tol``, or None when it is one."""
     R = T[:3, :3]
-    dev = float(np.abs(R.T @ R - np.eye(3)).max())
-    if dev > tol:
+    with np.errstate(over="ignore", invalid="ignore"):  # entries near 1e308: the product is inf or nan
+        dev = float(np.abs(R.T @ R - np.eye(3)).max())
+    if not dev <= tol:  # a nan deviation is no rigid motion either
         return f"its rotation block is not orthonormal (|RᵀR − I| reaches {dev:.3g} > {tol:g}: scaled or sheared)"
-    if np.linalg.det(R) <= 0:
+    if not np.linalg.det(R) > 0:
         return "its rotation block is a reflection (det R < 0)"
-    if np.abs(T[3] - np.array([0.0, 0.0, 0.0, 1.0])).max() > 1e-6:
+    if not np.abs(T[3] - np.array([0.0, 0.0, 0.0, 1.0])).max() <= 1e-6:
         return f"its last row is {T[3].tolist()}, not 0 0 0 1"
     return None
 

@@ -45,20 +45,10 @@ def _edge(r: PairResult, kind: str) -> Edge | None:
     return Edge(r.job.j, r.job.i, r.transformation, r.information, kind, bool(r.success), float(r.fitness))
 
 
-def build_map(paths: list[str], executor, loops: str = "auto", voxel: float = 0.025,
-              extra_edges: list[Edge] | None = None, progress=None, prune_threshold: float = 0.25,
-              preference_loop_closure: float = 1.0, sensors: np.ndarray | None = None) -> MapRun:
-    """Register the pairs ``loops`` asks for (with ``executor``), optimise, return the map.
-
-    Args:
-        paths: scan files in sequence order. executor: a batch executor built with
-            ``information=True``. loops: see :func:`riga.mapping.edges.parse_loops`.
-        voxel: the map's voxel (also the information matrices' scale: distance 1.5·voxel).
-        extra_edges: added before the optimisation (e.g. deliberately wrong ones, to test pruning).
-        sensors: (n, 3) each scan's sensor position in its own frame (default: its origin).
-        progress: callable(done, total) per finished pair.
-    """
-    from riga import interrupts, load_cloud
+def load_scans(paths: list[str], voxel: float = 0.025, sensors: np.ndarray | None = None) -> list:
+    """The scans as PointClouds (with their sensors), checked before any registration: at least
+    two, each readable, and ``voxel`` below a tenth of the largest one's extent."""
+    from riga import load_cloud
 
     n = len(paths)
     if n < 2:
@@ -73,6 +63,30 @@ def build_map(paths: list[str], executor, loops: str = "auto", voxel: float = 0.
         if sensors.shape != (n, 3):
             raise RigaError(f"sensors: expected ({n}, 3) positions, one per scan, got {sensors.shape}")
         clouds = [c.with_sensor(s) for c, s in zip(clouds, sensors)]
+    return clouds
+
+
+def build_map(paths: list[str], executor, loops: str = "auto", voxel: float = 0.025,
+              extra_edges: list[Edge] | None = None, progress=None, prune_threshold: float = 0.25,
+              preference_loop_closure: float = 1.0, sensors: np.ndarray | None = None,
+              clouds: list | None = None) -> MapRun:
+    """Register the pairs ``loops`` asks for (with ``executor``), optimise, return the map.
+
+    Args:
+        paths: scan files in sequence order. executor: a batch executor built with
+            ``information=True``. loops: see :func:`riga.mapping.edges.parse_loops`.
+        voxel: the map's voxel (also the information matrices' scale: distance 1.5·voxel).
+        extra_edges: added before the optimisation (e.g. deliberately wrong ones, to test pruning).
+        sensors: (n, 3) each scan's sensor position in its own frame (default: its origin).
+        progress: callable(done, total) per finished pair.
+        clouds: the scans already read by :func:`load_scans` (else read here).
+    Raises:
+        RunFailed: the registered pairs do not link every scan to scan 0 (no map).
+    """
+    from riga import interrupts
+
+    n = len(paths)
+    clouds = load_scans(paths, voxel, sensors) if clouds is None else clouds
     sens = [None if c.sensor is None else tuple(map(float, c.sensor)) for c in clouds]
     pts = [c.points for c in clouds]
     anchors = np.stack([c.sensor if c.sensor is not None else c.points.mean(0) for c in clouds])
@@ -124,9 +138,10 @@ def _check_linked(n: int, edges: list[Edge], pairs: list[PairResult], paths) -> 
             frontier.append(v)
     lost = [k for k in range(n) if k not in linked]
     if lost:
-        failed = sum(r.status == "failed" for r in pairs)
+        failed = [r for r in pairs if r.status == "failed"]
         names = ", ".join(Path(str(paths[k])).name for k in lost[:5]) + (" ..." if len(lost) > 5 else "")
-        reason = f"{failed} of {len(pairs)} pairs failed" if failed else "no pair linking them registered"
+        reason = (f"{len(failed)} of {len(pairs)} pairs failed, the first {failed[0].job.j} -> {failed[0].job.i}: "
+                  f"{failed[0].error}") if failed else "no pair linking them registered"
         raise RunFailed(f"scans {names} are linked to scan 0 by no registered pair ({reason}); no map written")
 
 
@@ -135,6 +150,8 @@ def _scan_paths(scans: list[str]) -> list[str]:
     for p in paths:
         if not Path(p).is_file():
             raise RigaError(f"scan not found: {p}")
+    if len(paths) < 2:
+        raise RigaError(f"riga map needs at least two scans, got {len(paths)}")
     seen: dict[tuple, str] = {}
     for p in paths:
         st = os.stat(p)
@@ -217,12 +234,13 @@ def run_map(args) -> int:
         except ImportError as e:
             raise RigaError(f"--html needs riga.viz.save_map_html, not in this build ({e})") from e
     bar = None
-    if not args.quiet:
-        from tqdm import tqdm
 
-        bar = tqdm(unit="pair", file=sys.stderr, desc="map: registering pairs", dynamic_ncols=True)
+    def progress(done, total):  # the bar appears with the first registered pair, not before the checks
+        nonlocal bar
+        if bar is None:
+            from tqdm import tqdm
 
-    def progress(done, total):
+            bar = tqdm(unit="pair", file=sys.stderr, desc="map: registering pairs", dynamic_ncols=True)
         bar.total = total
         bar.update(done - bar.n)
 
@@ -231,10 +249,11 @@ def run_map(args) -> int:
     executor = None
     try:
         with interrupts.graceful():
+            clouds = load_scans(paths, args.map_voxel, sensors)  # a bad scan fails before the model loads
             executor = executor_from_args(args, information=True)
             interrupts.checkpoint()
-            m = build_map(paths, executor, args.loops, args.map_voxel, progress=progress if bar is not None else None,
-                          sensors=sensors)
+            m = build_map(paths, executor, args.loops, args.map_voxel, progress=None if args.quiet else progress,
+                          clouds=clouds)
     finally:
         if executor is not None:
             executor.close()
