@@ -122,13 +122,14 @@ def test_every_number_option_states_its_bounds_in_help():
 
     parser = build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    missing = []
+    missing, seen = [], 0
     for name, sp in sub.choices.items():
         if name == "train":  # riga.training.trainer: not a torch-free parser yet (see above)
             continue
         for a in sp._actions:
             typ = getattr(a.type, "__name__", "")
             if typ in ("integer", "number", "seed", "coordinate") and a.help != argparse.SUPPRESS:
+                seen += 1
                 if not a.help or not any(b in a.help for b in ("[", "(")):
                     missing.append(f"riga {name} {a.option_strings}")
-    assert not missing, missing
+    assert seen >= 30 and not missing, (seen, missing)  # every bounded option of the seven commands

@@ -246,7 +246,10 @@ class RayExecutor:
                 probe_ray_address(address)
                 with _deadline(RAY_CONNECT_TIMEOUT, f"--ray {address}: the cluster did not answer within "
                                                     f"{RAY_CONNECT_TIMEOUT:g} s"):
-                    ray.init(address=address, log_to_driver=False, configure_logging=False)
+                    try:
+                        ray.init(address=address, log_to_driver=False, configure_logging=False)
+                    except (ConnectionError, RuntimeError, ValueError) as exc:  # no cluster, a wrong address
+                        raise RigaError(f"--ray {address}: {' '.join(str(exc).split())[:300]}") from None
             self._started = True
         n = workers or max(1, int(ray.cluster_resources().get("CPU", 1)) // max(1, settings.threads))
         actor = ray.remote(num_cpus=settings.threads)(_Worker)
