@@ -295,7 +295,8 @@ def test_ctrl_c_in_the_first_second(tmp_path, delay):
     """SIGINT while the imports still run: exit 130 and one line, never a traceback."""
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "RIGA_THREADS": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "riga.cli", "register", _cloud(tmp_path), _cloud(tmp_path)],
-                            stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
+                            stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # as from a terminal
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)

@@ -154,7 +154,20 @@ def _plan(words: list[str], cwd: Path) -> tuple[list[str], list[str]]:
     return argv, outputs
 
 
-@pytest.mark.parametrize("line", RIGA_LINES)
+def test_a_file_name_without_a_fixture_fails_naming_it(tmp_path):
+    """A README line with a file the table cannot make fails, and says what to add."""
+    with pytest.raises(pytest.fail.Exception, match=r"no fixture for 'room\.e57'; add the placeholder 'room\.e57'"):
+        _plan(["riga", "register", "room.e57", "target.ply"], tmp_path)
+    argv, outputs = _plan(["riga", "register", "source.ply", "target.ply", "--out-transform", "T.txt"], tmp_path)
+    assert argv[-5:] == ["register", "source.ply", "target.ply", "--out-transform", "T.txt"] and outputs == ["T.txt"]
+
+
+def _id(line: str) -> str:
+    return " ".join(shlex.split(line, comments=True)[:3])[:40]
+
+
+@pytest.mark.slow  # 4-7 minutes on 2 busy cores: the t-SNE of `riga visualize` and the demo dominate
+@pytest.mark.parametrize("line", RIGA_LINES, ids=[f"{k}:{_id(ln)}" for k, ln in enumerate(RIGA_LINES)])
 def test_readme_command_runs_as_written(line, workdir):
     for words in _commands(line):
         if _is_setup(words):

@@ -80,8 +80,8 @@ COMMANDS = [
 SIGNALS = [("SIGINT", signal.SIGINT, True), ("SIGTERM", signal.SIGTERM, False), ("SIGHUP", signal.SIGHUP, True)]
 
 
-def _caught(pid: int) -> bool:
-    """True once the process catches SIGINT, SIGTERM and SIGHUP (its SigCgt mask)."""
+def _caught(pid: int, signals=(signal.SIGINT, signal.SIGTERM, signal.SIGHUP)) -> bool:
+    """True once the process catches every one of ``signals`` (its SigCgt mask)."""
     try:
         text = Path(f"/proc/{pid}/status").read_text()
     except OSError:
@@ -89,7 +89,7 @@ def _caught(pid: int) -> bool:
     for line in text.splitlines():
         if line.startswith("SigCgt:"):
             mask = int(line.split()[1], 16)
-            return all(mask >> (s - 1) & 1 for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP))
+            return all(mask >> (s - 1) & 1 for s in signals)
     return False
 
 
@@ -97,9 +97,15 @@ def _env() -> dict:
     return {**os.environ, "PYTHONPATH": str(ROOT / "src"), "RIGA_THREADS": "1"}
 
 
-def _start(cmd: Command, d: Path) -> subprocess.Popen:
+def _default_signals() -> None:  # in the child: as from a terminal, even when pytest runs under nohup
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, signal.SIG_DFL)
+
+
+def _start(cmd: Command, d: Path, preexec=_default_signals) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "riga.cli", *cmd.argv], cwd=d, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, env=_env(), start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, env=_env(), start_new_session=True,
+                            preexec_fn=preexec)
 
 
 def _files(d: Path) -> set[str]:
@@ -195,3 +201,20 @@ def test_signal_at_random_moments(cmd, name, signum, group, workdir):
                                  "segfaults": codes.get(-signal.SIGSEGV, 0), "problems": problems,
                                  "seconds": CALIBRATED[cmd.name]}) + "\n")
     assert not problems, problems
+
+
+def test_an_ignored_signal_stays_ignored(workdir):
+    """``nohup riga ...``: SIGHUP was ignored when riga started, so riga carries on."""
+    def hup_ignored():
+        _default_signals()
+        signal.signal(signal.SIGHUP, signal.SIG_IGN)
+
+    cmd = next(c for c in COMMANDS if c.name == "evaluate")
+    p = _start(cmd, workdir, preexec=hup_ignored)
+    t0 = time.perf_counter()
+    while not _caught(p.pid, (signal.SIGINT, signal.SIGTERM)) and p.poll() is None and time.perf_counter() - t0 < 60:
+        time.sleep(0.002)
+    os.killpg(p.pid, signal.SIGHUP)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 0 and "riga: " not in err, err
+

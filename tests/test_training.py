@@ -593,7 +593,7 @@ def test_gpu_script_dry_run_on_cpu(tmp_path):
 
 def test_sigterm_stops_riga_train_at_a_step_with_a_checkpoint(tmp_path):
     """`kill PID` on `riga train`: the handler only notes it, the step in hand finishes, a
-    checkpoint is written and the exit code is 130."""
+    checkpoint is written and the exit code is 143 (128 + SIGTERM)."""
     import signal
     import time
 
@@ -613,6 +613,6 @@ def test_sigterm_stops_riga_train_at_a_step_with_a_checkpoint(tmp_path):
         assert p.poll() is None, p.communicate()
         time.sleep(0.2)
     p.send_signal(signal.SIGTERM)
-    assert p.wait(120) == 130, p.communicate()
+    assert p.wait(120) == 143, p.communicate()  # 128 + SIGTERM, the command line's signal policy
     cks = sorted((tmp_path / "run" / "checkpoints").glob("step-*"))
     assert cks and (cks[-1] / "model.safetensors").is_file()

@@ -14,13 +14,15 @@ import sys
 
 
 def _interrupted_early(signum, frame):  # a signal before the command runs: nothing to clean up
-    os.write(2, b"riga: interrupted\n" if signum == signal.SIGINT else b"riga: stopped by signal\n")
+    name = "interrupted" if signum == signal.SIGINT else f"stopped by {signal.Signals(signum).name}"
+    os.write(2, f"riga: {name}\n".encode())
     os._exit(128 + signum)
 
 
 if __name__ == "__main__" or os.path.basename(sys.argv[0] if sys.argv else "") == "riga":
     for _s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # before the imports below
-        signal.signal(_s, _interrupted_early)
+        if signal.getsignal(_s) is not signal.SIG_IGN:  # nohup, a background job: stays ignored
+            signal.signal(_s, _interrupted_early)
 
 import argparse
 import importlib

@@ -1,7 +1,8 @@
 """One signal policy for every ``riga`` command.
 
 SIGINT, SIGTERM and SIGHUP stop a command with exit code 128 + the signal's number
-(SIGINT 130, SIGHUP 129, SIGTERM 143) and one line on stderr. The handler never raises
+(SIGINT 130, SIGHUP 129, SIGTERM 143) and one line on stderr; a signal riga was started
+with ignored (``nohup``, a background job's SIGINT) stays ignored. The handler never raises
 into the program: unwinding the main thread while C threads (SciPy's KD-tree workers,
 OpenMP, torch's pool) still read its arrays crashed ``riga batch`` with a segfault. It
 removes the run's temporary files and new folders (:func:`riga.atomic.discard_all`) and
@@ -49,6 +50,13 @@ def stop_now(signum: int) -> None:
         os._exit(exit_code(signum))
 
 
+def _install(signum: int, handler) -> None:
+    """Handle ``signum``, unless it is ignored: ``nohup riga ...`` (SIGHUP) and a shell's
+    background job (SIGINT) ask riga to carry on, and it does."""
+    if signal.getsignal(signum) is not signal.SIG_IGN:
+        signal.signal(signum, handler)
+
+
 def _handler(signum, frame) -> None:
     if atomic.committing():  # the outputs are being renamed: let the commit end, then stop
         _STATE["deferred"] = signum
@@ -70,7 +78,7 @@ def install() -> bool:
     if threading.current_thread() is not threading.main_thread():
         return False
     for s in SIGNALS:
-        signal.signal(s, _handler)
+        _install(s, _handler)
     if _after_commit not in atomic.AFTER_COMMIT:
         atomic.AFTER_COMMIT.append(_after_commit)
     _STATE.update(installed=True, requested=None, deferred=None, graceful=0)
@@ -96,13 +104,13 @@ def install_for_train() -> bool:
     if threading.current_thread() is not threading.main_thread():
         return False
     for s in SIGNALS:
-        signal.signal(s, _train_handler)
+        _install(s, _train_handler)
     _STATE.update(installed=True, requested=None, deferred=None, graceful=0)
     return True
 
 
 def installed() -> bool:
-    return bool(_STATE["installed"]) and signal.getsignal(signal.SIGINT) is _handler
+    return bool(_STATE["installed"])
 
 
 def requested() -> int | None:
