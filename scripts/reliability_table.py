@@ -58,12 +58,15 @@ the pair in hand (a second signal stops at once); the batch store keeps the pair
 `riga train` stops after the step in hand and writes its checkpoint.
 `tests/test_signals.py` sends each signal at a random moment between the instant the handlers
 are installed and 1.1 times the command's run time: SIGINT and SIGHUP to the process group
-(as a terminal does), SIGTERM to the process. Recorded run, `RIGA_SIGNAL_TRIES=20`, 2 cores
-(21 command/signal pairs of 20 tries each; a try that finished before its signal exits 0):
+(as a terminal does), SIGTERM to the process; a signal riga was started with ignored (`nohup`)
+stays ignored. Recorded run (`RIGA_SIGNAL_TRIES=20 python -m pytest tests/test_signals.py`,
+36 minutes niced on 2 busy cores; 24 command/signal pairs of 20 tries each; a try that
+finished before its signal exits 0):
 
 SIGNAL_TABLE
 
-Not covered: a signal before the interpreter runs riga's first line (Python itself handles it).
+Not covered: a signal before the interpreter runs riga's first line (Python itself handles it);
+`riga benchmark`'s figures (`riga.evaluation.tables`) are written outside the transaction.
 
 ## Outputs
 
@@ -89,8 +92,19 @@ hypothesis property tests: each input is accepted and well-formed or refused wit
 `benchmarks/fuzz_readers.py` (atheris) fuzzes the readers.
 """
 
-SIGNAL_TABLE = """SIGNAL_ROWS"""
-FUZZ_LINE = "FUZZ_TEXT"
+SIGNAL_TABLE = """| command | SIGINT: exits | SIGTERM: exits | SIGHUP: exits | segfaults | temp files or partial outputs left |
+|---|---|---|---|---:|---:|
+| `register` | 130 ×17, 0 ×3 | 143 ×20 | 129 ×18, 0 ×2 | 0 | 0 |
+| `batch` | 130 ×17, 0 ×3 | 143 ×20 | 129 ×20 | 0 | 0 |
+| `map` | 130 ×11, 0 ×9 | 143 ×19, 0 ×1 | 129 ×18, 0 ×2 | 0 | 0 |
+| `visualize` | 130 ×17, 0 ×3 | 143 ×14, 0 ×6 | 129 ×20 | 0 | 0 |
+| `evaluate` | 130 ×16, 0 ×4 | 143 ×14, 0 ×6 | 129 ×19, 0 ×1 | 0 | 0 |
+| `demo` | 130 ×17, 0 ×3 | 143 ×15, 0 ×5 | 129 ×18, 0 ×2 | 0 | 0 |
+| `train` | 130 ×19, 0 ×1 | 143 ×20 | 129 ×18, 0 ×2 | 0 | 0 |
+| `benchmark` | 130 ×17, 0 ×3 | 143 ×15, 0 ×5 | 129 ×17, 0 ×3 | 0 | 0 |
+
+480 tries: 0 segfaults, 0 tries with a problem (a wrong exit, a traceback, a hang, a temporary file or a partial set of outputs)."""
+FUZZ_LINE = ("100,000 inputs, 10,000 for each of its ten properties, 0 failures and 0 hangs (`RIGA_FUZZ_EXAMPLES=10000 python -m pytest tests/test_fuzz_commands.py`, 43 minutes niced on 2 busy cores); the first, shorter runs found four defects, each fixed: two scans of one name in two folders got the same fragment id, a NUL byte in a pair list's path, an infinite fragment id in a results store, and an est.log matrix whose entries near 1e308 made the rigidity check NaN (it passed as rigid).")
 
 
 def main() -> int:
@@ -109,7 +123,7 @@ def main() -> int:
         mine = [r for r in rows if r["group"] == key]
         if not mine:
             continue
-        parts += [f"\n## {title}\n", "| Input | Exit | Message |", "|---|---:|---|"]
+        parts += [f"\n## {title}\n", "| Input | Exit | Message, or what riga does |", "|---|---:|---|"]
         parts += [f"| {r['input']} | {r['code']} | {r['message'].replace('|', '/')} |" for r in mine]
     path = ROOT / "docs" / "reliability.md"
     path.write_text("\n".join(parts) + "\n", encoding="utf-8")

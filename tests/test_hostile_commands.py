@@ -158,10 +158,21 @@ ZERO4 = "\n".join(" ".join("0" for _ in range(4)) for _ in range(4))
 
 
 # ------------------------------------------------------------------ rows with more to check
+def null_device(d: Path) -> str:
+    """A character device like /dev/null to write into: as root a private one (mknod), so a riga
+    that replaces it (as riga did before issue 40) cannot break the machine's /dev/null."""
+    if os.geteuid() == 0:
+        p = d / "null"
+        os.mknod(p, 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+        return str(p)
+    return "/dev/null"  # not root: riga could not replace it
+
+
 def _dev_null(d: Path, capsys, monkeypatch):
-    code, lines = _run(["register", _cloud(d), _cloud(d), *OBJ, "--quiet", "--out-transform", "/dev/null"], capsys)
-    assert code == 0 and stat.S_ISCHR(os.stat("/dev/null").st_mode), lines
-    return code, "written into /dev/null, which stays a character device"
+    dev = null_device(d)
+    code, lines = _run(["register", _cloud(d), _cloud(d), *OBJ, "--quiet", "--out-transform", dev], capsys)
+    assert code == 0 and stat.S_ISCHR(os.stat(dev).st_mode), lines
+    return code, "written into the device, which stays a character device"
 
 
 def _fifo(d: Path, capsys, monkeypatch):
@@ -409,7 +420,7 @@ CASES = [
          _refused(lambda d: ["visualize", _cloud(d), _cloud(d), "--register", "--html", "/proc/riga.html"],
                   r"--html: cannot write into /proc")),
     Case("store-foreign-table", "command tracebacks", "`riga batch --out` holding a foreign `results` table",
-         _batch_foreign("CREATE TABLE results (a, b);", r"a results store of another schema|not a riga results store")),
+         _batch_foreign("CREATE TABLE results (a, b);", r"not a riga results store \(its results table has the columns a, b\)")),
     Case("store-other-tables", "command tracebacks", "`riga batch --out` holding another program's SQLite file",
          _batch_foreign("CREATE TABLE users (id INTEGER);", r"not a riga results store \(it holds the tables users\)")),
     Case("map-one-scan", "command tracebacks", "`riga map` with one scan (no `--quiet`)",
@@ -424,7 +435,8 @@ CASES = [
          _refused(lambda d: ["evaluate", *sum(zip(("--gt", "--est"), _gt(d, ZERO4)), ())],
                   r"gt.log record 0 \(pair 0 2\) is not a rigid motion")),
     # silent wrong answers
-    Case("out-dev-null", "command silent wrong answers", "`--out-transform /dev/null` (was replaced by a file)",
+    Case("out-dev-null", "command silent wrong answers", "`--out-transform` a character device such as /dev/null "
+         "(was replaced by a file)",
          _dev_null),
     Case("out-fifo", "command silent wrong answers", "`--out-transform FIFO` (was replaced by a file)", _fifo),
     Case("out-symlink", "command silent wrong answers", "`--out-transform` a symbolic link (was replaced)", _symlink),

@@ -73,6 +73,8 @@ COMMANDS = [
     Command("visualize", ["visualize", "c.npy", "c.npy", "--transform", "T.txt", "--out", "o/fig", "--html",
                           "o/pair.html"], ("o/fig", "o/pair.html")),
     Command("evaluate", ["evaluate", "--gt", "gt", "--est", "est"], ()),
+    Command("benchmark", ["benchmark", "--suite", "real-scans", "--limit", "1", "--methods", "icp", "--samples",
+                          "none", "--out", "o/bench", "--quiet"], ("o/bench/real-scans.md", "o/bench/real-scans.json")),
     Command("demo", ["demo", "--preset", "object"], ()),
     # riga train writes a checkpoint when stopped (riga.training.trainer): its run folder stays
     Command("train", ["train", "--config", str(TINY), "--out", "o/train", "--max-steps", "2"], (), ("o/train",)),
@@ -148,6 +150,9 @@ CALIBRATED: dict[str, float] = {}
 @pytest.mark.parametrize("cmd", COMMANDS, ids=[c.name for c in COMMANDS])
 def test_signal_at_random_moments(cmd, name, signum, group, workdir):
     d = workdir
+    if cmd.name == "benchmark" and not (Path(os.environ.get("RIGA_DATA", ROOT.parent / "shared" / "data"))
+                                        / "3dmatch").is_dir():
+        pytest.skip("riga benchmark reads the real data (set RIGA_DATA)")
     _clean(d)
     before = _files(d)
     if cmd.name not in CALIBRATED:  # one run without a signal: it works, and how long it takes

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import fcntl
 import os
 import secrets
 import stat
@@ -167,6 +166,8 @@ def _commit_file(tmp: Path, target: Path) -> None:
 
 def _commit_stream(tmp: Path, target: Path) -> None:
     """Copy the staged bytes into a device or FIFO (as ``cat tmp > target``), then drop tmp."""
+    import fcntl  # POSIX: devices and FIFOs are written into only there
+
     try:
         fd = os.open(target, os.O_WRONLY | os.O_NONBLOCK)
     except OSError as exc:

@@ -76,7 +76,8 @@ def run_batch(args) -> int:
                 todo = todo[: args.limit]
             again = (f", {changed} of them again: their files or the settings changed since they were stored"
                      if changed else "")
-            say(f"{len(jobs)} pairs, {stored} already stored, {len(todo)} to register{again}{later}")
+            say(f"{len(jobs)} pair{'s' * (len(jobs) != 1)}, {stored} already stored, {len(todo)} to register"
+                f"{again}{later}")
             interrupts.checkpoint()
             if todo:
                 from tqdm import tqdm

@@ -131,9 +131,12 @@ class ResultStore:
                     db.execute(f"ALTER TABLE results ADD COLUMN {c} TEXT")
                 db.execute(_META)
                 db.execute("INSERT INTO riga_meta VALUES ('schema', ?)", (SCHEMA,))
+            elif "results" in tables:
+                raise InputError(f"{self.path}: not a riga results store (its results table has the columns "
+                                 f"{', '.join(self._columns())[:200]}); use another --out")
             else:
                 raise InputError(f"{self.path}: not a riga results store (it holds the tables "
-                                 f"{', '.join(sorted(tables))}); use another --out")
+                                 f"{', '.join(sorted(tables))[:200]}); use another --out")
             db.execute("COMMIT")
         except BaseException:
             db.execute("ROLLBACK")

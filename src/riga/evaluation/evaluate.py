@@ -101,7 +101,7 @@ def rigid_problem(T: np.ndarray, tol: float = RIGID_TOLERANCE) -> str | None:
     with np.errstate(over="ignore", invalid="ignore"):  # entries near 1e308: the product is inf or nan
         dev = float(np.abs(R.T @ R - np.eye(3)).max())
     if not dev <= tol:  # a nan deviation is no rigid motion either
-        return f"its rotation block is not orthonormal (|RᵀR − I| reaches {dev:.3g} > {tol:g}: scaled or sheared)"
+        return f"its rotation block is not orthonormal (RᵀR differs from I by up to {dev:.3g} > {tol:g}: scaled or sheared)"
     if not np.linalg.det(R) > 0:
         return "its rotation block is a reflection (det R < 0)"
     if not np.abs(T[3] - np.array([0.0, 0.0, 0.0, 1.0])).max() <= 1e-6:
@@ -215,8 +215,8 @@ class BenchmarkResult:
                  "est = gt): the ground-truth rotations are not exactly orthonormal and are used as "
                  "published, so no estimate scores below it."]
         if self.n_not_rigid:
-            rows += ["", f"{self.n_not_rigid} est.log matrices are not rigid motions (|RᵀR − I| > "
-                     f"{RIGID_TOLERANCE:g}, a reflection, or a last row other than 0 0 0 1): counted as failures."]
+            rows += ["", f"{self.n_not_rigid} est.log matrices are not rigid motions (RᵀR differs from I by more "
+                     f"than {RIGID_TOLERANCE:g}, a reflection, or a last row other than 0 0 0 1): counted as failures."]
         return "\n".join(rows) + "\n"
 
     @property
