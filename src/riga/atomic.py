@@ -26,7 +26,6 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
-import secrets
 import stat
 import tempfile
 from pathlib import Path
@@ -89,7 +88,7 @@ def check_target(path: str | os.PathLike, name: str = "output") -> tuple[Path, s
 def _new_temp(folder: Path, target_name: str, suffix: str) -> Path:
     """Create an empty temporary file, recorded in _LIVE before it exists."""
     for _ in range(100):
-        tmp = folder / f".{target_name}.{secrets.token_hex(4)}.tmp{suffix}"
+        tmp = folder / f".{target_name}.{os.urandom(4).hex()}.tmp{suffix}"
         _LIVE[str(tmp)] = None
         try:
             fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
@@ -107,7 +106,7 @@ def _new_temp(folder: Path, target_name: str, suffix: str) -> Path:
 def _new_temp_dir(folder: Path, target_name: str) -> Path:
     """Create an empty temporary folder, recorded in _LIVE before it exists."""
     for _ in range(100):
-        tmp = folder / f".{target_name}.{secrets.token_hex(4)}.tmpdir"
+        tmp = folder / f".{target_name}.{os.urandom(4).hex()}.tmpdir"
         _LIVE[str(tmp)] = None
         try:
             os.mkdir(tmp, 0o700)
