@@ -10,7 +10,7 @@ import sys
 from dataclasses import fields
 
 from riga.evaluation.methods import METHODS
-from riga.evaluation.suites import BenchmarkOptions, DEFAULT_SAMPLES, SUITES, run_suite
+from riga.evaluation.suites import BenchmarkOptions, DEFAULT_SAMPLES, LIDAR_GAPS, LIDAR_METHODS, SUITES, run_suite
 from riga.evaluation.tables import jsonable
 
 
@@ -35,8 +35,10 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> argparse.Argumen
                    help="RIGA preset or YAML (default: indoor; object for --suite objects; outdoor for kitti)")
     p.add_argument("--weights", default="default",
                    help="a .safetensors file; 'default' = shipped for the preset; 'none' = untrained")
-    p.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS, metavar="METHOD",
-                   help=f"methods to run (default: all of {', '.join(METHODS)})")
+    lidar_only = tuple(m for m in LIDAR_METHODS if m not in METHODS)
+    p.add_argument("--methods", nargs="+", default=None, choices=METHODS + lidar_only, metavar="METHOD",
+                   help=f"methods to run (default: all of {', '.join(METHODS)}; --suite lidar: "
+                        f"{', '.join(LIDAR_METHODS)}; {' and '.join(lidar_only)} only there)")
     p.add_argument("--limit", type=int, default=None, metavar="N",
                    help="at most N pairs (real scans: N ground-truth pairs, alternating 3DMatch/3DLoMatch; "
                         "objects: N meshes/shapes per setting)")
@@ -62,13 +64,22 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> argparse.Argumen
     p.add_argument("--rmse-threshold-objects", type=float, default=0.02, help=argparse.SUPPRESS)
     p.add_argument("--no-warmup", action="store_true", help="runtime: no untimed warm-up run")
     p.add_argument("--checkpoints", nargs="+", default=None, metavar="FILE", help="ablations: weights files")
-    p.add_argument("--root", default=None, metavar="DIR", help="threedmatch/kitti: data-set folder")
+    p.add_argument("--root", default=None, metavar="DIR",
+                   help="threedmatch/kitti: data-set folder; lidar: a posed LiDAR sequence (default the BALM hall "
+                        "under the data root)")
     p.add_argument("--benchmark", choices=("3DMatch", "3DLoMatch"), default="3DMatch")
     p.add_argument("--rotated", action="store_true", help="threedmatch: the rotated benchmark")
     p.add_argument("--metadata", default=None, metavar="PKL", help="threedmatch: metadata pickle")
     p.add_argument("--gt", default=None, metavar="DIR", help="threedmatch: benchmark folder with gt.log/gt.info")
     p.add_argument("--sequences", nargs="+", type=int, default=None, help="kitti: sequences (default 8 9 10)")
     p.add_argument("--ir-threshold-kitti", type=float, default=0.6, help=argparse.SUPPRESS)
+    p.add_argument("--gaps", nargs="+", type=int, default=list(LIDAR_GAPS), metavar="G",
+                   help=f"lidar: scans apart (default {' '.join(map(str, LIDAR_GAPS))})")
+    p.add_argument("--per-gap", type=int, default=3, metavar="N", help="lidar: pairs per gap (default 3)")
+    p.add_argument("--motion-seeds", nargs="+", type=int, default=[0, 1, 2], metavar="S",
+                   help="lidar: one random motion of every scan per seed (default 0 1 2)")
+    p.add_argument("--max-shift", type=float, default=5.0, metavar="M",
+                   help="lidar: largest translation of a scan's random motion, metres (default 5)")
     return p
 
 

@@ -125,7 +125,11 @@ class RigaMethod(Method):
             matched, _ = _once_per_pair(self.cache, pair, lambda: reg.match_pair(
                 pair.source, pair.target, estimator=self.estimator))
             res = reg.estimate_matched(matched, self.estimator)
-        extra = {"num_inliers": res.num_inliers, "fitness": res.fitness, "success_indicator": res.success}
+        extra = {"num_inliers": res.num_inliers, "fitness": res.fitness, "success_indicator": res.success,
+                 "stages": dict(res.timings.stages)}
+        if "verification" in res.info:
+            extra["verification"] = {k: res.info["verification"][k] for k in ("index", "candidates", "replaced")
+                                     if k in res.info["verification"]}
         poses, choice = second_pose_candidates(res.info)  # policies.second_pose: both poses, for the record
         if poses:
             extra["poses"] = poses

@@ -13,6 +13,8 @@
 * ``runtime``: Table A1 (description / registration / total seconds per pair).
 * ``ablations``: the real-scans metrics of several checkpoints.
 * ``threedmatch`` / ``kitti``: the full data sets in their public layouts.
+* ``lidar``: moved scan pairs of a posed LiDAR sequence at gaps of 2-48 scans, riga beside
+  KISS-Matcher and the FPFH baselines (:mod:`riga.evaluation.lidar_suite`).
 
 Outputs: ``<out>/<suite>.md``, ``<out>/<suite>.json`` and, with a sweep, ``<out>/ir_vs_samples.png``.
 """
@@ -36,7 +38,9 @@ from riga.evaluation.tables import (
 )
 
 
-SUITES = ("real-scans", "objects", "runtime", "ablations", "threedmatch", "kitti")
+SUITES = ("real-scans", "objects", "runtime", "ablations", "threedmatch", "kitti", "lidar")
+LIDAR_GAPS = (2, 4, 8, 12, 24, 32, 40, 48)  # scans apart
+LIDAR_METHODS = ("riga", "fpfh-ransac", "fpfh-sc2", "kiss-matcher")
 DEFAULT_SAMPLES = (5000, 2500, 1000, 500, 250)
 OBJECT_SETTINGS = (("unseen", 45.0), ("unseen", 180.0), ("noise", 45.0), ("noise", 180.0))
 OBJECT_DIRS = ("scanned-and-cad-models", "modelnet40-meshes")
@@ -447,19 +451,27 @@ def suite_kitti(args: BenchmarkOptions, machine: str) -> SuiteOutput:
     return SuiteOutput(md, payload)
 
 
+def suite_lidar(args: BenchmarkOptions, machine: str) -> SuiteOutput:
+    from riga.evaluation.lidar_suite import suite_lidar as run  # it builds on this module
+
+    return run(args, machine)
+
+
 SUITE_RUNNERS = {"real-scans": suite_real_scans, "objects": suite_objects, "runtime": suite_runtime,
-           "ablations": suite_ablations, "threedmatch": suite_threedmatch, "kitti": suite_kitti}
+                 "ablations": suite_ablations, "threedmatch": suite_threedmatch, "kitti": suite_kitti,
+                 "lidar": suite_lidar}
 
 
 @dataclass
 class BenchmarkOptions:
     """Everything a suite reads (``riga benchmark``'s flags, typed). Thresholds in metres
-    unless said; ``samples``: the #samples sweep (empty: none)."""
+    unless said; ``samples``: the #samples sweep (empty: none); ``methods``: None gives the
+    suite's own (every method; lidar: riga, the FPFH baselines and KISS-Matcher)."""
 
     suite: str = "real-scans"
     preset: str | None = None  # None: the suite's (indoor; object for objects; outdoor for kitti)
     weights: str | Path | None = "default"  # as Registrator takes it ("default", a path, None)
-    methods: Sequence[str] = METHODS
+    methods: Sequence[str] | None = None
     limit: int | None = None
     out: str | Path = "runs/benchmark"
     seed: int = 0
@@ -486,10 +498,22 @@ class BenchmarkOptions:
     gt: str | None = None
     sequences: Sequence[int] | None = None
     ir_threshold_kitti: float = 0.6
+    gaps: Sequence[int] = LIDAR_GAPS  # lidar: scans apart
+    per_gap: int = 3  # lidar: pairs per gap, spread over the sequence
+    motion_seeds: Sequence[int] = (0, 1, 2)  # lidar: one random motion per scan and seed
+    max_shift: float = 5.0  # lidar: metres
 
     def check(self) -> "BenchmarkOptions":
         if self.suite not in SUITES:
             raise InputError(f"unknown suite {self.suite!r}; choose from {', '.join(SUITES)}")
+        if self.methods is None:
+            self.methods = LIDAR_METHODS if self.suite == "lidar" else METHODS
+        if self.suite == "lidar" and (not self.gaps or any(int(g) < 1 for g in self.gaps) or self.per_gap < 1
+                                      or not self.motion_seeds or not self.max_shift >= 0):
+            raise InputError("--gaps must be positive numbers, --per-gap >= 1, --motion-seeds at least one seed "
+                             "and --max-shift >= 0")
+        if self.suite != "lidar" and set(self.methods) & {"riga", "kiss-matcher"}:
+            raise InputError("methods riga and kiss-matcher belong to --suite lidar")
         if self.limit is not None and self.limit < 1:
             raise InputError(f"--limit must be >= 1, got {self.limit}")
         if self.motions < 0:
