@@ -48,8 +48,14 @@ def _as_cloud(x, name: str, voxel: float = 0.0) -> PointCloud:
         return x
     from riga.geometry.io import load_cloud
 
-    survey = isinstance(x, (str, Path)) and str(x).lower().endswith(SURVEY_SUFFIXES) and voxel > 0
-    return load_cloud(x, name=name, voxel_size=voxel if survey else None)
+    return load_cloud(x, name=name, voxel_size=survey_voxel(x, voxel))
+
+
+def survey_voxel(path, voxel: float) -> float | None:
+    """The voxel a file is read at: ``voxel`` for a survey file (LAS/LAZ/E57) when ``voxel > 0``,
+    else None (read whole)."""
+    survey = isinstance(path, (str, Path)) and str(path).lower().endswith(SURVEY_SUFFIXES)
+    return float(voxel) if survey and voxel > 0 else None
 
 
 def _load_pair(source, target, source_sensor=None, target_sensor=None,

@@ -29,10 +29,10 @@ from riga.config.sections import (
     SamplingConfig,
     TrainingConfig,
 )
+from riga.argtypes import ESTIMATOR_NAMES  # riga.registration.estimators.ESTIMATORS (a test keeps them equal)
 from riga.errors import InputError
 from riga.validate import is_int
 
-ESTIMATOR_NAMES = ("lgr", "ransac", "sc2", "svd")  # riga.registration.estimators.ESTIMATORS (a test keeps them equal)
 
 
 @dataclass
