@@ -116,3 +116,49 @@ def test_riga_map_refuses_bad_input(tmp_path, capsys):
     assert main(["map", str(tmp_path / "missing.ply"), str(tmp_path / "b.ply"), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "scan not found" in err and "Traceback" not in err
+
+
+def test_map_progress_names_its_phases_and_totals():
+    """With spatial loops the candidates are known only after the odometry: the progress says
+    which phase it counts, and the loops' total is the odometry plus the candidates."""
+    from riga.batch.store import PairResult
+    from riga.geometry.cloud import PointCloud
+    from riga.mapping.run import build_map
+
+    n = 6
+    rng = np.random.default_rng(1)
+    base = rng.uniform(-1, 1, (400, 3)) * (4, 3, 1)
+    # scanners 0.5 m apart along x, each seeing the same-shaped region around itself
+    poses = np.stack([make_transform(np.eye(3), (0.5 * k, 0.0, 0.0)) for k in range(n)])
+    clouds = [PointCloud(base.copy()) for _ in range(n)]
+
+    class Truth:  # registers every pair exactly
+        def map(self, jobs):
+            for jb in jobs:
+                T = inverse_transform(poses[jb.i]) @ poses[jb.j]
+                yield PairResult(jb, "ok", T, True, 1.0, 100, 1.0, information=np.eye(6) * 1e3)
+
+    calls = []
+    m = build_map([f"s{k}.npy" for k in range(n)], Truth(), "spatial:1.2", 0.05,
+                  progress=lambda d, t, ph: calls.append((d, t, ph)), clouds=clouds)
+    odo = [c for c in calls if c[2] == "odometry"]
+    loops = [c for c in calls if c[2] == "loops"]
+    assert [c[:2] for c in odo] == [(k, n - 1) for k in range(1, n)]
+    # centroids within 1.2 m: scans two apart (1.0 m), not three (1.5 m)
+    assert [c[:2] for c in loops] == [(n - 1 + k, n - 1 + (n - 2)) for k in range(1, n - 1)]
+    assert len(m.pairs) == (n - 1) + (n - 2)
+    calls.clear()
+    build_map([f"s{k}.npy" for k in range(n)], Truth(), "window:2", 0.05,
+              progress=lambda d, t, ph: calls.append((d, t, ph)), clouds=clouds)
+    assert {c[2] for c in calls} == {"pairs"} and calls[-1][:2] == (2 * n - 3, 2 * n - 3)
+
+
+def test_map_picture_frames_the_scene_not_stray_returns():
+    from riga.mapping.output import frame
+
+    rng = np.random.default_rng(0)
+    P = np.concatenate([rng.uniform(0, 20, (20000, 2)), [[-400.0, 0.0], [0.0, 170.0]]])  # two stray returns
+    C = np.array([[5.0, 5.0], [15.0, 25.0]])  # a node outside the points stays in view
+    lo, hi = frame(P, C)
+    assert -2 < lo[0] < 0 and -2 < lo[1] < 0
+    assert 20 < hi[0] < 22 and 25 < hi[1] < 27.5

@@ -8,7 +8,8 @@ true (within τ = 0.6 m under the truth), how many node pairs hold a true one, h
 correspondences lie on the dominant plane (floor or ceiling, RANSAC plane of each cloud at
 0.15 m) and how many of the true ones do; the same for FPFH's mutual matches at the preset's
 voxel; then whether the preset's pose, grouped SC²'s winner, SC² on the FPFH matches and SC²
-on both are right (RRE < 5°, RTE < 2 m). Writes a JSON per run with --json.
+on both are right (RRE < 5°, RTE < 2 m); which of the verifier's candidates are right, and where
+the right poses rank among all node-pair poses. Writes a JSON per run with --json.
 """
 
 from __future__ import annotations
@@ -74,6 +75,19 @@ def diagnose(reg: Registrator, pair) -> dict:
     both_c = np.concatenate([prob.confidence, ratio])
     both_g = np.concatenate([groups, groups.max() + 1 + np.arange(len(fs))])
     sc2_both = sc2_consensus(both_s, both_t, both_c, inlier_threshold=tau, seed=seed, groups=both_g).transformation
+    # the verifier's candidates (pose, SC²'s top, the node pairs' top): which are right; and the
+    # rank of the first right pose among ALL node-pair poses (does a longer list hold the truth?)
+    from riga.registration.estimators import local_hypotheses
+
+    vstage = stage.policy
+    while vstage is not None and not hasattr(vstage, "candidates"):
+        vstage = getattr(vstage, "inner", None)
+    cands = vstage.candidates(res.transformation, prob) if vstage is not None else []
+    right = [k for k, C in enumerate(cands) if common.ok(T, C)]
+    lgr = reg.config.estimator.lgr
+    allnp = local_hypotheses(prob.src, prob.tgt, groups, prob.confidence, lgr.inlier_threshold, 10**6,
+                             lgr.min_correspondences)
+    np_right = [k for k, C in enumerate(allnp) if common.ok(T, C)]
     P = common.balm().poses
     i, j = pair.meta["i"], pair.meta["j"]
     dist = float(np.linalg.norm(P[i][:3, 3] - P[j][:3, 3]))
@@ -90,6 +104,8 @@ def diagnose(reg: Registrator, pair) -> dict:
         "preset_ok": common.ok(T, res.transformation), "preset_err": common.errors(T, res.transformation),
         "sc2_riga_ok": common.ok(T, sc2_riga), "sc2_fpfh_ok": common.ok(T, sc2_fpfh), "sc2_both_ok": common.ok(T, sc2_both),
         "verification": res.info.get("verification", {}).get("index"),
+        "candidates": len(cands), "right_candidates": right, "node_pair_poses": len(allnp),
+        "right_node_pair_ranks": np_right,
     }
 
 
@@ -113,7 +129,9 @@ def main() -> None:
               f"np {d['riga_true_pairs']:3d}/{d['riga_pairs']:3d} plane {d['riga_true_on_plane']:3d}/{d['riga_on_plane']:3d} | "
               f"fpfh {d['fpfh_true']:3d}/{d['fpfh_corr']:4d} plane {d['fpfh_true_on_plane']:3d}/{d['fpfh_on_plane']:4d} | "
               f"preset {'ok ' if d['preset_ok'] else 'BAD'} sc2 riga/fpfh/both "
-              f"{int(d['sc2_riga_ok'])}{int(d['sc2_fpfh_ok'])}{int(d['sc2_both_ok'])} v {d['verification']}", flush=True)
+              f"{int(d['sc2_riga_ok'])}{int(d['sc2_fpfh_ok'])}{int(d['sc2_both_ok'])} v {d['verification']} | right "
+              f"candidates {d['right_candidates']} of {d['candidates']}, right node-pair poses at ranks "
+              f"{d['right_node_pair_ranks'][:5]} of {d['node_pair_poses']}", flush=True)
     for k in ("preset_ok", "sc2_riga_ok", "sc2_fpfh_ok", "sc2_both_ok"):
         print(k, sum(r[k] for r in rows), "/", len(rows))
     if a.json:

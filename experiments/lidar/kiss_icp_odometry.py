@@ -24,12 +24,13 @@ import common  # noqa: E402
 import trajectory  # noqa: E402
 
 
-def run(voxel: float | None, scans: list[np.ndarray]) -> tuple[np.ndarray, float, float]:
+def run(voxel: float | None, scans: list[np.ndarray], threads: int = 0) -> tuple[np.ndarray, float, float]:
     from kiss_icp.config import load_config
     from kiss_icp.kiss_icp import KissICP
 
     cfg = load_config(None)
     cfg.data.deskew = False
+    cfg.registration.max_num_threads = int(threads)  # 0: KISS-ICP's default, every core
     if voxel is not None:
         cfg.mapping.voxel_size = float(voxel)
     odom = KissICP(cfg)
@@ -45,6 +46,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--voxel", type=float, nargs="+", default=[1.0, 0.5])
     ap.add_argument("--out", default="runs/lidar/kiss-icp")
+    ap.add_argument("--threads", type=int, default=0, help="KISS-ICP's max_num_threads (0: all cores, its default)")
     a = ap.parse_args()
     seq = common.balm()
     scans = [seq.points(k) for k in range(len(seq))]
@@ -52,9 +54,9 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     rows = {}
     for v in a.voxel:
-        P, wall, cpu = run(v, scans)
+        P, wall, cpu = run(v, scans, a.threads)
         np.save(out / f"poses-{v:g}.npy", P)
-        rows[f"{v:g}"] = {"voxel_m": v, "wall_s": wall, "cpu_s": cpu, **trajectory.errors(P, seq.poses)}
+        rows[f"{v:g}"] = {"voxel_m": v, "threads": a.threads, "wall_s": wall, "cpu_s": cpu, **trajectory.errors(P, seq.poses)}
         print(json.dumps(rows[f"{v:g}"]), flush=True)
     (out / "errors.json").write_text(json.dumps(rows, indent=1))
 

@@ -29,6 +29,16 @@ def up_axis(points: np.ndarray) -> np.ndarray:
     return Vt[2]
 
 
+def frame(P: np.ndarray, C: np.ndarray, keep: float = 0.5, margin: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+    """(lo (2,), hi (2,)) view limits of a top-down picture: the map points' ``keep``-th to
+    (100 − keep)-th percentiles on each axis, every node (C (n, 2)), and a margin; so the few stray
+    returns a LiDAR scan holds far outside the scene do not shrink the map to a corner."""
+    lo = np.minimum(np.percentile(P, keep, axis=0), C.min(0))
+    hi = np.maximum(np.percentile(P, 100 - keep, axis=0), C.max(0))
+    pad = margin * max(float((hi - lo).max()), 1e-9)
+    return lo - pad, hi + pad
+
+
 def save_top_down_png(path: str | Path, merged: np.ndarray, result: PoseGraphResult, centres: np.ndarray,
                       title: str = "") -> Path:
     """Merged map (points coloured by height) seen from above, fragment positions as
@@ -49,7 +59,8 @@ def save_top_down_png(path: str | Path, merged: np.ndarray, result: PoseGraphRes
     h = merged @ up
     fig, ax = plt.subplots(figsize=(8, 8), dpi=110)
     order = np.argsort(h)
-    ax.scatter(P[order, 0], P[order, 1], c=h[order], s=0.4, cmap="viridis", linewidths=0)
+    lo_h, hi_h = np.percentile(h, [1, 99])  # a few stray returns (LiDAR: tens of metres out) set neither colours
+    ax.scatter(P[order, 0], P[order, 1], c=h[order], s=0.4, cmap="viridis", linewidths=0, vmin=lo_h, vmax=hi_h)
     for e, kept in zip(result.edges, result.kept):
         xs = [C[e.source, 0], C[e.target, 0]]
         ys = [C[e.source, 1], C[e.target, 1]]
@@ -62,6 +73,9 @@ def save_top_down_png(path: str | Path, merged: np.ndarray, result: PoseGraphRes
         ax.annotate(str(k), (x, y), fontsize=7, ha="center", va="center", zorder=4)
     n_pruned = sum(not k for k in result.kept)
     ax.set_title(title or f"{len(C)} scans, {len(result.edges)} edges ({n_pruned} pruned, red dashed)")
+    lo, hi = frame(P, C)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
     ax.set_xlabel("m")
     fig.tight_layout()

@@ -78,7 +78,9 @@ def build_map(paths: list[str], executor, loops: str = "auto", voxel: float = 0.
         voxel: the map's voxel (also the information matrices' scale: distance 1.5·voxel).
         extra_edges: added before the optimisation (e.g. deliberately wrong ones, to test pruning).
         sensors: (n, 3) each scan's sensor position in its own frame (default: its origin).
-        progress: callable(done, total) per finished pair.
+        progress: callable(done, total, phase) per finished pair; phase: ``"pairs"`` (every pair
+            known up front), or with ``spatial`` loops ``"odometry"`` (the loop candidates are
+            known only after it) then ``"loops"``.
         clouds: the scans already read by :func:`load_scans` (else read here).
     Raises:
         RunFailed: the registered pairs do not link every scan to scan 0 (no map).
@@ -95,26 +97,26 @@ def build_map(paths: list[str], executor, loops: str = "auto", voxel: float = 0.
     def job(i, j):
         return PairJob("map", i, j, n, str(paths[j]), str(paths[i]), sens[j], sens[i])
 
-    def run(pairs, kind, done0, total):
+    def run(pairs, kind, done0, total, phase):
         got = []
         for r in executor.map([job(i, j) for i, j in pairs]):
             got.append((r, kind))
             if progress:
-                progress(done0 + len(got), total)
+                progress(done0 + len(got), total, phase)
             interrupts.checkpoint()  # a signal: stop after the pair in hand
         return got
 
     odo = odometry_pairs(n)
     if mode == "spatial":
-        results = run(odo, "odometry", 0, len(odo))
+        results = run(odo, "odometry", 0, len(odo), "odometry")
         chain = spanning_tree_poses(n, [e for e in (_edge(r, k) for r, k in results) if e is not None])
         cent = np.stack([transform_points(P, c.mean(0)[None])[0] for c, P in zip(pts, chain)])
         lp = loop_pairs(n, mode, value, cent)
-        results += run(lp, "loop", len(odo), len(odo) + len(lp))
+        results += run(lp, "loop", len(odo), len(odo) + len(lp), "loops")
     else:
         lp = loop_pairs(n, mode, value)
         kinds = {p: "odometry" for p in odo} | {p: "loop" for p in lp}
-        results = [(r, kinds[(r.job.i, r.job.j)]) for r, _ in run(odo + lp, "", 0, len(odo) + len(lp))]
+        results = [(r, kinds[(r.job.i, r.job.j)]) for r, _ in run(odo + lp, "", 0, len(odo) + len(lp), "pairs")]
     results.sort(key=lambda rk: (rk[0].job.i, rk[0].job.j))
     edges = [e for e in (_edge(r, k) for r, k in results) if e is not None and (e.success or e.kind == "odometry")]
     edges += list(extra_edges or [])
@@ -235,12 +237,21 @@ def run_map(args) -> int:
             raise RigaError(f"--html needs riga.viz.save_map_html, not in this build ({e})") from e
     bar = None
 
-    def progress(done, total):  # the bar appears with the first registered pair, not before the checks
+    titles = {"pairs": "map: registering pairs", "odometry": "map: odometry pairs (loop candidates after them)",
+              "loops": "map: loop-closure pairs"}
+
+    def progress(done, total, phase):  # the bar appears with the first registered pair, not before the checks
         nonlocal bar
         if bar is None:
             from tqdm import tqdm
 
-            bar = tqdm(unit="pair", file=sys.stderr, desc="map: registering pairs", dynamic_ncols=True)
+            bar = tqdm(unit="pair", file=sys.stderr, desc=titles[phase], dynamic_ncols=True)
+        if phase == "loops" and bar.desc != titles[phase]:  # a fresh bar: its rate and ETA are the loops' own
+            bar.close()
+            from tqdm import tqdm
+
+            print(f"map: {total - done + 1} loop-closure candidates from the odometry", file=sys.stderr)
+            bar = tqdm(unit="pair", file=sys.stderr, desc=titles[phase], dynamic_ncols=True, initial=done - 1)
         bar.total = total
         bar.update(done - bar.n)
 

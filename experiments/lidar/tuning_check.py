@@ -1,0 +1,53 @@
+"""A preset change for speed, checked on pairs that are free for tuning (not BALM): the
+KITTI-format HDL-64 pair and the Velodyne pair of ``outdoor/``, each scan under the suite's
+seeded motions (common.kitti_velodyne_pairs), every preset on every pair, RRE / RTE / seconds.
+
+    RIGA_THREADS=1 nice -n 5 .venv/bin/python experiments/lidar/tuning_check.py outdoor \\
+        experiments/lidar/outdoor-icp-pose-only.yaml --seeds 0 1 2 3 4 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import common  # noqa: E402
+
+from riga.pipeline import Registrator  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("presets", nargs="+")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    a = ap.parse_args()
+    warnings.simplefilter("ignore")
+    import torch
+
+    torch.set_num_threads(1)
+    pairs = common.kitti_velodyne_pairs(a.seeds)
+    for preset in a.presets:
+        reg = Registrator(preset, seed=0)
+        reg.register(pairs[0].source, pairs[0].target)  # warm-up, untimed
+        ok, secs, errs = 0, [], []
+        for p in pairs:
+            t0 = time.perf_counter()
+            res = reg.register(p.source, p.target)
+            secs.append(time.perf_counter() - t0)
+            e = common.errors(p.transform, res.transformation)
+            errs.append(e)
+            ok += common.ok(p.transform, res.transformation)
+            print(f"{Path(preset).stem:24s} {p.name:14s} RRE {e[0]:7.2f} RTE {e[1]:6.2f} {secs[-1]:5.2f} s", flush=True)
+        good = [e for e in errs if e[0] < 5 and e[1] < 2]
+        print(f"== {Path(preset).stem}: {ok}/{len(pairs)}, median RRE {np.median([e[0] for e in good]):.2f} "
+              f"RTE {np.median([e[1] for e in good]):.3f} (successes), mean {np.mean(secs):.2f} s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
