@@ -95,7 +95,7 @@ def test_the_parsers_name_lists_are_the_modules_own():
     from riga.evaluation import options as ev
     from riga.evaluation.evaluate import PROTOCOLS
     from riga.evaluation.methods import METHODS
-    from riga.evaluation.suites import DEFAULT_SAMPLES, SUITES
+    from riga.evaluation.suites import DEFAULT_SAMPLES, LIDAR_GAPS, LIDAR_METHODS, SUITES
     from riga.config import available_presets
     from riga.registration.estimators import ESTIMATORS
     from riga.viz import options as vo
@@ -107,6 +107,7 @@ def test_the_parsers_name_lists_are_the_modules_own():
     assert preset_names() == available_presets()
     assert ev.PROTOCOL_NAMES == tuple(sorted(PROTOCOLS))
     assert ev.METHOD_NAMES == METHODS and ev.SUITE_NAMES == SUITES and ev.DEFAULT_SAMPLES == DEFAULT_SAMPLES
+    assert ev.LIDAR_METHOD_NAMES == LIDAR_METHODS and ev.LIDAR_GAPS == LIDAR_GAPS
     assert batch_options.METHODS == BATCH_METHODS
     assert (vo.DEFAULT_SIZE, vo.TSNE_POINTS, vo.VIEW_POINTS) == (DEFAULT_SIZE, TSNE_POINTS, VIEW_POINTS)
 

@@ -10,7 +10,11 @@ from riga.argtypes import bounds, count, real, seed
 PROTOCOL_NAMES = ("geotransformer", "official", "predator")  # riga.evaluation.evaluate.PROTOCOLS
 METHOD_NAMES = ("riga-ransac", "riga-lgr", "riga-svd", "riga-sc2", "fpfh-ransac", "fpfh-ransac-icp", "fpfh-sc2",
                 "icp")  # riga.evaluation.methods.METHODS
-SUITE_NAMES = ("real-scans", "objects", "runtime", "ablations", "threedmatch", "kitti")  # evaluation.suites.SUITES
+SUITE_NAMES = ("real-scans", "objects", "runtime", "ablations", "threedmatch", "kitti",
+               "lidar")  # evaluation.suites.SUITES
+LIDAR_METHOD_NAMES = ("riga", "fpfh-ransac", "fpfh-sc2", "kiss-matcher")  # evaluation.suites.LIDAR_METHODS
+LIDAR_GAPS = (2, 4, 8, 12, 24, 32, 40, 48)  # evaluation.suites.LIDAR_GAPS: scans apart
+MAX_SHIFT = 1000.0  # metres: a scan's random motion beyond a city block says nothing more
 DEFAULT_SAMPLES = (5000, 2500, 1000, 500, 250)  # riga.evaluation.suites.DEFAULT_SAMPLES
 MAX_THRESHOLD = 100.0  # metres: a residual threshold beyond a building's size scores nothing
 MAX_SAMPLES = 10**6
@@ -58,8 +62,10 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> argparse.Argumen
                    help="RIGA preset or YAML (default: indoor; object for --suite objects; outdoor for kitti)")
     p.add_argument("--weights", default="default",
                    help="a .safetensors file; 'default' = shipped for the preset; 'none' = untrained")
-    p.add_argument("--methods", nargs="+", default=list(METHOD_NAMES), choices=METHOD_NAMES, metavar="METHOD",
-                   help=f"methods to run (default: all of {', '.join(METHOD_NAMES)})")
+    lidar_only = tuple(m for m in LIDAR_METHOD_NAMES if m not in METHOD_NAMES)
+    p.add_argument("--methods", nargs="+", default=None, choices=METHOD_NAMES + lidar_only, metavar="METHOD",
+                   help=f"methods to run (default: all of {', '.join(METHOD_NAMES)}; --suite lidar: "
+                        f"{', '.join(LIDAR_METHOD_NAMES)}; {' and '.join(lidar_only)} only there)")
     p.add_argument("--limit", type=count(1, 10**9), default=None, metavar="N",
                    help="at most N pairs, N in [1, 10**9] (real scans: N ground-truth pairs, alternating "
                         "3DMatch/3DLoMatch; objects: N meshes/shapes per setting)")
@@ -89,7 +95,9 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> argparse.Argumen
     p.add_argument("--rmse-threshold-objects", type=thr, default=0.02, help=argparse.SUPPRESS)
     p.add_argument("--no-warmup", action="store_true", help="runtime: no untimed warm-up run")
     p.add_argument("--checkpoints", nargs="+", default=None, metavar="FILE", help="ablations: weights files")
-    p.add_argument("--root", default=None, metavar="DIR", help="threedmatch/kitti: data-set folder")
+    p.add_argument("--root", default=None, metavar="DIR",
+                   help="threedmatch/kitti: data-set folder; lidar: a posed LiDAR sequence (default the BALM hall "
+                        "under the data root)")
     p.add_argument("--benchmark", choices=("3DMatch", "3DLoMatch"), default="3DMatch")
     p.add_argument("--rotated", action="store_true", help="threedmatch: the rotated benchmark")
     p.add_argument("--metadata", default=None, metavar="PKL", help="threedmatch: metadata pickle")
@@ -97,4 +105,13 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> argparse.Argumen
     p.add_argument("--sequences", nargs="+", type=count(0, 99), default=None,
                    help="kitti: sequences, each in [0, 99] (default 8 9 10)")
     p.add_argument("--ir-threshold-kitti", type=thr, default=0.6, help=argparse.SUPPRESS)
+    p.add_argument("--gaps", nargs="+", type=count(1, 10**6), default=list(LIDAR_GAPS), metavar="G",
+                   help=f"lidar: scans apart, each in [1, 10**6] (default {' '.join(map(str, LIDAR_GAPS))})")
+    p.add_argument("--per-gap", type=count(1, 10**4), default=3, metavar="N",
+                   help="lidar: pairs per gap, in [1, 10**4] (default 3)")
+    p.add_argument("--motion-seeds", nargs="+", type=seed, default=[0, 1, 2], metavar="S",
+                   help="lidar: one random motion of every scan per seed, each in [0, 2**32) (default 0 1 2)")
+    p.add_argument("--max-shift", type=real(0.0, MAX_SHIFT), default=5.0, metavar="M",
+                   help=f"lidar: largest translation of a scan's random motion, metres, in {bounds(0.0, MAX_SHIFT)} "
+                        "(default 5)")
     return p
