@@ -21,18 +21,52 @@ def test_fpfh_ransac_correspondences_are_the_feature_matches():
     assert 0.0 < ir < 0.9
 
 
-def test_fpfh_sc2_registers_on_the_same_feature_matches():
-    from riga.evaluation.baselines import fpfh_sc2
+def test_fpfh_sc2_registers_on_the_most_distinctive_feature_matches():
+    from riga.evaluation.baselines import SC2_MATCHES, fpfh_matches, fpfh_sc2
+    from riga.geometry.fpfh import most_distinctive
+
     pair = S.make_indoor_pair(11, overlap_range=(0.3, 1.0), n_views=4, resolution_scale=0.5)
     b = fpfh_sc2(pair.source, pair.target, 0.025, seed=0)
-    src, _ = fpfh_correspondences(pair.source, pair.target, 0.025)
-    np.testing.assert_allclose(np.sort(b.source_points, axis=0), np.sort(src, axis=0))
-    # a consensus maximiser: its pose has at least the support the true pose has among the
-    # matches (on this pair, IR 0.8 %, a wrong pose has more, and FPFH + RANSAC fails too)
+    m = fpfh_matches(pair.source, pair.target, 0.025)
+    assert len(m.source_rows) > SC2_MATCHES == b.num_correspondences == 2500  # 3311 mutual matches here
+    si, ti, ratio = most_distinctive(m.source_rows, m.target_rows, m.ratio, SC2_MATCHES)
+    np.testing.assert_array_equal(b.source_points, pair.source.points[m.source.rows[si]])
+    np.testing.assert_array_equal(b.target_points, pair.target.points[m.target.rows[ti]])
+    assert ratio.min() >= np.sort(m.ratio)[-SC2_MATCHES]  # no match left out is more distinctive
+    # a consensus maximiser: its pose has more support than the true pose among the matches (on
+    # this pair a wrong pose has 38 inliers against the truth's 17, and FPFH + RANSAC fails too;
+    # the final refinement may drop one of the winning hypothesis's 39)
     T = pair.transform
     true_support = int((np.linalg.norm(b.source_points @ T[:3, :3].T + T[:3, 3] - b.target_points, axis=1)
                         < 0.1).sum())
-    assert b.num_inliers >= b.info["consensus_size"] >= true_support > 10
+    assert b.info["consensus_size"] >= b.num_inliers > true_support > 10
+    every = fpfh_sc2(pair.source, pair.target, 0.025, seed=0, max_matches=None, features=m)
+    assert every.num_correspondences == len(m.source_rows)
+
+
+def test_a_cloud_already_sampled_at_the_voxel_keeps_every_point():
+    """A 2.5 cm fragment moved by a rotation is not sampled again (a new grid would drop about a
+    third of it); a denser cloud is; ``resample="always"`` samples every cloud."""
+    import pytest
+
+    from riga.errors import InputError
+    from riga.evaluation.baselines import baseline_rows
+    from riga.geometry.sampling import voxel_downsample
+    from riga.geometry.se3 import make_transform, random_rotation, transform_points
+
+    rng = np.random.default_rng(3)
+    dense = np.c_[rng.uniform(0, 2, 40000), rng.uniform(0, 2, 40000), np.zeros(40000)]  # 5 mm apart
+    dense = np.r_[dense, np.c_[np.zeros(20000), rng.uniform(0, 2, 20000), rng.uniform(0, 1, 20000)]]
+    sampled = dense[voxel_downsample(dense, 0.025)]
+    moved = transform_points(make_transform(random_rotation(rng), [0.3, -0.2, 0.1]), sampled)
+    again = voxel_downsample(moved, 0.025)
+    assert 0.5 * len(moved) < len(again) < 0.9 * len(moved)  # a new grid cuts the old cells
+    np.testing.assert_array_equal(baseline_rows(moved, 0.025), np.arange(len(moved)))
+    np.testing.assert_array_equal(baseline_rows(moved, 0.025, "always"), again)
+    np.testing.assert_array_equal(baseline_rows(dense, 0.025), voxel_downsample(dense, 0.025))
+    assert len(baseline_rows(dense, 0.025)) < 0.2 * len(dense)
+    with pytest.raises(InputError, match="resample must be one of"):
+        baseline_rows(moved, 0.025, "never")
 
 
 def test_fpfh_methods_of_a_benchmark_share_one_feature_computation(monkeypatch):
@@ -59,7 +93,10 @@ def test_fpfh_methods_of_a_benchmark_share_one_feature_computation(monkeypatch):
     sc2 = out["fpfh-sc2"]
     np.testing.assert_array_equal(sc2.transformation, alone.transformation)
     np.testing.assert_array_equal(sc2.source_points, alone.source_points)
-    np.testing.assert_array_equal(out["fpfh-ransac"].source_points, sc2.source_points)
+    # SC² runs on the most distinctive of the matches RANSAC starts from
+    ransac = {tuple(x) for x in np.c_[out["fpfh-ransac"].source_points, out["fpfh-ransac"].target_points]}
+    assert {tuple(x) for x in np.c_[sc2.source_points, sc2.target_points]} <= ransac
+    assert len(sc2.source_points) == min(2500, len(ransac))
     assert out["fpfh-ransac"].description_s == out["fpfh-ransac-icp"].description_s > 0
     assert sc2.description_s > out["fpfh-ransac"].description_s
     # a second pair is computed anew, not served from the first one's cache

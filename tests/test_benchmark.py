@@ -88,6 +88,23 @@ def test_real_scans_outputs(real_scans):
     assert len(records) == 2 * 2 * 4 and all("estimated" in r for r in records)
     assert any(r["estimated"] for r in records)
     assert all(p["samples"]["100"]["n"] == min(100, p["num_correspondences"]) for p in riga)
+    # every RIGA row has its own pose judged beside the pipeline's (the same pose where no second
+    # pose was estimated, or where RIGA's was kept) and the table that sums them up
+    rows = [p for p in doc["pairs"] if p["method"].startswith("riga-")]
+    assert all(p["own"] and p["oracle_success"] is not None for p in rows)
+    for p in rows:
+        if not p["choice"]["estimated"] or not p["choice"]["chosen"]:
+            assert p["own"]["rmse"] == pytest.approx(p["rmse"], abs=1e-12) and p["own"]["success"] == p["success"]
+            assert not p["fpfh_kept"]
+        assert p["oracle_success"] >= max(p["success"], p["own"]["success"])
+    assert all(not p["own"] and p["oracle_success"] is None for p in doc["pairs"] if not p["method"].startswith("riga-"))
+    assert "## RIGA's own pose beside the pipeline's" in text and "RR oracle (%)" in text
+    assert len(doc["own_pose"]) == 4 * 2 * 2 and {r["method"] for r in doc["own_pose"]} == {
+        "riga-ransac", "riga-lgr", "riga-svd", "riga-sc2"}
+    for r in doc["own_pose"]:
+        mine = [p for p in rows if (p["method"], p["benchmark"], p["variant"]) == (r["method"], r["benchmark"], r["variant"])]
+        assert r["n"] == len(mine) and r["fpfh_kept"] == sum(p["fpfh_kept"] for p in mine)
+        assert r["second_pose_estimated"] == sum(p["choice"]["estimated"] for p in mine)
     fpfh = [p for p in doc["pairs"] if p["method"] == "fpfh-ransac" and p["benchmark"] == "3DMatch"
             and p["variant"] == "original"]
     assert fpfh and fpfh[0]["success"] and fpfh[0]["success_info"]  # the baseline aligns the easy pair
@@ -97,10 +114,10 @@ def test_real_scans_outputs(real_scans):
                 and p["variant"] == "original"]
     assert fpfh_icp and fpfh_icp[0]["num_correspondences"] == fpfh[0]["num_correspondences"]
     assert fpfh_icp[0]["success"] and fpfh_icp[0]["rmse"] < 0.1 and fpfh_icp[0]["rre"] < 5
-    # FPFH + SC² on the same feature matches aligns the easy pair too
+    # FPFH + SC² on the most distinctive of those feature matches aligns the easy pair too
     fpfh_sc2 = [p for p in doc["pairs"] if p["method"] == "fpfh-sc2" and p["pair"] == fpfh[0]["pair"]
                 and p["variant"] == "original"]
-    assert fpfh_sc2 and fpfh_sc2[0]["num_correspondences"] == fpfh[0]["num_correspondences"]
+    assert fpfh_sc2 and fpfh_sc2[0]["num_correspondences"] == min(2500, fpfh[0]["num_correspondences"])
     assert fpfh_sc2[0]["success"] and fpfh_sc2[0]["rre"] < 5
     assert set(doc["samples"]["summary"]) == {"3DMatch/original", "3DMatch/rotated", "3DLoMatch/original",
                                               "3DLoMatch/rotated"}
@@ -328,6 +345,69 @@ def test_score_pair_maps_moved_estimate_back():
     bad = MethodOutput(np.eye(4), src, src, 0.2, 0.1)
     r2 = score_pair(pair, bad, method="x", benchmark="3DMatch", variant="rotated", gt=GtInfo(T, np.eye(6) * 100))
     assert not r2.success and not r2.success_info and r2.ir < 1.0
+
+
+def _moved_pair(seed=4):
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(-1, 1, (200, 3))
+    T = make_transform(Rotation.from_euler("xyz", [0.1, 0.2, 0.3]).as_matrix(), [0.1, 0.0, 0.2])
+    return RegistrationPair(PointCloud(pts), PointCloud(transform_points(T, pts)), T, name="p",
+                            meta={"scene": "s"}), T
+
+
+def test_score_pair_judges_rigas_own_pose_and_the_oracle_beside_the_final_one():
+    """A RIGA row whose second pose replaced a wrong own pose by a right FPFH one: the final pose
+    registers, the own pose does not (its RRE is that of the identity), the oracle does; a row
+    without a second pose has its final pose as its own; a baseline has no own pose."""
+    pair, T = _moved_pair()
+    src = pair.source.points[:50]
+    kept = MethodOutput(T, src, transform_points(T, src), 0.2, 0.1,
+                        extra={"poses": {"riga": np.eye(4), "fpfh": T}, "own_pose": np.eye(4),
+                               "choice": {"estimated": True, "chosen": True}})
+    r = score_pair(pair, kept, method="riga-sc2", benchmark="3DMatch", variant="rotated")
+    assert r.success and r.fpfh_kept and r.oracle_success
+    assert not r.own["success"] and r.own["rmse"] == r.candidates["riga"] > 0.2
+    angle = np.degrees(np.arccos((np.trace(T[:3, :3]) - 1) / 2))
+    assert r.own["rre"] == pytest.approx(angle, rel=1e-6) and r.candidates["fpfh"] < 1e-9
+    # both candidates wrong: the oracle fails too
+    wrong = MethodOutput(np.eye(4), src, src, 0.2, 0.1,
+                         extra={"poses": {"riga": np.eye(4), "fpfh": np.eye(4)}, "own_pose": np.eye(4),
+                                "choice": {"estimated": True, "chosen": False}})
+    w = score_pair(pair, wrong, method="riga-sc2", benchmark="3DMatch", variant="rotated")
+    assert not w.success and not w.oracle_success and w.fpfh_kept is False
+    alone = MethodOutput(T, src, transform_points(T, src), 0.2, 0.1, extra={"own_pose": T})
+    a = score_pair(pair, alone, method="riga-sc2", benchmark="3DMatch", variant="rotated")
+    assert a.own["success"] and a.oracle_success and not a.fpfh_kept and a.own["rmse"] == a.rmse
+    b = score_pair(pair, MethodOutput(T, src, src, 0.2, 0.1), method="fpfh-sc2", benchmark="3DMatch",
+                   variant="rotated")
+    assert b.own == {} and b.oracle_success is None and b.fpfh_kept is None
+
+
+def test_own_pose_table_counts_kept_gained_and_lost_pairs():
+    from riga.evaluation.tables import own_pose_table
+
+    def row(final, own, kept, estimated=True, method="riga-sc2", rre=1.0):
+        r = _r(method, "a", "3DLoMatch", 0.1, final, rre=rre, rte=0.05)
+        r.own = {"rre": 2.0 if own else 150.0, "rte": 0.1 if own else 3.0, "rmse": 0.1 if own else 2.0,
+                 "success": own, "success_info": None}
+        r.choice = {"estimated": estimated, "chosen": kept} if estimated else {"estimated": False}
+        r.fpfh_kept, r.oracle_success = kept, final or own
+        return r
+
+    rs = [row(True, False, True), row(True, False, True), row(False, True, True),  # FPFH kept: +2 / -1
+          row(True, True, False), row(False, False, False), row(True, True, False, estimated=False, rre=3.0),
+          _r("fpfh-sc2", "a", "3DLoMatch", 0.1, True)]  # a baseline: not in the table
+    text, raw = own_pose_table(rs, [])
+    assert len(raw) == 1 and "fpfh-sc2" not in text
+    t = raw[0]
+    assert t["n"] == 6 and t["fpfh_kept"] == 3 and t["second_pose_estimated"] == 5
+    assert (t["gained"], t["lost"]) == (2, 1)
+    assert t["pipeline"]["rr"] == pytest.approx(4 / 6) and t["own"]["rr"] == pytest.approx(3 / 6)
+    assert t["oracle_rr"] == pytest.approx(5 / 6)
+    assert t["pipeline"]["rre_median"] == pytest.approx(1.0) and t["own"]["rre_median"] == pytest.approx(2.0)
+    assert ("| 3DLoMatch | original | RIGA + SC² | 6 | 66.7 | 50.0 | 83.3 | 1.00 / 2.00 | 0.050 / 0.100 | 3 / 5 "
+            "| +2 / −1 |") in text
+    assert own_pose_table([rs[-1]], []) == ("", [])
 
 
 def test_ablations_suite(tmp_path, data_root, capsys):

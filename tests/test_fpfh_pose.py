@@ -15,7 +15,7 @@ from riga.errors import InputError
 from riga.geometry.se3 import make_transform, random_rotation, transform_points
 from riga.config import RigaConfig
 from riga.model.weights import shipped_weights
-from riga.registration.arbiter import FpfhSupport, fpfh_choice, fpfh_support
+from riga.registration.arbiter import FpfhSupport, fpfh_choice, fpfh_support, normal_fitness
 from riga.registration.estimators import PoseEstimate, PoseProblem
 from riga.registration.policies import CorrespondenceSet, Outcome, SecondPose, second_pose_estimator
 from riga.pipeline import Registrator
@@ -53,6 +53,54 @@ def test_fpfh_choice_keeps_rigas_pose_unless_the_fpfh_pose_has_more_inliers_over
     assert not fpfh_choice(s, agree=True)                            # the same pose: RIGA's stays
     assert not fpfh_choice(s._replace(fpfh_on_fpfh=32), agree=False)  # a tie keeps RIGA's
     assert not fpfh_choice(s._replace(riga_on_fpfh=40), agree=False)  # FPFH's matches back RIGA's pose
+
+
+def _two_planes(rng, n=4000):
+    """(points, normals): a floor z = 0 (normal +z) and a wall x = 0 (normal +x), crossing, each 4 m wide."""
+    floor = np.c_[rng.uniform(-2, 2, n), rng.uniform(0, 2, n), np.zeros(n)]
+    wall = np.c_[np.zeros(n), rng.uniform(0, 2, n), rng.uniform(-2, 2, n)]
+    normals = np.r_[np.tile([0.0, 0, 1], (n, 1)), np.tile([1.0, 0, 0], (n, 1))]
+    return np.r_[floor, wall], normals
+
+
+def test_normal_fitness_tells_a_surface_from_its_back():
+    from riga.geometry.overlap import overlap_ratio
+
+    rng = np.random.default_rng(1)
+    pts, nrm = _two_planes(rng)
+    tgt, tgt_n = _two_planes(rng)  # another sampling of the same planes
+    # right: all but the points whose nearest target point lies across the planes' crossing line
+    assert 0.95 < normal_fitness(np.eye(4), pts, nrm, tgt, tgt_n) < 1.0
+    # a half turn about the y axis lays each plane on itself seen from behind: every point lies near
+    # the target (plain fitness ~1), no normal agrees
+    flip = make_transform(np.diag([-1.0, 1, -1]), [0.0, 0, 0])
+    assert overlap_ratio(pts, tgt, flip, 0.05) > 0.95
+    assert normal_fitness(flip, pts, nrm, tgt, tgt_n) == 0.0
+    # target normals turned 90° (floor's to +x, wall's to +y): near, and none agrees but for wall points
+    # whose nearest target point lies across the crossing line, on the floor
+    assert normal_fitness(np.eye(4), pts, nrm, tgt, np.roll(tgt_n, 1, axis=1)) < 0.01
+    far = make_transform(np.eye(3), [0.0, 0, 0.2])  # the floor lifted 20 cm: only the wall stays near
+    assert 0.45 < normal_fitness(far, pts, nrm, tgt, tgt_n) < 0.55 < normal_fitness(far, pts, nrm, tgt, tgt_n, 0.25)
+    assert normal_fitness(np.eye(4), pts[:0], nrm[:0], tgt, tgt_n) == 0.0
+
+
+def test_the_normals_rule_keeps_rigas_pose_when_fpfhs_lays_surfaces_on_their_backs():
+    """``policies.second_pose.choice: inliers+normals``: FPFH's pose needs more inliers over both
+    sets, and at least half of RIGA's normal fitness; the inlier rule alone keeps FPFH's here (the
+    supports of a tuning pair where that was wrong)."""
+    s = FpfhSupport(riga_on_riga=4, riga_on_fpfh=12, fpfh_on_riga=2, fpfh_on_fpfh=15, num_riga=382, num_fpfh=4914)
+    assert fpfh_choice(s, agree=False)                                   # 17 against 16
+    assert not fpfh_choice(s, False, "inliers+normals", (0.19, 0.0))     # FPFH's pose: a surface's back
+    assert not fpfh_choice(s, False, "inliers+normals", (0.19, 0.094))   # under half
+    assert fpfh_choice(s, False, "inliers+normals", (0.19, 0.095))       # half
+    assert fpfh_choice(s, False, "inliers+normals", (0.166, 0.152))      # a right FPFH pose of the tuning pairs
+    assert fpfh_choice(s, False, "inliers+normals", (0.0, 0.0))          # no normal agrees anywhere: the inliers
+    assert not fpfh_choice(s, True, "inliers+normals", (0.0, 0.5))        # the same pose: RIGA's stays
+    assert not fpfh_choice(s._replace(fpfh_on_fpfh=14), False, "inliers+normals", (0.0, 0.5))
+    with pytest.raises(InputError, match="unknown second-pose choice"):
+        fpfh_choice(s, False, "normals")
+    with pytest.raises(InputError, match="needs the normal fitness"):
+        fpfh_choice(s, False, "inliers+normals")
 
 
 def _registrator(**m):
@@ -95,6 +143,24 @@ def test_the_fpfh_pose_replaces_a_wrong_riga_pose(moved_scan):
     assert np.abs(pose.transformation - T).max() < 0.01
     assert info["support"]["fpfh_on_riga"] > info["support"]["riga_on_fpfh"]
     assert fset.rows.shape == (fset.problem.num_correspondences, 2) and fset.num_fpfh == len(fset.rows)
+
+
+def test_the_normals_rule_records_both_normal_fitnesses_and_replaces_a_wrong_riga_pose(moved_scan):
+    """With ``choice: inliers+normals`` the identity (wrong) is replaced by the FPFH pose (right), and
+    the record holds each pose's normal fitness at the finest ICP threshold (5 cm), as computed alone."""
+    src, tgt, T = moved_scan
+    reg = _registrator(choice="inliers+normals")
+    matched = reg.match_pair(src, tgt)
+    res = reg.estimate_matched(matched)
+    second, info = _second_pose_of_identity(reg, matched, res)
+    assert info["chosen"] and info["choice"] == "inliers+normals" and second is not None
+    assert np.abs(second[0].transformation - T).max() < 0.01
+    sp, tp = matched.source_frame, matched.target_frame
+    nf = info["normal_fitness"]
+    assert nf["fpfh"] == normal_fitness(second[0].transformation, sp.points, sp.normals, tp.points, tp.normals, 0.05)
+    assert nf["riga"] == normal_fitness(np.eye(4), sp.points, sp.normals, tp.points, tp.normals, 0.05)
+    assert nf["fpfh"] > 0.5 > nf["riga"]
+    assert "normal_fitness" not in reg.register(src, tgt).info["fpfh_pose"]  # the poses agree: nothing to weigh
 
 
 @pytest.mark.parametrize("scales, thresholds", [(None, (0.2, 0.1, 0.05)), ([1], (0.05,)), ([2, 1], (0.1, 0.05)),
@@ -142,6 +208,7 @@ def test_the_fpfh_pose_can_match_among_fewer_points(moved_scan):
     ({"enabled": "yes"}, "second_pose.enabled has the wrong type"),
     ({"enabled": True, "below": -1}, "second_pose.below must be an integer >= 0"),
     ({"below": 2.5}, "second_pose.below has the wrong type"),
+    ({"choice": "normals"}, "second_pose.choice must be one of inliers, inliers\\+normals, got 'normals'"),
 ])
 def test_second_pose_settings_are_checked(m, msg):
     with pytest.raises(InputError, match=msg):
@@ -154,6 +221,32 @@ def test_the_older_matching_spellings_still_switch_the_second_pose():
     off = RigaConfig.preset("indoor").replace(matching={"fpfh_pose": False, "fpfh_pose_below": 7})
     assert not off.policies.second_pose.enabled and off.policies.second_pose.below == 7
     assert not isinstance(Registrator(off, weights=None).pose_stage()[0].policy, SecondPose)
+
+
+def test_a_yaml_on_indoor_with_fpfh_pose_false_takes_every_pose_from_rigas_own_correspondences(
+        moved_scan, tmp_path, monkeypatch):
+    """``base: indoor`` + ``matching: {fpfh_pose: false}`` (the older spelling, in a file, beside
+    the newer ``policies.second_pose`` options): no FPFH match is computed, the result records no
+    second pose, its correspondences are all RIGA's, and the benchmark's "own pose" of such a row is
+    its final pose."""
+    import riga.registration.policies as policies
+    from riga.data.pair import RegistrationPair
+    from riga.evaluation.methods import RigaMethod
+
+    path = tmp_path / "riga-only.yaml"
+    path.write_text("base: indoor\nmatching: {fpfh_pose: false}\npolicies: {second_pose: {below: 0, icp_scales: [1]}}\n")
+    reg = Registrator(path)
+    assert reg.weights_path == shipped_weights("indoor")  # the base preset's weights
+    assert not reg.config.policies.second_pose.enabled and reg.config.policies.arbiter
+    calls = []
+    monkeypatch.setattr(policies, "fpfh_correspondences", lambda *a, **k: calls.append(1))
+    src, tgt, T = moved_scan
+    res = reg.register(src, tgt)
+    assert calls == [] and "fpfh_pose" not in res.info and res.info["fpfh_matches"] == 0
+    assert np.abs(res.transformation - T).max() < 0.01
+    out = RigaMethod(reg, "sc2").run(RegistrationPair(src, tgt, T, name="moved"))
+    assert "poses" not in out.extra and "choice" not in out.extra
+    np.testing.assert_array_equal(out.extra["own_pose"], out.transformation)
 
 
 @pytest.mark.parametrize("rows, reason", [(2, "fpfh_matches"), (3, "error")])

@@ -6,6 +6,7 @@
 """
 
 from riga.config.estimation import (
+    FPFH_CHOICES,
     MAX_RESTARTS,
     EstimatorConfig,
     FpfhMatchesOptions,
@@ -42,7 +43,7 @@ from riga.config.sections import (
 __all__ = [
     "RigaConfig", "SamplingConfig", "NetworkConfig", "MatchingConfig", "EstimatorConfig", "PoliciesConfig",
     "TrainingConfig", "RansacOptions", "LgrOptions", "Sc2Options", "IcpOptions", "SecondPoseOptions",
-    "FpfhMatchesOptions", "MAX_RESTARTS", "ESTIMATOR_NAMES", "PRESET_DIR", "available_presets", "build_dataclass",
+    "FpfhMatchesOptions", "FPFH_CHOICES", "MAX_RESTARTS", "ESTIMATOR_NAMES", "PRESET_DIR", "available_presets", "build_dataclass",
     "deep_merge", "is_yaml_path", "preset_dict", "read_config_yaml", "upgrade_legacy_keys", "yaml_base_presets",
     "LOCAL_INPUTS", "GLOBAL_INPUTS", "POINT_FEATURES", "PPF_ENCODINGS",
 ]

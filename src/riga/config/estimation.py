@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, field
 
 MAX_RESTARTS = 64  # each restart costs about one registration
+FPFH_CHOICES = ("inliers", "inliers+normals")  # policies.second_pose.choice (riga.registration.arbiter.fpfh_choice)
 
 
 def _num(x, lo=None, hi=None, integer=False, strict_lo=False) -> bool:
@@ -155,9 +156,15 @@ class SecondPoseOptions:
     # ICP of the FPFH pose: the scales of the ICP threshold ([] = none); null: the estimator's own
     icp_scales: tuple[float, ...] | None = None
     points: int = 0  # n > 0: match among n random points of each cloud (the features use all); 0: all
+    # how one of the two poses is kept (riga.registration.arbiter.fpfh_choice): "inliers" (FPFH's when
+    # it has more inliers over both correspondence sets), "inliers+normals" (that, unless FPFH's pose
+    # lays under half as much of the source near the target with agreeing normals as RIGA's)
+    choice: str = "inliers"
 
     def checks(self):
         return [(isinstance(self.enabled, bool), "policies.second_pose.enabled must be true or false"),
+                (self.choice in FPFH_CHOICES,
+                 f"policies.second_pose.choice must be one of {', '.join(FPFH_CHOICES)}, got {self.choice!r}"),
                 (_num(self.below, 0, None, True), "policies.second_pose.below must be an integer >= 0"),
                 (self.icp_scales is None or all(_num(x, 0, strict_lo=True) for x in self.icp_scales),
                  "policies.second_pose.icp_scales must be null or a list of positive numbers"),

@@ -5,7 +5,8 @@ A :class:`Method` turns a :class:`~riga.data.pair.RegistrationPair` into a
 (``riga-ransac``, ``riga-lgr``, ``riga-svd``, ``riga-sc2``), Open3D FPFH + RANSAC
 (``fpfh-ransac``, and ``fpfh-ransac-icp`` refined by the RIGA preset's ICP schedule), FPFH +
 SC² consensus (``fpfh-sc2``) and point-to-plane ICP from the identity (``icp``, whose
-correspondences are its final correspondence set).
+correspondences are its final correspondence set). RIGA rows also report the pose by RIGA's own
+correspondences (``extra["own_pose"]``: before the FPFH second pose could replace it).
 """
 
 from __future__ import annotations
@@ -131,6 +132,9 @@ class RigaMethod(Method):
             extra["poses"] = poses
         if choice:
             extra["choice"] = choice
+        # the pose by RIGA's own correspondences, before the second pose could replace it: the
+        # record's when the second pose was estimated, else the final pose itself
+        extra["own_pose"] = poses["riga"] if poses else np.asarray(res.transformation, dtype=np.float64)
         return MethodOutput(
             np.asarray(res.transformation, dtype=np.float64), res.source_points, res.target_points,
             res.timings.description_s, res.timings.registration_s, np.asarray(res.confidence, dtype=np.float64),
@@ -176,7 +180,8 @@ class FpfhRansacMethod(Method):
 
 
 class FpfhSc2Method(Method):
-    """Open3D FPFH, mutual feature matches, SC² consensus (:func:`riga.evaluation.baselines.fpfh_sc2`)."""
+    """Open3D FPFH, the 2500 most distinctive mutual feature matches, SC² consensus, no ICP
+    (:func:`riga.evaluation.baselines.fpfh_sc2`)."""
 
     name = "fpfh-sc2"
     label = METHOD_LABELS["fpfh-sc2"]

@@ -83,6 +83,13 @@ class PairResult:
     # and what it recorded about the choice
     candidates: dict = field(default_factory=dict)
     choice: dict = field(default_factory=dict)
+    # RIGA rows: the metrics of the pose by RIGA's own correspondences (before the second pose may
+    # replace it; the final pose when none was estimated): rre, rte, rmse, success, success_info
+    own: dict = field(default_factory=dict)
+    # RIGA rows: whether the better of the candidate poses by the ground truth registers (the oracle
+    # of the choice; the final pose's success when there was no choice), and whether FPFH's was kept
+    oracle_success: bool | None = None
+    fpfh_kept: bool | None = None
 
     @property
     def total_s(self) -> float:
@@ -126,11 +133,36 @@ def score_pair(pair: RegistrationPair, out: MethodOutput, *, method: str, benchm
     (RRE < 5° and RTE < 2 m). With ``gt`` (the pair's gt.log/gt.info record), the official
     3DMatch residual is computed on the estimate mapped back to the original frames.
     """
-    T_gt = np.asarray(pair.transform, dtype=np.float64)
-    T = np.asarray(out.transformation, dtype=np.float64)
     src_c = np.asarray(out.source_points, dtype=np.float64).reshape(-1, 3)
     tgt_c = np.asarray(out.target_points, dtype=np.float64).reshape(-1, 3)
-    ir = inlier_ratio(src_c, tgt_c, T_gt, ir_threshold)
+    ir = inlier_ratio(src_c, tgt_c, np.asarray(pair.transform, dtype=np.float64), ir_threshold)
+    judge = lambda T: pose_metrics(pair, T, rr_rule, rmse_threshold, gt)  # noqa: E731
+    m = judge(out.transformation)
+    res = PairResult(
+        method=method, pair=pair.name, scene=str((pair.meta or {}).get("scene") or ""), benchmark=benchmark,
+        variant=variant, num_correspondences=int(len(src_c)), ir=ir, rre=m["rre"], rte=m["rte"], rmse=m["rmse"],
+        success=m["success"], description_s=float(out.description_s), registration_s=float(out.registration_s),
+        residual_info=m["residual_info"], success_info=m["success_info"],
+    )
+    poses = out.extra.get("poses") or {}
+    judged = {name: judge(pose) for name, pose in poses.items()}
+    res.candidates = {name: j["rmse"] for name, j in judged.items()}
+    res.choice = dict(out.extra.get("choice") or {})
+    if out.extra.get("own_pose") is not None:  # a RIGA row: its own pose, the oracle and the choice
+        own = judged.get("riga") or judge(out.extra["own_pose"])
+        res.own = {k: own[k] for k in ("rre", "rte", "rmse", "success", "success_info")}
+        res.oracle_success = any(j["success"] for j in judged.values()) if judged else res.success
+        res.fpfh_kept = bool(res.choice.get("chosen", False))
+    return res
+
+
+def pose_metrics(pair: RegistrationPair, T, rr_rule: str = "rmse", rmse_threshold: float = 0.2,
+                 gt: GtInfo | None = None) -> dict:
+    """RRE (°), RTE, RMSE₁, success by ``rr_rule`` and, with ``gt``, the official 3DMatch
+    residual (``residual_info``) and its success (``success_info``; both None without ``gt``)
+    of the (4, 4) estimate ``T`` of ``pair`` (:func:`score_pair`)."""
+    T_gt = np.asarray(pair.transform, dtype=np.float64)
+    T = np.asarray(T, dtype=np.float64)
     rre = float(relative_rotation_error(T_gt[:3, :3], T[:3, :3]))
     rte = float(relative_translation_error(T_gt[:3, 3], T[:3, 3]))
     rmse = rmse_rms(pair.source.points, T_gt, T)
@@ -140,21 +172,13 @@ def score_pair(pair: RegistrationPair, out: MethodOutput, *, method: str, benchm
         ok = bool(rmse < rmse_threshold)
     else:
         raise InputError(f"unknown rr_rule {rr_rule!r}")
-    res = PairResult(
-        method=method, pair=pair.name, scene=str((pair.meta or {}).get("scene") or ""), benchmark=benchmark,
-        variant=variant, num_correspondences=int(len(src_c)), ir=ir, rre=rre, rte=rte, rmse=rmse, success=ok,
-        description_s=float(out.description_s), registration_s=float(out.registration_s),
-    )
-    for name, pose in (out.extra.get("poses") or {}).items():
-        res.candidates[name] = rmse_rms(pair.source.points, T_gt, np.asarray(pose, dtype=np.float64))
-    res.choice = dict(out.extra.get("choice") or {})
+    out = {"rre": rre, "rte": rte, "rmse": rmse, "success": bool(ok), "residual_info": None, "success_info": None}
     if gt is not None:
         A, B = frame_motions(pair)
-        T_orig = inverse_transform(B) @ T @ A
-        err = transformation_residual(gt.T, T_orig, gt.info)
-        res.residual_info = None if not math.isfinite(err) else float(err)
-        res.success_info = registration_success(err, 0.2, inclusive=True)
-    return res
+        err = transformation_residual(gt.T, inverse_transform(B) @ T @ A, gt.info)
+        out["residual_info"] = None if not math.isfinite(err) else float(err)
+        out["success_info"] = registration_success(err, 0.2, inclusive=True)
+    return out
 
 
 def samples_sweep(pair: RegistrationPair, out: MethodOutput, registrator, samples: Sequence[int], seed: int,

@@ -14,6 +14,9 @@
 * ``ablations``: the real-scans metrics of several checkpoints.
 * ``threedmatch`` / ``kitti``: the full data sets in their public layouts.
 
+Every suite that scores registrations (real-scans, threedmatch, kitti) also tables, for each RIGA
+row, the pose by RIGA's own correspondences beside the pipeline's (:func:`own_pose_section`).
+
 Outputs: ``<out>/<suite>.md``, ``<out>/<suite>.json`` and, with a sweep, ``<out>/ir_vs_samples.png``.
 """
 
@@ -32,7 +35,8 @@ from riga.errors import InputError
 from riga.evaluation.methods import METHODS, build_methods
 from riga.evaluation.scoring import GtInfo, Job, PairResult, group_results, run_pairs, summarize
 from riga.evaluation.tables import (
-    fmt_cell, jsonable, markdown_table, method_label, methods_block, model_block, plot_ir_vs_samples, registration_table, samples_table, versions,
+    fmt_cell, jsonable, markdown_table, method_label, methods_block, model_block, own_pose_table, plot_ir_vs_samples,
+    registration_table, samples_table, versions,
 )
 
 
@@ -144,6 +148,25 @@ def section(title: str, lines: Sequence[str]) -> str:
     return f"## {title}\n\n" + "".join(f"{ln}\n" for ln in lines) + "\n"
 
 
+OWN_POSE_LINES = [
+    "Per RIGA row, the pose by RIGA's own correspondences ('own': the pose before the FPFH second pose "
+    "(`policies.second_pose`) may replace it; the final pose where the second pose was not estimated) beside "
+    "the pipeline's final pose, on the same pairs and by the same rules (RR by RMSE < 0.2 m; RRE/RTE medians "
+    "over each one's successful pairs). RR oracle: the better of the two poses by the ground truth. FPFH pose "
+    "kept / estimated: pairs. Kept: gained = pairs the pipeline registers and RIGA's own pose does not; lost = "
+    "the other way round.",
+]
+
+
+def own_pose_section(results, methods, fmr_threshold: float) -> tuple[str, list[dict]]:
+    """(Markdown section, JSON rows) of :func:`~riga.evaluation.tables.own_pose_table`; ('', [])
+    without RIGA rows."""
+    table, raw = own_pose_table(results, methods, fmr_threshold)
+    if not table:
+        return "", raw
+    return "\n" + section("RIGA's own pose beside the pipeline's", OWN_POSE_LINES) + table, raw
+
+
 def common_lines(args: BenchmarkOptions, registrator, machine: str) -> list[str]:
     lines = [f"Machine: {machine}."]
     if registrator is not None:
@@ -181,7 +204,9 @@ def suite_real_scans(args: BenchmarkOptions, machine: str) -> SuiteOutput:
                      "over successful (RR) pairs per scene, mean over scenes; per-scene means, then mean over "
                      "scenes; s/pair: description + registration seconds.",
                  ]) + table
-    payload = {**methods_block(methods), "baseline_voxel": voxel, "summary": raw}
+    own_md, own_raw = own_pose_section(results, methods, args.fmr_threshold)
+    md += own_md
+    payload = {**methods_block(methods), "baseline_voxel": voxel, "summary": raw, "own_pose": own_raw}
     if samples and any(r.samples for r in results):
         st, sraw = samples_table(results, samples, "riga-ransac", args.fmr_threshold)
         png = plot_ir_vs_samples(sraw, samples, Path(args.out) / "ir_vs_samples.png", reg.config.name)
@@ -406,9 +431,11 @@ def suite_threedmatch(args: BenchmarkOptions, machine: str) -> SuiteOutput:
                      f"Ground truth for RR gt.info: {gt_dir if table else 'not found (pass --gt DIR)'}; "
                      "metrics as in the real-scans suite; rotated = the RIGA-lineage rotated benchmark "
                      "(one cloud of each pair rotated, seeded by the pair index)."]) + t
+    own_md, own_raw = own_pose_section(results, methods, args.fmr_threshold)
+    md += own_md
     payload = {**model_block(reg), "root": str(root), "benchmark": args.benchmark, "rotated": args.rotated,
                "gt_dir": None if not table else str(gt_dir), **methods_block(methods),
-               "baseline_voxel": voxel, "summary": raw}
+               "baseline_voxel": voxel, "summary": raw, "own_pose": own_raw}
     files = []
     if samples and any(r.samples for r in results):
         st, sraw = samples_table(results, samples, "riga-ransac", args.fmr_threshold)
@@ -442,8 +469,10 @@ def suite_kitti(args: BenchmarkOptions, machine: str) -> SuiteOutput:
     md = section(f"KITTI odometry (test sequences): {n} pairs from {args.root}", common_lines(args, reg, machine) + [
         "RR: RRE < 5° and RTE < 2 m; RRE/RTE: median over successful pairs per sequence, mean over sequences; "
         f"IR threshold {ir_thr:g} m; baselines at voxel {voxel:g} m."]) + t
+    own_md, own_raw = own_pose_section(results, methods, args.fmr_threshold)
+    md += own_md
     payload = {**model_block(reg), "root": str(args.root), **methods_block(methods),
-               "baseline_voxel": voxel, "summary": raw, "pairs": [r.to_dict() for r in results]}
+               "baseline_voxel": voxel, "summary": raw, "own_pose": own_raw, "pairs": [r.to_dict() for r in results]}
     return SuiteOutput(md, payload)
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import platform
+from dataclasses import replace
 from pathlib import Path
 from typing import Sequence
 
@@ -60,6 +61,47 @@ def registration_table(results: Sequence[PairResult], methods: Sequence[Method],
     header = ["Benchmark", "Variant", "Method", "Pairs", f"IR@{ir_threshold:g} (%)", f"FMR@{fmr_threshold:g} (%)",
               "RR (%)"] + ([] if kitti else ["RR gt.info (%) (pairs)"]) + \
              ["RRE (°)", "RTE (m)", "#corr", "s/pair"]
+    return markdown_table(header, rows, ["---", "---", "---"] + ["---:"] * (len(header) - 3)), raw
+
+
+def own_pose_results(results: Sequence[PairResult]) -> list[PairResult]:
+    """The RIGA rows' results with their pose replaced by RIGA's own (:attr:`PairResult.own`)."""
+    return [replace(r, **{k: r.own[k] for k in ("rre", "rte", "rmse", "success", "success_info")})
+            for r in results if r.own]
+
+
+def own_pose_table(results: Sequence[PairResult], methods: Sequence[Method],
+                   fmr_threshold: float = 0.05) -> tuple[str, list[dict]]:
+    """Per RIGA row, the pose by RIGA's own correspondences beside the pipeline's.
+
+    RR / RRE / RTE of both (the suite's rules, :func:`summarize`); the oracle's RR (the better of
+    the two poses by the ground truth, the final pose where there was no second); how often the
+    FPFH second pose was estimated and kept, and the pairs that keeping it gained (the pipeline
+    registers, RIGA's own pose does not) and lost (the other way round). Empty without RIGA rows."""
+    rows, raw = [], []
+    for (bench, variant, method), rs in group_results(results).items():
+        rs = [r for r in rs if r.own]
+        if not rs:
+            continue
+        final, own = summarize(rs, fmr_threshold), summarize(own_pose_results(rs), fmr_threshold)
+        oracle = summarize([replace(r, success=bool(r.oracle_success)) for r in rs], fmr_threshold)
+        estimated = sum(bool(r.choice.get("estimated")) for r in rs)
+        kept = sum(bool(r.fpfh_kept) for r in rs)
+        gained = sum(r.success and not r.own["success"] for r in rs)
+        lost = sum(r.own["success"] and not r.success for r in rs)
+        raw.append({"benchmark": bench, "variant": variant, "method": method, "n": len(rs),
+                    "pipeline": final, "own": own, "oracle_rr": oracle["rr"], "second_pose_estimated": estimated,
+                    "fpfh_kept": kept, "gained": gained, "lost": lost})
+        rows.append([bench, variant, method_label(methods, method), len(rs), fmt_cell(final["rr"], 1, 100),
+                     fmt_cell(own["rr"], 1, 100), fmt_cell(oracle["rr"], 1, 100),
+                     f"{fmt_cell(final['rre_median'], 2)} / {fmt_cell(own['rre_median'], 2)}",
+                     f"{fmt_cell(final['rte_median'], 3)} / {fmt_cell(own['rte_median'], 3)}",
+                     f"{kept} / {estimated}", f"+{gained} / −{lost}"])
+    if not rows:
+        return "", raw
+    header = ["Benchmark", "Variant", "Method", "Pairs", "RR pipeline (%)", "RR own (%)", "RR oracle (%)",
+              "RRE pipeline / own (°)", "RTE pipeline / own (m)", "FPFH pose kept / estimated",
+              "kept: gained / lost"]
     return markdown_table(header, rows, ["---", "---", "---"] + ["---:"] * (len(header) - 3)), raw
 
 

@@ -18,7 +18,8 @@ The second choice here is between RIGA's pose and a pose from FPFH's own matches
 (``policies.second_pose``; :func:`fpfh_support`, :func:`fpfh_choice`). There the two sets differ in
 size and in kind (a few hundred coarse-to-fine correspondences against thousands of feature
 matches), and cross support loses at low overlap (:func:`fpfh_choice`), so the pose with more
-inliers over both sets together is kept.
+inliers over both sets together is kept; with ``choice: inliers+normals`` not if it lays less than
+half as much of the source on the target with agreeing normals (:func:`normal_fitness`).
 """
 
 from __future__ import annotations
@@ -27,7 +28,14 @@ from typing import NamedTuple
 
 import numpy as np
 
+from riga.config import FPFH_CHOICES
+from riga.errors import InputError
 from riga.geometry.overlap import correspondence_inliers
+from riga.geometry.se3 import rotate_vectors, transform_points
+
+NORMAL_RADIUS = 0.05  # metres: normal_fitness's default reach (the second pose passes its finest ICP threshold)
+NORMAL_ANGLE = 30.0  # degrees: how far a moved normal may turn from its target neighbour's
+NORMAL_SHARE = 0.5  # inliers+normals: the FPFH pose needs at least this share of RIGA's normal fitness
 
 
 class ArbiterChoice(NamedTuple):
@@ -78,7 +86,35 @@ def fpfh_support(riga_pose: np.ndarray, fpfh_pose: np.ndarray, riga: tuple[np.nd
                        count(fpfh_pose, fpfh), len(riga[0]), len(fpfh[0]))
 
 
-def fpfh_choice(support: FpfhSupport, agree: bool) -> bool:
+def normal_fitness(T: np.ndarray, src_points: np.ndarray, src_normals: np.ndarray, tgt_points: np.ndarray,
+                   tgt_normals: np.ndarray, radius: float = NORMAL_RADIUS, max_angle: float = NORMAL_ANGLE,
+                   tree=None) -> float:
+    """The fraction of the (N, 3) source points that pose ``T`` (4, 4) lays within ``radius`` of
+    their nearest (M, 3) target point with the moved normal within ``max_angle`` degrees of that
+    point's normal. Normals oriented toward the sensors (the indoor preset's) make this a test of
+    the side a surface is seen from: a wrong pose that lays a surface against the back of another,
+    or a wall on a floor, finds points near it but not normals that agree. ``tree``: a SciPy
+    cKDTree of ``tgt_points`` when one is at hand."""
+    from scipy.spatial import cKDTree
+
+    from riga.geometry.neighbors import query_workers
+
+    src_points = np.asarray(src_points, dtype=np.float64)
+    if len(src_points) == 0 or len(tgt_points) == 0:
+        return 0.0
+    tree = tree if tree is not None else cKDTree(np.asarray(tgt_points, dtype=np.float64))
+    d, j = tree.query(transform_points(T, src_points), k=1, distance_upper_bound=radius, workers=query_workers())
+    near = np.isfinite(d)
+    if not near.any():
+        return 0.0
+    moved = rotate_vectors(np.asarray(T)[:3, :3], np.asarray(src_normals, dtype=np.float64)[near])
+    agree = np.einsum("ij,ij->i", moved, np.asarray(tgt_normals, dtype=np.float64)[j[near]]) > np.cos(
+        np.radians(max_angle))
+    return float(agree.sum() / len(src_points))
+
+
+def fpfh_choice(support: FpfhSupport, agree: bool, rule: str = "inliers",
+                normals: tuple[float, float] | None = None) -> bool:
     """Whether the FPFH pose replaces RIGA's (``policies.second_pose``): never when the two poses
     agree; otherwise when it has strictly more inliers among all the correspondences, RIGA's
     and FPFH's together (SC²'s own rule between hypotheses). Ties keep RIGA's pose.
@@ -88,9 +124,26 @@ def fpfh_choice(support: FpfhSupport, agree: bool) -> bool:
     other's set, the consensus arbiter's rule) keeps RIGA's wrong pose at low overlap on real
     scans, where RIGA's few right correspondences cannot outvote the chance inliers of
     FPFH's thousands.
+
+    ``rule="inliers+normals"`` (``policies.second_pose.choice``): the same, unless the FPFH pose's
+    :func:`normal_fitness` is under half of RIGA's (``normals`` = (RIGA's, FPFH's)): a pose that
+    lays surfaces against their backs finds chance inliers among thousands of FPFH matches, but
+    few normals that agree. Chosen on the tuning pairs of experiments/judge-own-pose (the held-out
+    walk's posed fragments and the posed slambook frames, 201 registrations): of the 34 pairs where
+    exactly one of the two poses registers, the inlier rule kept the right pose on 33; it lost one
+    to an FPFH pose whose normal fitness was 0.00 against RIGA's 0.19. Where the inlier rule chose
+    FPFH's pose, FPFH's normal fitness was at most 0.001 of RIGA's on 12 pairs (all 12 FPFH poses
+    wrong) and at least 0.65 of it on the other 20; the half lies in that gap. Requiring the larger
+    normal fitness instead lost a right FPFH pose whose normal fitness was 0.92 of RIGA's.
     """
+    if rule not in FPFH_CHOICES:
+        raise InputError(f"unknown second-pose choice {rule!r}; choose from {', '.join(FPFH_CHOICES)}")
     if agree:
         return False
     fpfh = support.fpfh_on_riga + support.fpfh_on_fpfh
     riga = support.riga_on_riga + support.riga_on_fpfh
-    return fpfh > riga
+    if rule == "inliers":
+        return fpfh > riga
+    if normals is None:
+        raise InputError("the inliers+normals choice needs the normal fitness of both poses")
+    return fpfh > riga and normals[1] >= NORMAL_SHARE * normals[0]

@@ -15,7 +15,8 @@ descriptors and one or two sets of RIGA's correspondences. The stage turns it in
    * :class:`Arbitrated` — the consensus's and the ranking's node pairs each estimated, the pose
      with more cross support kept (``policies.arbiter``; :mod:`riga.registration.arbiter`);
    * :class:`SecondPose` — a second pose from FPFH's own matches when RIGA's has little support,
-     kept when it has more inliers over both sets (``policies.second_pose``);
+     kept when it has more inliers over both sets (and, by ``choice``, agreeing normals;
+     ``policies.second_pose``);
 3. the :class:`~riga.registration.result.RegistrationResult` of the chosen pose.
 
 Restarts (``policies.restarts``) repeat the whole registration with another sampling and keep
@@ -37,7 +38,7 @@ from riga.geometry.overlap import correspondence_inliers, overlap_ratio
 from riga.geometry.se3 import point_distances
 from riga.model.frame import PreparedFrame
 from riga.model.matching import Correspondences
-from riga.registration.arbiter import arbitrate, fpfh_choice, fpfh_support
+from riga.registration.arbiter import arbitrate, fpfh_choice, fpfh_support, normal_fitness
 from riga.registration.estimators import Estimator, Icp, PoseEstimate, PoseProblem, Refined
 from riga.registration.result import RegistrationResult, Timings, descriptors_of, support_fields
 
@@ -206,8 +207,9 @@ class SecondPose:
     After ``inner``: when RIGA's pose has fewer than ``below`` inlier correspondences (0: always),
     the matches of :func:`~riga.geometry.fpfh.fpfh_correspondences` (all mutual ones, Lowe's ratio
     as confidence, each its own group; FPFH's voxel ``voxel``) are estimated by ``estimator`` and
-    :func:`~riga.registration.arbiter.fpfh_choice` keeps one of the two poses. The matches are
-    computed once per pair and shared by every estimator run on it (:meth:`PosePair.shared`).
+    :func:`~riga.registration.arbiter.fpfh_choice` keeps one of the two poses by its ``choice``
+    rule (``policies.second_pose.choice``). The matches are computed once per pair and shared by
+    every estimator run on it (:meth:`PosePair.shared`).
     """
 
     inner: Any
@@ -218,6 +220,7 @@ class SecondPose:
     inlier_threshold: float
     agree_below: float
     seed: int = 0
+    choice: str = "inliers"
 
     @property
     def name(self) -> str:
@@ -258,12 +261,22 @@ class SecondPose:
                                (fproblem.src, fproblem.tgt), thr)
         apart = point_distances(pose.transformation, fpose.transformation, sp.points)
         apart = float(np.sqrt(np.mean(apart * apart)))
-        use = fpfh_choice(support, apart < self.agree_below)
-        record = {"estimated": True, "riga_inliers": own, "chosen": bool(use), "apart_m": apart,
+        agree = apart < self.agree_below
+        normals = None
+        if self.choice == "inliers+normals" and not agree:
+            from scipy.spatial import cKDTree
+
+            tree = cKDTree(tp.points)
+            normals = tuple(normal_fitness(T, sp.points, sp.normals, tp.points, tp.normals, self.agree_below, tree=tree)
+                            for T in (pose.transformation, fpose.transformation))  # reach: the finest ICP threshold
+        use = fpfh_choice(support, agree, self.choice, normals)
+        record = {"estimated": True, "riga_inliers": own, "chosen": bool(use), "apart_m": apart, "choice": self.choice,
                   "support": support._asdict(), "transformation": fpose.transformation.tolist(),
                   "riga_transformation": pose.transformation.tolist(),
                   "fitness": {"riga": overlap_ratio(sp.points, tp.points, pose.transformation, thr),
                               "fpfh": overlap_ratio(sp.points, tp.points, fpose.transformation, thr)}}
+        if normals is not None:
+            record["normal_fitness"] = {"riga": normals[0], "fpfh": normals[1]}
         return ((fpose, fset) if use else None), record, shared_s
 
 
@@ -346,7 +359,7 @@ def build_pose_stage(config, est: Estimator, seed: int = 0) -> PoseStage:
     if p.second_pose.enabled:
         voxel = config.sampling.voxel_size or e.inlier_threshold / 4  # 2.5 cm at indoor's 10 cm, the baseline's ratio
         policy = SecondPose(policy, second_pose_estimator(est, config, seed), p.second_pose.below, p.second_pose.points,
-                            voxel, e.inlier_threshold, agree_below, seed)
+                            voxel, e.inlier_threshold, agree_below, seed, p.second_pose.choice)
     return PoseStage(policy, config.name, e.inlier_threshold, e.min_inliers, p.fpfh_matches,
                      config.sampling.voxel_size)
 
