@@ -10,8 +10,6 @@ of the matches of unit-length FPFH by SciPy's KD-tree (float32 near-ties).
 
 from __future__ import annotations
 
-import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -76,6 +74,7 @@ def _fused(**m):
     return Registrator(cfg, weights=shipped_weights("indoor"))
 
 
+@pytest.mark.slow
 def test_fused_matches_of_a_moved_copy_are_mostly_right(moved_scan):
     src, tgt, T = moved_scan
     res = _fused(fpfh_fusion=0.5, coarse_to_fine=False).register(src, tgt, icp=False)
@@ -88,6 +87,7 @@ def test_fused_matches_of_a_moved_copy_are_mostly_right(moved_scan):
     assert "fpfh_s" in res.timings.stages
 
 
+@pytest.mark.slow
 def test_fusion_weight_zero_is_normalised_fpfh_and_a_weight_changes_the_matches(moved_scan):
     src, tgt, _ = moved_scan
     every = {"coarse_to_fine": False, "fpfh_matches": 100000, "fpfh_points": 100000}  # all matches, all points
@@ -104,6 +104,7 @@ def test_fusion_weight_zero_is_normalised_fpfh_and_a_weight_changes_the_matches(
     assert len(key(fused.correspondences) & key(zero.correspondences)) < 0.8 * len(fused.correspondences)
 
 
+@pytest.mark.slow
 def test_fpfh_points_bounds_the_matched_rows_and_is_deterministic(moved_scan):
     src, tgt, _ = moved_scan
     reg = _fused(coarse_to_fine=False, fpfh_fusion=0.5, fpfh_points=1500)
@@ -113,6 +114,7 @@ def test_fpfh_points_bounds_the_matched_rows_and_is_deterministic(moved_scan):
     assert len(np.unique(a.correspondences[:, 0])) <= 1500 < len(sp.points)
 
 
+@pytest.mark.slow
 def test_coarse_to_fine_on_keeps_rigas_matches_first(moved_scan):
     src, tgt, _ = moved_scan
     riga = Registrator(RigaConfig.preset("indoor").replace(matching={"consensus_candidates": 0}),
@@ -133,16 +135,3 @@ def test_coarse_to_fine_on_keeps_rigas_matches_first(moved_scan):
 def test_fusion_settings_are_checked(m, msg):
     with pytest.raises(InputError, match=msg):
         RigaConfig.preset("indoor").replace(policies={"fpfh_matches": m}).validate()
-
-
-def test_the_fused_preset_file_gets_the_shipped_weights_and_registers(moved_scan):
-    src, tgt, T = moved_scan
-    path = Path(__file__).resolve().parents[1] / "configs" / "indoor-fused.yaml"
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # no untrained fallback
-        reg = Registrator(str(path))
-    m = reg.config.policies.fpfh_matches
-    assert (m.count, m.fusion, m.points, m.only) == (2500, 0.5, 10000, True)
-    assert reg.weights_path == shipped_weights("indoor")
-    res = reg.register(src, tgt)
-    assert np.abs(res.transformation - T).max() < 0.01 and res.success

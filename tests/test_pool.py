@@ -6,6 +6,7 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
+import pytest
 import torch
 import yaml
 
@@ -15,7 +16,7 @@ from riga.training.datasets import build_datasets, prepare_training_pair
 from riga.training.trainer import Trainer
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ROOT / "configs" / "train-tiny.yaml"
+TINY = ROOT / "tests" / "fixtures" / "train-tiny.yaml"
 
 
 def _config(tmp_path: Path, **run) -> Path:
@@ -58,6 +59,7 @@ def test_pool_key_ignores_set_sizes_but_not_what_decides_a_pair(tmp_path):
     assert pool_key(d, s, 1, False) != k
 
 
+@pytest.mark.slow
 def test_filled_pool_gives_the_same_training_step(tmp_path):
     """Workers fill the pool; a trainer reading it takes exactly the step it would take
     preparing the pairs itself."""

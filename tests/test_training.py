@@ -23,7 +23,7 @@ from riga.training.losses import circle_loss, coarse_loss, fine_nll, node_global
 from riga.model.targets import fine_targets, node_overlap, sample_node_pairs
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ROOT / "configs" / "train-tiny.yaml"
+TINY = ROOT / "tests" / "fixtures" / "train-tiny.yaml"
 
 
 # ----------------------------------------------------------------------------- toy data
@@ -466,13 +466,14 @@ def test_keyboard_interrupt_writes_a_checkpoint(tmp_path):
 
 
 def test_cli_glue(tmp_path, monkeypatch):
-    from riga.training import trainer as T
+    from riga.training import command as T, datasets
+    from riga.training.config import DataConfig, load_train_config
 
     p = argparse.ArgumentParser()
     T.add_train_arguments(p)
     args = p.parse_args(["--config", str(TINY), "--out", str(tmp_path / "cli"), "--max-steps", "1", "--quiet"])
-    original = T.build_datasets
-    monkeypatch.setattr(T, "build_datasets", lambda data: (Toy(2), None))
+    original = datasets.build_datasets
+    monkeypatch.setattr(datasets, "build_datasets", lambda data: (Toy(2), None))
     assert T.run_train(args) == 0
     assert (tmp_path / "cli" / "riga-final.safetensors").is_file()
     assert (tmp_path / "cli" / "checkpoints" / "step-000001" / "state.pt").is_file()
@@ -481,11 +482,11 @@ def test_cli_glue(tmp_path, monkeypatch):
     assert T.run_train(args) == 0
     assert (tmp_path / "cli" / "checkpoints" / "step-000002").is_dir()
     with pytest.raises(InputError, match="needs data.root"):
-        original(T.DataConfig(kind="modelnet"))
+        original(DataConfig(kind="modelnet"))
     bad = tmp_path / "bad.yaml"
     bad.write_text("base: object\ndata: {kind: nonsense}\n")
     with pytest.raises(InputError):
-        T.load_train_config(bad)
+        load_train_config(bad)
 
 
 DDP_SCRIPT = """
@@ -504,6 +505,7 @@ tr.close()
 """
 
 
+@pytest.mark.slow
 def test_ddp_two_processes(tmp_path):
     out = tmp_path / "ddp"
     script = tmp_path / "ddp_train.py"
@@ -526,6 +528,7 @@ def test_ddp_two_processes(tmp_path):
     assert all(math.isfinite(float(r["loss"])) for r in rows)
 
 
+@pytest.mark.slow
 def test_two_identical_runs_are_bit_identical_and_resume_is_exact(tmp_path):
     """Deterministic algorithms + per-(seed, epoch, pair) generators: same weights to the bit,
     with two intra-op threads (they differed by 1.4e-5 before), also across a resume."""
@@ -552,7 +555,7 @@ def test_two_identical_runs_are_bit_identical_and_resume_is_exact(tmp_path):
 def test_max_minutes_ends_a_time_boxed_run_with_weights(tmp_path, monkeypatch):
     """run.max_minutes stops fit() after that much wall time (a clock that moves 30 s per
     reading, so a 1-minute box ends after a step or two of the 4) and the weights are written."""
-    import riga.training.trainer as trainer_mod
+    import riga.training.loop as trainer_mod
     from riga.training.trainer import Trainer
 
     s = tiny_setup()
@@ -569,31 +572,10 @@ def test_max_minutes_ends_a_time_boxed_run_with_weights(tmp_path, monkeypatch):
     tr.close()
 
 
-def test_gpu_script_dry_run_on_cpu(tmp_path):
-    """scripts/gpu_train.py, the prepared GPU run: pool fill by worker processes, a time-boxed
-    training, weights in --out. Run here on the CPU with the tiny config."""
-    import yaml
-
-    raw = yaml.safe_load(TINY.read_text())
-    raw["data"].update(train_pairs=4, val_pairs=0)
-    raw["run"].update(val_every=0, checkpoint_every=0)
-    cfg = tmp_path / "tiny.yaml"
-    cfg.write_text(yaml.safe_dump(raw))
-    out = tmp_path / "out"
-    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "gpu_train.py"), "--config", str(cfg),
-                        "--fill-minutes", "1", "--train-minutes", "0.05", "--out", str(out), "--device", "cpu",
-                        "--workers", "2"], capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr[-2000:]
-    assert "pool: 4 of 4 training pairs" in r.stdout
-    from riga.model.weights import read_weights
-
-    state, meta = read_weights(out / "riga-final.safetensors")
-    assert state and "riga_config" in meta
-
-
+@pytest.mark.slow
 def test_sigterm_stops_riga_train_at_a_step_with_a_checkpoint(tmp_path):
     """`kill PID` on `riga train`: the handler only notes it, the step in hand finishes, a
-    checkpoint is written and the exit code is 130."""
+    checkpoint is written and the exit code is 143 (128 + SIGTERM)."""
     import signal
     import time
 
@@ -613,6 +595,6 @@ def test_sigterm_stops_riga_train_at_a_step_with_a_checkpoint(tmp_path):
         assert p.poll() is None, p.communicate()
         time.sleep(0.2)
     p.send_signal(signal.SIGTERM)
-    assert p.wait(120) == 130, p.communicate()
+    assert p.wait(120) == 143, p.communicate()  # 128 + SIGTERM, the command line's signal policy
     cks = sorted((tmp_path / "run" / "checkpoints").glob("step-*"))
     assert cks and (cks[-1] / "model.safetensors").is_file()

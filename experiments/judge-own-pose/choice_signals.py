@@ -76,7 +76,8 @@ def pairs_of(data: str, seed: int, n: int, split: str = "val", stride: int = 5, 
         ds = PosedFragmentPairs(split=split, stride=stride, overlap_range=tuple(overlap), n=n, seed=seed)
         return [ds[i] for i in range(len(ds))]
     if data == "posed-frames":
-        from riga.data.posed_frames import PosedFramePairs
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the lab package
+        from lab.posed_frames import PosedFramePairs
 
         ds = PosedFramePairs(n=n, seed=seed)
         return [ds[i] for i in range(len(ds))]
