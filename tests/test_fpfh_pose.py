@@ -272,6 +272,9 @@ def test_only_indoor_estimates_the_second_pose():
     """Measured indoors only (docs/presets.md): outdoor (indoor's model at 12x) and object keep it off."""
     m = RigaConfig.preset("indoor").policies.second_pose
     assert m.enabled and m.below == 50
+    # the normals veto ships: it registered as many rotated real pairs as the inlier rule alone
+    # (experiments/judge-own-pose/README.md, seeds 0-2 and 30-32); the dataclass default stays the old rule
+    assert m.choice == "inliers+normals" and RigaConfig().policies.second_pose.choice == "inliers"
     assert not RigaConfig.preset("outdoor").policies.second_pose.enabled
     assert not RigaConfig.preset("object").policies.second_pose.enabled
 

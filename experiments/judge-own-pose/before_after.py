@@ -15,7 +15,9 @@ Per subset (3DMatch / 3DLoMatch, the rotated variant: 15 pairs a seed) and seed:
 registers (RMSE₁ < 0.2 m), RIGA's own pose (the pose before the second pose), the oracle (the better
 candidate by the ground truth) and the ``fpfh-sc2`` baseline of the same run; then the ship rule of
 README.md (the new rule registers no fewer pairs than the old one on either subset, pooled over the
-seeds). ``--json``: the per-pair records.
+seeds). IR: the mean inlier ratio (0.1 m) of RIGA's own correspondences over the pairs where FPFH's
+pose was not kept (where it was, the record holds FPFH's correspondences instead). ``--json``: the
+per-pair records.
 """
 
 from __future__ import annotations
@@ -74,8 +76,8 @@ def table(records: list[dict]) -> tuple[str, dict]:
         by[(r["benchmark"], r["seed"])].append(r)
     seeds = sorted({r["seed"] for r in records})
     lines = ["| subset | seed | pairs | old rule (`inliers`) | new rule (`inliers+normals`) | RIGA's own pose | oracle "
-             "| `fpfh-sc2` | FPFH pose kept old / new |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+             "| `fpfh-sc2` | FPFH pose kept old / new | IR of RIGA's correspondences (pairs) |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     pooled = {}
     for b in SUBSETS:
         tot = defaultdict(int)
@@ -87,8 +89,11 @@ def table(records: list[dict]) -> tuple[str, dict]:
             fs = [r["fpfh_sc2"] for r in rs if r["fpfh_sc2"] is not None]
             f = f"{sum(fs)}/{len(fs)}" if fs else "–"
             bold = "**" if s == "pooled" else ""
+            # the row's correspondences are FPFH's where FPFH's pose was kept: RIGA's IR only elsewhere
+            irs = [r["ir"] for r in rs if not r["new_kept"]]
+            ir = f"{100 * sum(irs) / len(irs):.1f} % ({len(irs)})" if irs else "–"
             lines.append(f"| {b} | {bold}{s}{bold} | {len(rs)} | {bold}{n['old']}{bold} | {bold}{n['new']}{bold} | "
-                         f"{n['own']} | {n['oracle']} | {f} | {n['old_kept']} / {n['new_kept']} |")
+                         f"{n['own']} | {n['oracle']} | {f} | {n['old_kept']} / {n['new_kept']} | {ir} |")
             if s == "pooled":
                 tot = {**n, "pairs": len(rs), "fpfh_sc2": sum(fs) if fs else None}
         pooled[b] = dict(tot)

@@ -33,4 +33,5 @@ estimator:
   icp: {enabled: true, scales: [4, 2, 1]}
 policies:
   arbiter: true            # consensus pose only when the ranking's correspondences support it more
-  second_pose: {enabled: true, below: 50}   # FPFH's own pose when RIGA's has < 50 inliers
+  second_pose: {enabled: true, below: 50,   # FPFH's own pose when RIGA's has < 50 inliers,
+                choice: inliers+normals}  # kept on more inliers, unless under half RIGA's normal fitness
