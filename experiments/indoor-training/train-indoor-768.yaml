@@ -7,4 +7,6 @@ base: compare-attention-k2c-softmax.yaml
 sampling: {num_nodes: 768}
 training: {learning_rate: 1.5e-4}
 data: {seed: 71}
+# the second-pose choice indoor had when the file was trained (indoor now ships inliers+normals)
+policies: {second_pose: {choice: inliers}}
 run: {out_dir: runs/train-indoor-768, pool_dir: runs/pool768, checkpoint_every: 50}
