@@ -16,7 +16,7 @@ from riga.config import RigaConfig, build_dataclass, deep_merge, preset_dict, re
 
 LOSS_KEYS = ("node_pair_weighting", "circle_overlap_weighting", "circle_normalize", "fine_reduction", "coarse_loss",
              "coarse_temperature", "coarse_global_weight")
-DATA_KINDS = ("synthetic-indoor", "synthetic-object", "real-crops", "real-views", "posed-fragments", "mixed", "modelnet", "3dmatch", "kitti")
+DATA_KINDS = ("synthetic-indoor", "synthetic-object", "synthetic-shapes", "real-crops", "real-views", "posed-fragments", "mixed", "modelnet", "3dmatch", "kitti")
 
 
 # ============================================================================ configuration
@@ -26,7 +26,7 @@ DATA_KINDS = ("synthetic-indoor", "synthetic-object", "real-crops", "real-views"
 class DataConfig:
     """The ``data:`` section of a training YAML.
 
-    kind: synthetic-indoor | synthetic-object | real-crops | real-views | posed-fragments | mixed |
+    kind: synthetic-indoor | synthetic-object | synthetic-shapes | real-crops | real-views | posed-fragments | mixed |
         modelnet | 3dmatch | kitti, or "package.module:ClassName", a data set class of your own
         (called as ``ClassName(root=, n=, seed=, **options)``; pairs are RegistrationPair).
         real-crops: two crops of one real view of ``train-real/`` (riga.data.real_crops;
@@ -35,7 +35,9 @@ class DataConfig:
         validation: other cuts of the same labelled pairs); posed-fragments: fragments fused from a posed
         depth sequence (riga.data.posed_fragments; default the HoloLens office walk of
         train-real, its last fifth held out for validation); mixed: ``options.parts`` is a list of
-        ``{kind, share, options}``, pair i drawn from one part by the shares.
+        ``{kind, share, options}``, pair i drawn from one part by the shares; synthetic-shapes:
+        procedural shapes of many families and mesh files (``options.meshes``, relative to
+        ``root``, default the data root) under the ModelNet protocol (riga.data.synthetic.shape_pairs).
     root: data folder (modelnet, 3dmatch, kitti; real-crops, real-views: default $RIGA_DATA/train-real).
     train_pairs / val_pairs: use the first this many pairs (None: all; synthetic: required
         size of the generated sets).

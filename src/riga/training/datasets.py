@@ -67,6 +67,11 @@ def build_datasets(data: DataConfig) -> tuple[Any, Any]:
                                **opts)
         val = SyntheticPairs(kind=k, n=int(data.val_pairs or 0), seed=vseed, **vopts)
         return train, val
+    if kind == "synthetic-shapes":  # procedural shapes and mesh files under the ModelNet protocol
+        ShapePairs = _lazy("riga.data.synthetic.shape_pairs", "ShapePairs", kind)
+        train = ShapePairs(n=200 if data.train_pairs is None else int(data.train_pairs), seed=data.seed,
+                           root=data.root, **opts)
+        return train, ShapePairs(n=int(data.val_pairs or 0), seed=data.validation_seed, root=data.root, **vopts)
     if kind == "real-crops":
         Pairs = _lazy("riga.data.real_crops", "RealCropPairs", kind)
         from riga.data.real_crops import VALIDATION_VIEWS
