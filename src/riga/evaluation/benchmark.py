@@ -32,7 +32,7 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> argparse.Argumen
     p = parser
     p.add_argument("--suite", choices=SUITES, default="real-scans", help="which table(s) (default: real-scans)")
     p.add_argument("--preset", default=None,
-                   help="RIGA preset or YAML (default: indoor; object for --suite objects; outdoor for kitti)")
+                   help="RIGA preset or YAML (default: indoor; object for --suite objects and shapes; outdoor for kitti)")
     p.add_argument("--weights", default="default",
                    help="a .safetensors file; 'default' = shipped for the preset; 'none' = untrained")
     p.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS, metavar="METHOD",
@@ -55,7 +55,7 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> argparse.Argumen
     p.add_argument("--fmr-threshold", type=float, default=0.05, help="FMR inlier-ratio threshold (0.05)")
     p.add_argument("--baseline-voxel", type=float, default=None, metavar="M",
                    help="voxel of FPFH/ICP (default: the preset's, 0.05 for objects, 0.3 for KITTI)")
-    p.add_argument("--pairs-per-mesh", type=int, default=1, metavar="N", help="objects: pairs per mesh (1)")
+    p.add_argument("--pairs-per-mesh", type=int, default=1, metavar="N", help="objects, shapes: pairs per mesh (1)")
     p.add_argument("--meshes", nargs="+", default=None, metavar="FILE", help="objects: mesh files to use")
     p.add_argument("--modelnet-root", default=None, metavar="DIR", help="objects: ModelNet40 HDF5 folder")
     p.add_argument("--ir-threshold-objects", type=float, default=0.02, help=argparse.SUPPRESS)
@@ -69,6 +69,12 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> argparse.Argumen
     p.add_argument("--gt", default=None, metavar="DIR", help="threedmatch: benchmark folder with gt.log/gt.info")
     p.add_argument("--sequences", nargs="+", type=int, default=None, help="kitti: sequences (default 8 9 10)")
     p.add_argument("--ir-threshold-kitti", type=float, default=0.6, help=argparse.SUPPRESS)
+    p.add_argument("--shape-sets", nargs="+", default=["held-out"], metavar="SET",
+                   help="shapes: held-out (meshes no training run read; scripts/fetch-held-out-meshes.sh) "
+                        "and/or shared (the training meshes under $RIGA_DATA/objects)")
+    p.add_argument("--seeds", nargs="+", type=int, default=None, metavar="S", help="shapes: seeds (default 0 1 2)")
+    p.add_argument("--shapes-root", default=None, metavar="DIR",
+                   help="shapes: folder of the held-out meshes (default $RIGA_HELD_OUT_MESHES or data/held-out-meshes/cgal)")
     return p
 
 

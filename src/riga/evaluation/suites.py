@@ -10,6 +10,8 @@
   frames first), RRE/RTE (median over the successful pairs of a scene, mean over scenes).
   Plus the #samples sweep of Tables 3–4 / Fig. 6 for RIGA.
 * ``objects``: Table 1's four settings on real meshes (and ModelNet40 HDF5).
+* ``shapes``: objects on named shape sets (the held-out meshes, the shared ones), several seeds,
+  mean / median RRE and RTE, shares within 1° / 5° / 10°, Chamfer (:mod:`.shape_suite`).
 * ``runtime``: Table A1 (description / registration / total seconds per pair).
 * ``ablations``: the real-scans metrics of several checkpoints.
 * ``threedmatch`` / ``kitti``: the full data sets in their public layouts.
@@ -36,7 +38,7 @@ from riga.evaluation.tables import (
 )
 
 
-SUITES = ("real-scans", "objects", "runtime", "ablations", "threedmatch", "kitti")
+SUITES = ("real-scans", "objects", "shapes", "runtime", "ablations", "threedmatch", "kitti")
 DEFAULT_SAMPLES = (5000, 2500, 1000, 500, 250)
 OBJECT_SETTINGS = (("unseen", 45.0), ("unseen", 180.0), ("noise", 45.0), ("noise", 180.0))
 OBJECT_DIRS = ("scanned-and-cad-models", "modelnet40-meshes")
@@ -447,7 +449,13 @@ def suite_kitti(args: BenchmarkOptions, machine: str) -> SuiteOutput:
     return SuiteOutput(md, payload)
 
 
-SUITE_RUNNERS = {"real-scans": suite_real_scans, "objects": suite_objects, "runtime": suite_runtime,
+def suite_shapes(args: BenchmarkOptions, machine: str) -> SuiteOutput:
+    from riga.evaluation.shape_suite import suite_shapes as run
+
+    return run(args, machine)
+
+
+SUITE_RUNNERS = {"real-scans": suite_real_scans, "objects": suite_objects, "shapes": suite_shapes, "runtime": suite_runtime,
            "ablations": suite_ablations, "threedmatch": suite_threedmatch, "kitti": suite_kitti}
 
 
@@ -486,6 +494,9 @@ class BenchmarkOptions:
     gt: str | None = None
     sequences: Sequence[int] | None = None
     ir_threshold_kitti: float = 0.6
+    shape_sets: Sequence[str] = ("held-out",)  # shapes: named sets (riga.evaluation.shape_sets)
+    seeds: Sequence[int] | None = None  # shapes: seeds (None: 0 1 2)
+    shapes_root: str | None = None  # shapes: folder of the held-out meshes
 
     def check(self) -> "BenchmarkOptions":
         if self.suite not in SUITES:
@@ -496,6 +507,10 @@ class BenchmarkOptions:
             raise InputError(f"--motions must be >= 0, got {self.motions}")
         if self.pairs_per_mesh < 1:
             raise InputError(f"--pairs-per-mesh must be >= 1, got {self.pairs_per_mesh}")
+        from riga.evaluation.shape_sets import SHAPE_SETS
+
+        if self.suite == "shapes" and (not self.shape_sets or set(self.shape_sets) - set(SHAPE_SETS)):
+            raise InputError(f"--shape-sets must name some of {', '.join(SHAPE_SETS)}, got {list(self.shape_sets)}")
         if any(int(n) <= 0 for n in self.samples):
             raise InputError("--samples must be positive numbers")
         return self

@@ -34,6 +34,8 @@ inliers (step 5), so a node pair counts once however many correspondences it giv
 
 from __future__ import annotations
 
+import hashlib
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -201,6 +203,43 @@ def _residuals(R: np.ndarray, t: np.ndarray, src: np.ndarray, tgt: np.ndarray) -
     return np.linalg.norm(np.einsum("sij,cj->sci", R, src) + t[:, None] - tgt[None], axis=-1)
 
 
+_MEMO_LOCK = threading.Lock()
+_MEMO: dict = {}  # the last seed stage: {"key": digest, "value": (R, t, seeds)}
+
+
+def seed_stage(s: np.ndarray, q: np.ndarray, groups: np.ndarray | None, inlier_threshold: float,
+               num_seeds: int, k1: int, k2: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Steps 1–4 on the used correspondences: (R (S, 3, 3), t (S, 3), seeds (S,)), read-only.
+
+    s, q: (C, 3) float64; groups: (C,) or None. The last result is kept, keyed by the inputs'
+    bytes, so hypothesis verification (:func:`riga.registration.verify.sc2_hypotheses`) reads
+    the seed hypotheses of the consensus it follows instead of computing them again.
+    """
+    h = hashlib.sha1()
+    for a in (s, q) + (() if groups is None else (np.ascontiguousarray(groups),)):
+        h.update(np.ascontiguousarray(a).tobytes())
+    h.update(repr((groups is None, float(inlier_threshold), int(num_seeds), int(k1), int(k2))).encode())
+    key = h.digest()
+    with _MEMO_LOCK:
+        if _MEMO.get("key") == key:
+            return _MEMO["value"]
+    soft, hard = compatibility(s, q, inlier_threshold)
+    if groups is not None:
+        same = groups[:, None] == groups[None, :]
+        soft[same] = 0.0
+        hard[same] = 0.0
+        del same
+    score = leading_eigenvector(soft)
+    del soft
+    seeds = select_seeds(score, s, inlier_threshold, num_seeds)
+    R, t, _ = seed_hypotheses(s, q, hard, seeds, k1, k2)
+    for a in (R, t, seeds):
+        a.setflags(write=False)
+    with _MEMO_LOCK:
+        _MEMO.update(key=key, value=(R, t, seeds))
+    return R, t, seeds
+
+
 def sc2_consensus(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | None = None, *,
                   inlier_threshold: float = 0.1, num_seeds: int = 100, k1: int = 30, k2: int = 20,
                   max_correspondences: int = MAX_CORRESPONDENCES, refine_iterations: int = 5,
@@ -230,18 +269,8 @@ def sc2_consensus(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | Non
         raise InputError(f"groups must have shape ({len(src)},), got {np.shape(groups)}")
     used = subsample(confidence, len(src), int(max_correspondences), seed)
     s, q = src[used], tgt[used]
-    soft, hard = compatibility(s, q, inlier_threshold)
-    if groups is not None:
-        g = np.asarray(groups)[used]
-        same = g[:, None] == g[None, :]
-        soft[same] = 0.0
-        hard[same] = 0.0
-        del same
-    score = leading_eigenvector(soft)
-    del soft
-    seeds = select_seeds(score, s, inlier_threshold, num_seeds)
-    R, t, _ = seed_hypotheses(s, q, hard, seeds, k1, k2)
-    del hard
+    g = None if groups is None else np.asarray(groups)[used]
+    R, t, seeds = seed_stage(s, q, g, inlier_threshold, num_seeds, k1, k2)
     res = _residuals(R, t, s, q)  # (S, C)
     inl = res < inlier_threshold
     counts = inl.sum(1)
@@ -255,7 +284,7 @@ def sc2_consensus(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | Non
         hit[rows, gi[cols]] = True
         keys.append(-hit.sum(1))
     best = int(np.lexsort(tuple(keys))[0])
-    Rb, tb = torch.as_tensor(R[best]), torch.as_tensor(t[best])
+    Rb, tb = torch.as_tensor(np.array(R[best])), torch.as_tensor(np.array(t[best]))
     S_all, T_all = torch.as_tensor(src), torch.as_tensor(tgt)
     for _ in range(int(refine_iterations)):
         m = ((S_all @ Rb.T + tb) - T_all).norm(dim=-1) < inlier_threshold

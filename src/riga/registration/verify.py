@@ -174,16 +174,8 @@ def sc2_hypotheses(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | No
             raise InputError(f"{name} must have shape ({len(src)},), got {np.shape(x)}")
     used = _sc2.subsample(confidence, len(src), int(max_correspondences), seed)
     s, q = src[used], tgt[used]
-    soft, hard = _sc2.compatibility(s, q, inlier_threshold)
-    g = None
-    if groups is not None:
-        g = np.asarray(groups)[used]
-        same = g[:, None] == g[None, :]
-        soft[same] = 0.0
-        hard[same] = 0.0
-    score = _sc2.leading_eigenvector(soft)
-    seeds = _sc2.select_seeds(score, s, inlier_threshold, num_seeds)
-    R, t, _ = _sc2.seed_hypotheses(s, q, hard, seeds, k1, k2)
+    g = None if groups is None else np.asarray(groups)[used]
+    R, t, seeds = _sc2.seed_stage(s, q, g, inlier_threshold, num_seeds, k1, k2)  # the consensus's own, when it ran
     res = np.linalg.norm(np.einsum("sij,cj->sci", R, s) + t[:, None] - q[None], axis=-1)
     inl = res < inlier_threshold
     counts = inl.sum(1)
@@ -202,7 +194,7 @@ def sc2_hypotheses(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | No
         raw = make_transform(R[i], t[i])
         if tol > 0 and any(_rms_apart(raw, K, src) < tol for K in kept):
             continue  # refining it would only bring it nearer the pose it already matches
-        Rb, tb = torch.as_tensor(R[i]), torch.as_tensor(t[i])
+        Rb, tb = torch.as_tensor(np.array(R[i])), torch.as_tensor(np.array(t[i]))
         for _ in range(int(refine_iterations)):
             m = ((S_all @ Rb.T + tb) - T_all).norm(dim=-1) < inlier_threshold
             if int(m.sum()) < 3:

@@ -220,9 +220,10 @@ def csg(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     return b.arrays()
 
 
-def near_symmetric(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def near_symmetric(rng: np.random.Generator, with_symmetry: bool = False):
     """A shape united with its copy turned 180° about an axis through the origin (or mirrored
-    across a plane through it), then made asymmetric by one small part (3–15 % of the size)."""
+    across a plane through it), then made asymmetric by one small part (3–15 % of the size).
+    (V, F), and with ``with_symmetry`` the (4, 4) turn or mirror the shape nearly keeps."""
     b = _Builder()
     if rng.random() < 0.5:
         base = _Builder()
@@ -249,7 +250,8 @@ def near_symmetric(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     anchor = allV[int(rng.integers(len(allV)))]
     s = rng.uniform(0.03, 0.15) * np.linalg.norm(allV - allV.mean(0), axis=1).max()
     b.add(Vs, Fs, _T(anchor, s * rng.uniform(0.5, 1.5, size=3), random_rotation(rng)))
-    return b.arrays()
+    V, F = b.arrays()
+    return (V, F, M) if with_symmetry else (V, F)
 
 
 # ----------------------------------------------------------------------------- draw
