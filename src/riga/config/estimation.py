@@ -12,9 +12,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+from riga.argtypes import MAX_RESTARTS  # the command line parses the same bound
 from riga.errors import InputError
 
-MAX_RESTARTS = 64  # each restart costs about one registration
 VERIFY_SCORES = ("fitness", "normals", "visibility", "combined")
 
 
