@@ -86,3 +86,13 @@ def test_bad_shape_set_exits_2(tmp_path, capsys):
     assert main(["benchmark", "--suite", "shapes", "--shape-sets", "teapots", "--out", str(tmp_path), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--shape-sets" in err[0]
+
+
+def test_absent_held_out_meshes_one_line_exit_2_no_output(tmp_path, monkeypatch, capsys):
+    """The product never fetches the meshes itself: without them the suite says how to get them, once."""
+    monkeypatch.setenv("RIGA_HELD_OUT_MESHES", str(tmp_path / "absent"))
+    out = tmp_path / "out"
+    assert main(["benchmark", "--suite", "shapes", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "fetch-held-out-meshes.sh" in err[0] and "32 of 32 meshes missing" in err[0]
+    assert not (out / "shapes.md").exists() and not (out / "shapes.json").exists()
