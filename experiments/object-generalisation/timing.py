@@ -1,7 +1,7 @@
 """CPU seconds a pair of the `object` preset: verification off, on, and on with SC²'s seed
 hypotheses computed again (the cost before `riga.registration.sc2.seed_stage` kept them).
 
-    OMP_NUM_THREADS=1 nice -n 5 .venv/bin/python experiments/object-generalisation/timing.py 16
+    OMP_NUM_THREADS=1 nice -n 5 .venv/bin/python experiments/object-generalisation/timing.py 16 [WEIGHTS]
 
 The first N pairs of seed 0 of the shared meshes (`riga.evaluation.shape_sets`, 1 pair a mesh),
 each setting the best of 3 runs of `Registrator.register`, CPU time of this process
@@ -36,7 +36,7 @@ def main() -> None:
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 16
     torch.set_num_threads(1)
     pairs = shape_pairs(shape_set_paths("shared"), 0, 1)[:n]
-    on = Registrator("object", seed=0)
+    on = Registrator("object", weights=sys.argv[2], seed=0) if len(sys.argv) > 2 else Registrator("object", seed=0)
     cfg = RigaConfig.preset("object").replace(policies={"verify": {"enabled": False}}).validate()
     off = Registrator(cfg, weights=on.weights_path, seed=0)
     stage = sc2.seed_stage
