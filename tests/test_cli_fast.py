@@ -95,6 +95,7 @@ def test_the_parsers_name_lists_are_the_modules_own():
     from riga.evaluation import options as ev
     from riga.evaluation.evaluate import PROTOCOLS
     from riga.evaluation.methods import METHODS
+    from riga.evaluation.shape_sets import SHAPE_SETS
     from riga.evaluation.suites import DEFAULT_SAMPLES, LIDAR_GAPS, LIDAR_METHODS, SUITES
     from riga.config import available_presets
     from riga.registration.estimators import ESTIMATORS
@@ -108,6 +109,7 @@ def test_the_parsers_name_lists_are_the_modules_own():
     assert ev.PROTOCOL_NAMES == tuple(sorted(PROTOCOLS))
     assert ev.METHOD_NAMES == METHODS and ev.SUITE_NAMES == SUITES and ev.DEFAULT_SAMPLES == DEFAULT_SAMPLES
     assert ev.LIDAR_METHOD_NAMES == LIDAR_METHODS and ev.LIDAR_GAPS == LIDAR_GAPS
+    assert ev.SHAPE_SET_NAMES == SHAPE_SETS
     assert batch_options.METHODS == BATCH_METHODS
     assert (vo.DEFAULT_SIZE, vo.TSNE_POINTS, vo.VIEW_POINTS) == (DEFAULT_SIZE, TSNE_POINTS, VIEW_POINTS)
 

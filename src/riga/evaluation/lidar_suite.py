@@ -28,7 +28,7 @@ import numpy as np
 from riga.errors import InputError
 from riga.evaluation.methods import FpfhRansacMethod, FpfhSc2Method, RigaMethod, build_methods
 from riga.evaluation.scoring import score_pair
-from riga.evaluation.suites import LIDAR_GAPS, LIDAR_METHODS, SuiteOutput, common_lines, make_registrator, preset_for, section, warm_up
+from riga.evaluation.suite_parts import LIDAR_GAPS, LIDAR_METHODS, SuiteOutput, common_lines, make_registrator, preset_for, section, warm_up
 from riga.evaluation.tables import fmt_cell, markdown_table, methods_block, model_block
 
 LIDAR_ONLY_METHODS = ("riga", "kiss-matcher")

@@ -10,11 +10,12 @@ from riga.argtypes import bounds, count, real, seed
 PROTOCOL_NAMES = ("geotransformer", "official", "predator")  # riga.evaluation.evaluate.PROTOCOLS
 METHOD_NAMES = ("riga-ransac", "riga-lgr", "riga-svd", "riga-sc2", "fpfh-ransac", "fpfh-ransac-icp", "fpfh-sc2",
                 "icp")  # riga.evaluation.methods.METHODS
-SUITE_NAMES = ("real-scans", "objects", "runtime", "ablations", "threedmatch", "kitti",
+SUITE_NAMES = ("real-scans", "objects", "shapes", "runtime", "ablations", "threedmatch", "kitti",
                "lidar")  # evaluation.suites.SUITES
 LIDAR_METHOD_NAMES = ("riga", "fpfh-ransac", "fpfh-sc2", "kiss-matcher")  # evaluation.suites.LIDAR_METHODS
 LIDAR_GAPS = (2, 4, 8, 12, 24, 32, 40, 48)  # evaluation.suites.LIDAR_GAPS: scans apart
 MAX_SHIFT = 1000.0  # metres: a scan's random motion beyond a city block says nothing more
+SHAPE_SET_NAMES = ("held-out", "shared")  # riga.evaluation.shape_sets.SHAPE_SETS
 DEFAULT_SAMPLES = (5000, 2500, 1000, 500, 250)  # riga.evaluation.suites.DEFAULT_SAMPLES
 MAX_THRESHOLD = 100.0  # metres: a residual threshold beyond a building's size scores nothing
 MAX_SAMPLES = 10**6
@@ -59,7 +60,7 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> argparse.Argumen
     thr_text = bounds(0.0, MAX_THRESHOLD, lo_open=True)
     p.add_argument("--suite", choices=SUITE_NAMES, default="real-scans", help="which table(s) (default: real-scans)")
     p.add_argument("--preset", default=None,
-                   help="RIGA preset or YAML (default: indoor; object for --suite objects; outdoor for kitti)")
+                   help="RIGA preset or YAML (default: indoor; object for --suite objects and shapes; outdoor for kitti)")
     p.add_argument("--weights", default="default",
                    help="a .safetensors file; 'default' = shipped for the preset; 'none' = untrained")
     lidar_only = tuple(m for m in LIDAR_METHOD_NAMES if m not in METHOD_NAMES)
@@ -88,7 +89,7 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> argparse.Argumen
     p.add_argument("--baseline-voxel", type=real(0.0, 1e4, lo_open=True), default=None, metavar="M",
                    help="voxel of FPFH/ICP, in (0, 1e4] (default: the preset's, 0.05 for objects, 0.3 for KITTI)")
     p.add_argument("--pairs-per-mesh", type=count(1, 1000), default=1, metavar="N",
-                   help="objects: pairs per mesh, in [1, 1000] (1)")
+                   help="objects, shapes: pairs per mesh, in [1, 1000] (1)")
     p.add_argument("--meshes", nargs="+", default=None, metavar="FILE", help="objects: mesh files to use")
     p.add_argument("--modelnet-root", default=None, metavar="DIR", help="objects: ModelNet40 HDF5 folder")
     p.add_argument("--ir-threshold-objects", type=thr, default=0.02, help=argparse.SUPPRESS)
@@ -114,4 +115,11 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> argparse.Argumen
     p.add_argument("--max-shift", type=real(0.0, MAX_SHIFT), default=5.0, metavar="M",
                    help=f"lidar: largest translation of a scan's random motion, metres, in {bounds(0.0, MAX_SHIFT)} "
                         "(default 5)")
+    p.add_argument("--shape-sets", nargs="+", choices=SHAPE_SET_NAMES, default=["held-out"], metavar="SET",
+                   help="shapes: held-out (meshes no training run read; the optional lab step "
+                        "scripts/fetch-held-out-meshes.sh) and/or shared (the training meshes under $RIGA_DATA/objects)")
+    p.add_argument("--seeds", nargs="+", type=seed, default=None, metavar="S",
+                   help="shapes: seeds, each in [0, 2**32) (default 0 1 2)")
+    p.add_argument("--shapes-root", default=None, metavar="DIR",
+                   help="shapes: folder of the held-out meshes (default $RIGA_HELD_OUT_MESHES or data/held-out-meshes/cgal)")
     return p

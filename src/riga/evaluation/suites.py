@@ -10,6 +10,8 @@
   frames first), RRE/RTE (median over the successful pairs of a scene, mean over scenes).
   Plus the #samples sweep of Tables 3–4 / Fig. 6 for RIGA.
 * ``objects``: Table 1's four settings on real meshes (and ModelNet40 HDF5).
+* ``shapes``: objects on named shape sets (the held-out meshes, the shared ones), several seeds,
+  mean / median RRE and RTE, shares within 1° / 5° / 10°, Chamfer (:mod:`.shape_suite`).
 * ``runtime``: Table A1 (description / registration / total seconds per pair).
 * ``ablations``: the real-scans metrics of several checkpoints.
 * ``threedmatch`` / ``kitti``: the full data sets in their public layouts.
@@ -27,7 +29,7 @@ from __future__ import annotations
 import json
 import time
 import warnings
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Sequence
 
@@ -36,15 +38,16 @@ import numpy as np
 from riga.errors import InputError
 from riga.evaluation.methods import METHODS, build_methods
 from riga.evaluation.scoring import GtInfo, Job, PairResult, group_results, run_pairs, summarize
+from riga.evaluation.suite_parts import (  # noqa: F401  (the suites' shared parts, re-exported)
+    LIDAR_GAPS, LIDAR_METHODS, SuiteOutput, baseline_voxel, common_lines, make_registrator, preset_for, section, warm_up,
+)
 from riga.evaluation.tables import (
     fmt_cell, jsonable, markdown_table, method_label, methods_block, model_block, own_pose_table, plot_ir_vs_samples,
     registration_table, samples_table, versions,
 )
 
 
-SUITES = ("real-scans", "objects", "runtime", "ablations", "threedmatch", "kitti", "lidar")
-LIDAR_GAPS = (2, 4, 8, 12, 24, 32, 40, 48)  # scans apart
-LIDAR_METHODS = ("riga", "fpfh-ransac", "fpfh-sc2", "kiss-matcher")
+SUITES = ("real-scans", "objects", "shapes", "runtime", "ablations", "threedmatch", "kitti", "lidar")
 DEFAULT_SAMPLES = (5000, 2500, 1000, 500, 250)
 OBJECT_SETTINGS = (("unseen", 45.0), ("unseen", 180.0), ("noise", 45.0), ("noise", 180.0))
 OBJECT_DIRS = ("scanned-and-cad-models", "modelnet40-meshes")
@@ -52,30 +55,6 @@ MESH_SUFFIXES = (".obj", ".off", ".ply", ".stl")
 
 
 # --------------------------------------------------------------------------- suites
-
-
-def preset_for(args: BenchmarkOptions, default: str) -> str:
-    if args.preset:
-        return args.preset
-    from riga.config import available_presets
-
-    if default not in available_presets():
-        warnings.warn(f"preset {default!r} is not available here; using 'indoor'")
-        return "indoor"
-    return default
-
-
-def make_registrator(preset: str, weights, seed: int):
-    from riga.pipeline import Registrator
-
-    return Registrator(preset, weights=weights, seed=seed)
-
-
-def baseline_voxel(args: BenchmarkOptions, registrator, fallback: float) -> float:
-    if args.baseline_voxel is not None:
-        return float(args.baseline_voxel)
-    v = registrator.config.sampling.voxel_size if registrator is not None else 0.0
-    return float(v) if v and v > 0 else float(fallback)
 
 
 def gt_table(bench_dir: Path | None) -> dict[tuple[str, int, int], GtInfo]:
@@ -141,17 +120,6 @@ def real_scan_jobs(data_root: Path, *, motions: int = 1, seed: int = 0, include_
     return jobs
 
 
-@dataclass
-class SuiteOutput:
-    markdown: str
-    payload: dict
-    files: list[Path] = field(default_factory=list)
-
-
-def section(title: str, lines: Sequence[str]) -> str:
-    return f"## {title}\n\n" + "".join(f"{ln}\n" for ln in lines) + "\n"
-
-
 OWN_POSE_LINES = [
     "Per RIGA row, the pose by RIGA's own correspondences ('own': the pose before the FPFH second pose "
     "(`policies.second_pose`) may replace it; the final pose where the second pose was not estimated) beside "
@@ -169,16 +137,6 @@ def own_pose_section(results, methods, fmr_threshold: float) -> tuple[str, list[
     if not table:
         return "", raw
     return "\n" + section("RIGA's own pose beside the pipeline's", OWN_POSE_LINES) + table, raw
-
-
-def common_lines(args: BenchmarkOptions, registrator, machine: str) -> list[str]:
-    lines = [f"Machine: {machine}."]
-    if registrator is not None:
-        w = registrator.weights_path
-        lines.append(f"RIGA config: `{registrator.config.name}`; weights: "
-                     + (f"`{w}` (sha256 {registrator.weights_sha256[:12]}…)" if w else "untrained (seeded)")
-                     + f"; seed {args.seed}.")
-    return lines
 
 
 def suite_real_scans(args: BenchmarkOptions, machine: str) -> SuiteOutput:
@@ -299,20 +257,6 @@ def suite_objects(args: BenchmarkOptions, machine: str) -> SuiteOutput:
                "data": source, "settings": [list(s) for s in OBJECT_SETTINGS], "summary": raw,
                "rmse_kind": "rms", "pairs": [r.to_dict() for r in results]}
     return SuiteOutput(md, payload)
-
-
-def warm_up(methods, pair) -> None:
-    """One untimed run of every method (imports, allocator, thread pools) on a copy of ``pair``:
-    methods that share work per pair (one description for the RIGA estimators, one FPFH for
-    the FPFH baselines) recognise the pair itself, so on the pair the timed run would reuse
-    the warm-up's work and report its seconds."""
-    import copy
-
-    twin = copy.copy(pair)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        for m in methods:
-            m.run(twin)
 
 
 def suite_runtime(args: BenchmarkOptions, machine: str) -> SuiteOutput:
@@ -481,14 +425,20 @@ def suite_kitti(args: BenchmarkOptions, machine: str) -> SuiteOutput:
 
 
 def suite_lidar(args: BenchmarkOptions, machine: str) -> SuiteOutput:
-    from riga.evaluation.lidar_suite import suite_lidar as run  # it builds on this module
+    from riga.evaluation.lidar_suite import suite_lidar as run
 
     return run(args, machine)
 
 
-SUITE_RUNNERS = {"real-scans": suite_real_scans, "objects": suite_objects, "runtime": suite_runtime,
-                 "ablations": suite_ablations, "threedmatch": suite_threedmatch, "kitti": suite_kitti,
-                 "lidar": suite_lidar}
+def suite_shapes(args: BenchmarkOptions, machine: str) -> SuiteOutput:
+    from riga.evaluation.shape_suite import suite_shapes as run
+
+    return run(args, machine)
+
+
+SUITE_RUNNERS = {"real-scans": suite_real_scans, "objects": suite_objects, "shapes": suite_shapes,
+                 "runtime": suite_runtime, "ablations": suite_ablations, "threedmatch": suite_threedmatch,
+                 "kitti": suite_kitti, "lidar": suite_lidar}
 
 
 @dataclass
@@ -531,6 +481,9 @@ class BenchmarkOptions:
     per_gap: int = 3  # lidar: pairs per gap, spread over the sequence
     motion_seeds: Sequence[int] = (0, 1, 2)  # lidar: one random motion per scan and seed
     max_shift: float = 5.0  # lidar: metres
+    shape_sets: Sequence[str] = ("held-out",)  # shapes: named sets (riga.evaluation.shape_sets)
+    seeds: Sequence[int] | None = None  # shapes: seeds (None: 0 1 2)
+    shapes_root: str | None = None  # shapes: folder of the held-out meshes
 
     def check(self) -> "BenchmarkOptions":
         if self.suite not in SUITES:
@@ -549,6 +502,10 @@ class BenchmarkOptions:
             raise InputError(f"--motions must be >= 0, got {self.motions}")
         if self.pairs_per_mesh < 1:
             raise InputError(f"--pairs-per-mesh must be >= 1, got {self.pairs_per_mesh}")
+        from riga.evaluation.shape_sets import SHAPE_SETS
+
+        if self.suite == "shapes" and (not self.shape_sets or set(self.shape_sets) - set(SHAPE_SETS)):
+            raise InputError(f"--shape-sets must name some of {', '.join(SHAPE_SETS)}, got {list(self.shape_sets)}")
         if any(int(n) <= 0 for n in self.samples):
             raise InputError("--samples must be positive numbers")
         return self
