@@ -77,4 +77,4 @@ def test_restarts_from_the_one_call_api_and_the_cli(pair, tmp_path, capsys):
                  "--preset", RIGA_ONLY, "--quiet"]) == 0
     assert '"restarts"' in capsys.readouterr().out
     assert main(["register", str(tmp_path / "s.ply"), str(tmp_path / "t.ply"), "--restarts", "0", "--quiet"]) == 2
-    assert "restarts must be >= 1" in capsys.readouterr().err
+    assert "--restarts must be an integer in [1, 64], got 0" in capsys.readouterr().err

@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TRIES = int(os.environ.get("RIGA_SIGNAL_TRIES", "2"))
 SMALL = hf.CLOUD[:3000] * 0.5
 OBJ = ["--preset", "object", "--weights", "none"]
-TINY = ROOT / "configs" / "train-tiny.yaml"
+TINY = ROOT / "tests" / "fixtures" / "train-tiny.yaml"
 pytestmark = pytest.mark.slow
 
 

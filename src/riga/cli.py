@@ -163,7 +163,7 @@ def cmd_register(args) -> int:
     from riga.atomic import atomic_path
     from riga.geometry.io import load_cloud, save_cloud
     from riga.model.weights import parse_weights
-    from riga.pipeline import register, resolve_config, survey_voxel
+    from riga.pipeline import register, resolve_config, scale_fits_preset, survey_voxel
 
     validate.stdout("the transform")
     outputs = validate.output_files({"--out-transform": args.out_transform, "--out-aligned": args.out_aligned,
@@ -180,7 +180,7 @@ def cmd_register(args) -> int:
                      voxel_size=survey_voxel(args.source, voxel))
     tgt = load_cloud(args.target, use_file_normals=args.use_file_normals, name="target",
                      voxel_size=survey_voxel(args.target, voxel))
-    validate.scale_fits_preset((src.points, tgt.points), preset, args.voxel_size, quiet=args.quiet)
+    scale_fits_preset((src.points, tgt.points), preset, args.voxel_size, quiet=args.quiet)
     large = max(len(src), len(tgt)) > LARGE_CLOUD
     progress = (lambda msg: print(f"riga: {msg}", file=sys.stderr, flush=True)) if large and not args.quiet else None
     result = register(

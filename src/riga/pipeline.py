@@ -8,11 +8,13 @@ Each step is one call into the module that owns it; nothing here re-implements t
 
 from __future__ import annotations
 
+import os
 import time
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from riga import validate
@@ -391,4 +393,35 @@ def register(source, target, *, preset: str = "indoor", weights: str | Path | No
                         keep_descriptors=keep_descriptors, progress=progress)
 
 
-__all__ = ["Registrator", "register", "resolve_config"]
+MIN_EXTENT_RADII = 2.0  # a cloud narrower than this many support radii is in other units than the preset
+
+
+def scale_fits_preset(clouds, preset_name: str, voxel_size: float | None = None, quiet: bool = False) -> float:
+    """Warn when the clouds are far smaller than the preset's scale: a cloud whose central 90 %
+    spans fewer than ``MIN_EXTENT_RADII`` support radii (3DMatch rooms under ``outdoor``: 0.9-1.1;
+    indoor data under ``indoor``: 5-13; KITTI under ``outdoor``: 15) is in other units than the
+    preset, and its descriptors each see the whole cloud. Returns the smallest ratio."""
+    import warnings
+
+    p = Path(os.fspath(preset_name)).expanduser()
+    cfg = RigaConfig.from_yaml(p) if p.is_file() else RigaConfig.preset(str(preset_name))
+    radius = float(cfg.sampling.support_radius)
+    ratios = []
+    for pts in clouds:
+        pts = np.asarray(pts, dtype=np.float64)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        if len(pts) < 2:
+            continue
+        lo, hi = np.percentile(pts[:: max(1, len(pts) // 20000)], [5, 95], axis=0)
+        ratios.append(float(np.linalg.norm(hi - lo)) / radius)
+    worst = min(ratios) if ratios else float("inf")
+    if worst < MIN_EXTENT_RADII and not quiet:
+        warnings.warn(f"the clouds span only {worst:.2g} support radii of preset {str(preset_name)!r} "
+                      f"(support radius {radius:g}): they look smaller than this preset expects, and the "
+                      "result is unlikely to be right; check the preset (indoor: rooms in metres, outdoor: "
+                      "street-scale LiDAR in metres, object: shapes scaled to the unit sphere) and the units",
+                      stacklevel=2)
+    return worst
+
+
+__all__ = ["Registrator", "register", "resolve_config", "scale_fits_preset", "survey_voxel"]

@@ -18,13 +18,12 @@ import numpy as np
 from riga.errors import InputError
 
 __all__ = ["seed", "integer", "real", "flag", "vector3", "output_file", "output_files", "output_dir", "coordinates",
-           "torch_device", "stdout", "structured_file", "preset", "scale_fits_preset", "instance"]
+           "torch_device", "stdout", "structured_file", "preset", "instance"]
 
 from riga.argtypes import MAX_COORDINATE, MAX_RESTARTS, SEED_MAX  # noqa: F401 (one definition, the CLI's)
 
 MAX_DEPTH = 64  # nesting of a config, pair list or transform file: riga's own are 4 deep
 MAX_TEXT_BYTES = 64 << 20  # a config / pair list / transform file larger than this is not one
-MIN_EXTENT_RADII = 2.0  # a cloud narrower than this many support radii is in other units than the preset
 
 
 def is_int(value: Any) -> bool:
@@ -296,36 +295,6 @@ def preset(value: Any, name: str = "--preset") -> str:
         return text
     structured_file(text, name, "yaml")
     return text
-
-
-def scale_fits_preset(clouds, preset_name: str, voxel_size: float | None = None, quiet: bool = False) -> float:
-    """Warn when the clouds are far smaller than the preset's scale: a cloud whose central 90 %
-    spans fewer than ``MIN_EXTENT_RADII`` support radii (3DMatch rooms under ``outdoor``: 0.9-1.1;
-    indoor data under ``indoor``: 5-13; KITTI under ``outdoor``: 15) is in other units than the
-    preset, and its descriptors each see the whole cloud. Returns the smallest ratio."""
-    import warnings
-
-    from riga.config import RigaConfig
-
-    p = Path(os.fspath(preset_name)).expanduser()
-    cfg = RigaConfig.from_yaml(p) if p.is_file() else RigaConfig.preset(str(preset_name))
-    radius = float(cfg.sampling.support_radius)
-    ratios = []
-    for pts in clouds:
-        pts = np.asarray(pts, dtype=np.float64)
-        pts = pts[np.isfinite(pts).all(axis=1)]
-        if len(pts) < 2:
-            continue
-        lo, hi = np.percentile(pts[:: max(1, len(pts) // 20000)], [5, 95], axis=0)
-        ratios.append(float(np.linalg.norm(hi - lo)) / radius)
-    worst = min(ratios) if ratios else float("inf")
-    if worst < MIN_EXTENT_RADII and not quiet:
-        warnings.warn(f"the clouds span only {worst:.2g} support radii of preset {str(preset_name)!r} "
-                      f"(support radius {radius:g}): they look smaller than this preset expects, and the "
-                      "result is unlikely to be right; check the preset (indoor: rooms in metres, outdoor: "
-                      "street-scale LiDAR in metres, object: shapes scaled to the unit sphere) and the units",
-                      stacklevel=2)
-    return worst
 
 
 def instance(value: Any, cls: type, name: str) -> Any:

@@ -1,22 +1,20 @@
 """What the benchmark suites share (:mod:`riga.evaluation.suites` and the suites in modules of
 their own, :mod:`.lidar_suite` and :mod:`.shape_suite`): the preset and model of a run, its
-output, its Markdown sections and the untimed warm-up."""
+output, its Markdown sections and the untimed warm-up. ``args`` is a
+:class:`riga.evaluation.suites.BenchmarkOptions` (not imported: the suites import this module)."""
 
 from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Sequence
-
-if TYPE_CHECKING:
-    from riga.evaluation.suites import BenchmarkOptions
+from typing import Sequence
 
 LIDAR_GAPS = (2, 4, 8, 12, 24, 32, 40, 48)  # scans apart
 LIDAR_METHODS = ("riga", "fpfh-ransac", "fpfh-sc2", "kiss-matcher")
 
 
-def preset_for(args: BenchmarkOptions, default: str) -> str:
+def preset_for(args, default: str) -> str:
     if args.preset:
         return args.preset
     from riga.config import available_presets
@@ -33,7 +31,7 @@ def make_registrator(preset: str, weights, seed: int):
     return Registrator(preset, weights=weights, seed=seed)
 
 
-def baseline_voxel(args: BenchmarkOptions, registrator, fallback: float) -> float:
+def baseline_voxel(args, registrator, fallback: float) -> float:
     if args.baseline_voxel is not None:
         return float(args.baseline_voxel)
     v = registrator.config.sampling.voxel_size if registrator is not None else 0.0
@@ -51,7 +49,7 @@ def section(title: str, lines: Sequence[str]) -> str:
     return f"## {title}\n\n" + "".join(f"{ln}\n" for ln in lines) + "\n"
 
 
-def common_lines(args: BenchmarkOptions, registrator, machine: str) -> list[str]:
+def common_lines(args, registrator, machine: str) -> list[str]:
     lines = [f"Machine: {machine}."]
     if registrator is not None:
         w = registrator.weights_path
