@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The README's results table, every method of a row in the same runs, on the real data in
 # $RIGA_DATA (default ../shared/data); the tables and JSON of each run stay in OUT_DIR.
-#   bash benchmarks/results.sh [OUT_DIR]          # about 40 minutes on an idle 2-core CPU
+#   bash benchmarks/results.sh [OUT_DIR]          # about 10 minutes on an idle 2-core CPU (7 without the shapes)
 # The unseen-shapes row needs the optional held-out meshes (bash scripts/fetch-held-out-meshes.sh,
 # a lab step); without them that row is left out with a note. KISS-Matcher: pip install 'riga[lidar]'.
 set -euo pipefail

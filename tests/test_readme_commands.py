@@ -44,7 +44,7 @@ SETUP = (("bash", "scripts/setup.sh"), (".venv/bin/python", "-m", "pytest"), ("p
          ("pytest",))
 # riga and other lines that a test cannot run, with the reason (keep this short)
 NOT_RUN = {
-    "bash benchmarks/results.sh": "the README's results table: about 40 minutes on 2 cores, run by hand "
+    "bash benchmarks/results.sh": "the README's results table: about 10 minutes on 2 cores, run by hand "
                                   "(its parts are the riga benchmark commands of docs/results.md)",
 }
 FRAGMENT_FILES = {0: "cloud_bin_0.pth", 5: "cloud_bin_5.pth", 6: "cloud_bin_6.npy"}
