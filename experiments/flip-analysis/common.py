@@ -21,6 +21,7 @@ import numpy as np
 from riga.data.modelnet import ModelNetMeshPairs, ModelNetProtocol, make_modelnet_pair, pair_rng
 from riga.data.pair import RegistrationPair
 from riga.evaluation.metrics import relative_rotation_error, relative_translation_error
+from riga.evaluation.shape_sets import SHARED_MESHES
 from riga.geometry.cloud import PointCloud
 from riga.geometry.se3 import inverse_transform, make_transform, random_rotation, transform_points
 
@@ -28,15 +29,7 @@ DATA = Path(os.environ.get("RIGA_DATA", "/work/shared/data"))
 HERE = Path(__file__).resolve().parent
 CACHE = Path(os.environ.get("FLIP_CACHE", HERE / "cache"))
 
-OBJECT_MESHES = [
-    "modelnet40-meshes/airplane_0627.off", "modelnet40-meshes/bed_0516.off",
-    "modelnet40-meshes/modelnet_airplane_0675.off",
-    "scanned-and-cad-models/beetle.obj", "scanned-and-cad-models/cow.obj", "scanned-and-cad-models/fandisk.obj",
-    "scanned-and-cad-models/igea.ply", "scanned-and-cad-models/nefertiti.obj", "scanned-and-cad-models/rocker-arm.obj",
-    "scanned-and-cad-models/spot.obj", "scanned-and-cad-models/stanford-bunny.obj", "scanned-and-cad-models/teapot.obj",
-    "trimesh-models/chair_model.obj", "trimesh-models/featuretype.STL",
-    "trimesh-models/rabbit.obj", "trimesh-models/teapot.stl",
-]
+OBJECT_MESHES = list(SHARED_MESHES)  # the shared meshes of riga.evaluation.shape_sets
 # trimesh-models/ballA.off is left out: a sphere (radius spread 0.5 %), any rotation fits it
 PROTOCOL = ModelNetProtocol(max_angle_deg=180.0, noise=True)
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from riga.data.pair import RegistrationPair
-from riga.data.posed_sequence import check_rigid
+from riga.data.posed_sequence import check_rigid, numeric_rows
 from riga.errors import InputError
 from riga.geometry.cloud import PointCloud
 from riga.geometry.se3 import inverse_transform, make_transform, random_rotation, transform_points
@@ -32,26 +32,14 @@ POSES_FILE = "poses_lidar_to_world.txt"
 def read_lidar_poses(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(indices (n,) int64, timestamps (n,) float64, poses (n, 4, 4) T_world_lidar) of a poses file."""
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"pose file not found: {p}")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (UnicodeDecodeError, OSError) as e:
-        raise InputError(f"{p}: cannot read the pose file as text ({e.__class__.__name__})") from None
     idx, stamps, poses = [], [], []
-    for k, line in enumerate(text.splitlines()):
-        if not line.strip() or line.lstrip().startswith("#"):
-            continue
-        try:
-            vals = np.array([float(x) for x in line.split()])
-        except ValueError:
-            raise InputError(f"{p}:{k + 1}: not numbers: {line[:60]!r}") from None
+    for n, vals in numeric_rows(p, comments=True):
         if vals.size != 18 or not np.isfinite(vals).all() or not float(vals[0]).is_integer():
-            raise InputError(f"{p}:{k + 1}: expected 'index timestamp' and 16 numbers of a row-major 4x4, "
+            raise InputError(f"{p}:{n}: expected 'index timestamp' and 16 numbers of a row-major 4x4, "
                              f"got {vals.size} numbers")
         idx.append(int(vals[0]))
         stamps.append(float(vals[1]))
-        poses.append(check_rigid(vals[2:].reshape(4, 4), f"{p}:{k + 1}"))
+        poses.append(check_rigid(vals[2:].reshape(4, 4), f"{p}:{n}"))
     if not poses:
         raise InputError(f"{p}: no poses")
     return np.asarray(idx, dtype=np.int64), np.asarray(stamps), np.stack(poses)

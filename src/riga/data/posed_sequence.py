@@ -35,8 +35,9 @@ def check_rigid(T: np.ndarray, where: str, tolerance: float = RIGID_TOLERANCE) -
     return T
 
 
-def read_pose_matrices(path: str | Path) -> np.ndarray:
-    """(n, 4, 4) camera-to-world poses from lines of 16 row-major numbers (blank lines skipped)."""
+def numeric_rows(path: str | Path, comments: bool = False):
+    """Yield (line number, float64 values) of each non-blank line of a text file of numbers
+    (``comments``: lines starting with ``#`` are skipped too); anything else is an InputError."""
     p = Path(path)
     if not p.is_file():
         raise InputError(f"pose file not found: {p}")
@@ -44,17 +45,23 @@ def read_pose_matrices(path: str | Path) -> np.ndarray:
         text = p.read_text(encoding="utf-8")
     except (UnicodeDecodeError, OSError) as e:
         raise InputError(f"{p}: cannot read the pose file as text ({e.__class__.__name__})") from None
-    poses = []
     for k, line in enumerate(text.splitlines()):
-        if not line.strip():
+        if not line.strip() or (comments and line.lstrip().startswith("#")):
             continue
         try:
-            vals = np.array([float(x) for x in line.split()])
+            yield k + 1, np.array([float(x) for x in line.split()])
         except ValueError:
             raise InputError(f"{p}:{k + 1}: not numbers: {line[:60]!r}") from None
+
+
+def read_pose_matrices(path: str | Path) -> np.ndarray:
+    """(n, 4, 4) camera-to-world poses from lines of 16 row-major numbers (blank lines skipped)."""
+    p = Path(path)
+    poses = []
+    for n, vals in numeric_rows(p):
         if vals.size != 16:
-            raise InputError(f"{p}:{k + 1}: expected 16 numbers (a row-major 4x4), got {vals.size}")
-        poses.append(check_rigid(vals.reshape(4, 4), f"{p}:{k + 1}"))
+            raise InputError(f"{p}:{n}: expected 16 numbers (a row-major 4x4), got {vals.size}")
+        poses.append(check_rigid(vals.reshape(4, 4), f"{p}:{n}"))
     if not poses:
         raise InputError(f"{p}: no poses")
     return np.stack(poses)
