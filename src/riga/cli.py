@@ -175,12 +175,13 @@ def cmd_register(args) -> int:
             raise RigaError(f"--out-aligned: unsupported extension {Path(args.out_aligned).suffix!r}; "
                             f"use one of {', '.join(SAVE_EXTENSIONS)}")
     preset = validate.preset(args.preset)
-    voxel = resolve_config(preset, args.voxel_size)[0].sampling.voxel_size  # survey files voxelised while read
+    cfg = resolve_config(preset, args.voxel_size)[0]
+    voxel = cfg.sampling.voxel_size  # survey files are voxelised while they are read
     src = load_cloud(args.source, use_file_normals=args.use_file_normals, name="source",
                      voxel_size=survey_voxel(args.source, voxel))
     tgt = load_cloud(args.target, use_file_normals=args.use_file_normals, name="target",
                      voxel_size=survey_voxel(args.target, voxel))
-    scale_fits_preset((src.points, tgt.points), preset, args.voxel_size, quiet=args.quiet)
+    scale_fits_preset((src.points, tgt.points), cfg, preset, quiet=args.quiet)
     large = max(len(src), len(tgt)) > LARGE_CLOUD
     progress = (lambda msg: print(f"riga: {msg}", file=sys.stderr, flush=True)) if large and not args.quiet else None
     result = register(

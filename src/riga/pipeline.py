@@ -8,7 +8,6 @@ Each step is one call into the module that owns it; nothing here re-implements t
 
 from __future__ import annotations
 
-import os
 import time
 import warnings
 from concurrent.futures import ThreadPoolExecutor
@@ -396,16 +395,15 @@ def register(source, target, *, preset: str = "indoor", weights: str | Path | No
 MIN_EXTENT_RADII = 2.0  # a cloud narrower than this many support radii is in other units than the preset
 
 
-def scale_fits_preset(clouds, preset_name: str, voxel_size: float | None = None, quiet: bool = False) -> float:
+def scale_fits_preset(clouds, config: RigaConfig, preset_name: str, quiet: bool = False) -> float:
     """Warn when the clouds are far smaller than the preset's scale: a cloud whose central 90 %
     spans fewer than ``MIN_EXTENT_RADII`` support radii (3DMatch rooms under ``outdoor``: 0.9-1.1;
     indoor data under ``indoor``: 5-13; KITTI under ``outdoor``: 15) is in other units than the
-    preset, and its descriptors each see the whole cloud. Returns the smallest ratio."""
+    preset, and its descriptors each see the whole cloud. ``config``: the resolved config of
+    ``preset_name`` (the name the warning shows). Returns the smallest ratio."""
     import warnings
 
-    p = Path(os.fspath(preset_name)).expanduser()
-    cfg = RigaConfig.from_yaml(p) if p.is_file() else RigaConfig.preset(str(preset_name))
-    radius = float(cfg.sampling.support_radius)
+    radius = float(config.sampling.support_radius)
     ratios = []
     for pts in clouds:
         pts = np.asarray(pts, dtype=np.float64)
