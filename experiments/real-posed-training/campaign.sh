@@ -1,13 +1,17 @@
 #!/usr/bin/env bash
 # Start or resume this study's two runs (and a pool filler for their shared synthetic pairs) in the
 # background, each on one thread, up to STEPS optimizer steps in total:
-#   bash experiments/real-posed-training/campaign.sh 1200
+#   bash experiments/real-posed-training/campaign.sh 1200                 # real-mixed and real-control
+#   bash experiments/real-posed-training/campaign.sh 1200 real-single     # the named runs only
 # A run with a checkpoint in runs/ resumes from it; one without takes the committed checkpoint of
 # this folder (checkpoints/<run>/) if there is one, else starts from the shipped indoor weights.
 # Logs: runs/<run>.log and runs/pool-filler.log. Stop with: pkill -f 'riga train --config experiments/real-posed'
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-STEPS=${1:?usage: campaign.sh STEPS}
+STEPS=${1:?usage: campaign.sh STEPS [real-mixed|real-control|real-single ...]}
+shift
+RUNS=("$@")
+[ ${#RUNS[@]} -gt 0 ] || RUNS=(real-mixed real-control)
 HERE=experiments/real-posed-training
 mkdir -p runs
 export OMP_NUM_THREADS=1 RIGA_THREADS=1
@@ -27,8 +31,14 @@ start() {  # run-name config
     >> "runs/$name.log" 2>&1 &
   echo "$name: pid $! (${args[*]})"
 }
-start real-mixed "$HERE/train-mixed.yaml"
-start real-control "$HERE/train-synthetic.yaml"
+for run in "${RUNS[@]}"; do
+  case $run in
+    real-mixed) start real-mixed "$HERE/train-mixed.yaml" ;;
+    real-control) start real-control "$HERE/train-synthetic.yaml" ;;
+    real-single) start real-single "$HERE/train-single.yaml" ;;
+    *) echo "campaign.sh: unknown run $run (real-mixed, real-control or real-single)" >&2; exit 2 ;;
+  esac
+done
 nohup nice -n 10 .venv/bin/python -m riga.training.pool --config "$HERE/train-synthetic.yaml" --workers 1 \
   --first 20 --count "$STEPS" >> runs/pool-filler.log 2>&1 &
 echo "pool filler: pid $!"
