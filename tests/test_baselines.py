@@ -72,6 +72,32 @@ def test_a_cloud_already_sampled_at_the_voxel_keeps_every_point():
         baseline_rows(moved, 0.025, "never")
 
 
+def test_the_pipeline_keeps_an_already_sampled_cloud_whole_under_the_auto_rule():
+    """``sampling.resample: auto`` (riga.geometry.sampling.grid_rows) in the pipeline's preprocessing:
+    a moved 2.5 cm cloud keeps every point, a dense one is sampled as under ``always``; any other
+    value is refused by the config check."""
+    import pytest
+
+    from riga.config import RigaConfig
+    from riga.errors import InputError
+    from riga.geometry.cloud import PointCloud
+    from riga.geometry.sampling import voxel_downsample
+    from riga.geometry.se3 import make_transform, random_rotation, transform_points
+    from riga.model.frame import preprocess
+
+    rng = np.random.default_rng(5)
+    dense = np.c_[rng.uniform(0, 2, 40000), rng.uniform(0, 2, 40000), rng.normal(0, 0.002, 40000)]
+    moved = transform_points(make_transform(random_rotation(rng), [0.1, 0.2, 0.3]), dense[voxel_downsample(dense, 0.025)])
+    auto = RigaConfig.preset("indoor").replace(sampling={"resample": "auto"}).sampling
+    always = RigaConfig.preset("indoor").sampling
+    assert always.resample == "always"
+    np.testing.assert_array_equal(preprocess(PointCloud(moved), auto).rows, np.arange(len(moved)))
+    assert len(preprocess(PointCloud(moved), always).rows) < 0.9 * len(moved)
+    np.testing.assert_array_equal(preprocess(PointCloud(dense), auto).rows, preprocess(PointCloud(dense), always).rows)
+    with pytest.raises(InputError, match="sampling.resample must be one of always, auto"):
+        RigaConfig.preset("indoor").replace(sampling={"resample": "never"}).validate()
+
+
 def test_fpfh_methods_of_a_benchmark_share_one_feature_computation(monkeypatch):
     """FPFH + RANSAC, its ICP variant and FPFH + SC² compute a pair's features and matches once;
     FPFH + SC² gives the pose and matches it gives alone, and each method reports the seconds

@@ -205,7 +205,20 @@ def test_the_fpfh_pose_can_match_among_fewer_points(moved_scan):
     assert np.abs(np.asarray(info["transformation"]) - T).max() < 0.01
 
 
+@pytest.mark.slow
+def test_the_fpfh_pose_can_take_only_the_most_distinctive_matches(moved_scan):
+    """``policies.second_pose.max_matches``: the estimator sees at most that many FPFH matches,
+    those with the best Lowe ratio, and still finds the motion."""
+    src, tgt, T = moved_scan
+    full = _registrator().register(src, tgt).info["fpfh_pose"]["support"]["num_fpfh"]
+    keep = full // 3
+    info = _registrator(max_matches=keep).register(src, tgt).info["fpfh_pose"]
+    assert info["support"]["num_fpfh"] == keep
+    assert np.abs(np.asarray(info["transformation"]) - T).max() < 0.01
+
+
 @pytest.mark.parametrize("m, msg", [
+    ({"max_matches": -5}, "second_pose.max_matches must be an integer >= 0"),
     ({"icp_scales": [0]}, "second_pose.icp_scales must be a list of numbers|second_pose.icp_scales must be null"),
     ({"icp_scales": 1}, "second_pose.icp_scales must be a list"),
     ({"points": -1}, "second_pose.points must be an integer >= 0"),

@@ -61,6 +61,37 @@ def kitti_velodyne_pairs(seeds=(0, 1, 2)) -> list[RegistrationPair]:
     return out
 
 
+# harder tuning pairs: (scan, disc radius, centre offsets) in metres, for cropped_pairs
+CROPS = {"kitti": (20.0, (16.0, 22.0, 28.0)), "velodyne": (8.0, (7.0, 9.0, 11.0))}
+
+
+def cropped_pairs(seeds=(0, 1, 2)) -> list[RegistrationPair]:
+    """Harder tuning pairs than :func:`kitti_velodyne_pairs`, still not BALM: the source keeps the
+    points of its scan within a disc (``CROPS`` radius) around its sensor, the target the points of
+    the other scan within a disc of the same radius whose centre lies ``offset`` metres away in a
+    seeded direction, so the two share a lens of the ground and what stands on it (less overlap as
+    the offset grows, and a corridor to slide along). Each scan is then moved by the seed's motions."""
+    out = []
+    for s in seeds:
+        rng = np.random.default_rng([int(s), 41])
+        for base in kitti_velodyne_pairs((s,)):
+            name = base.name.split("/")[0]
+            radius, offsets = CROPS[name]
+            Ms, Mt = scan_motion(s, 1000), scan_motion(s, 1001)
+            src_local = transform_points(inverse_transform(Ms), base.source.points)
+            tgt_local = transform_points(inverse_transform(Mt), base.target.points)
+            keep_s = np.linalg.norm(src_local[:, :2], axis=1) < radius
+            for off in offsets:
+                a = rng.uniform(0, 2 * np.pi)
+                centre = off * np.array([np.cos(a), np.sin(a)])
+                keep_t = np.linalg.norm(tgt_local[:, :2] - centre, axis=1) < radius
+                src = PointCloud(base.source.points[keep_s], sensor=base.source.sensor)
+                tgt = PointCloud(base.target.points[keep_t], sensor=base.target.sensor)
+                out.append(RegistrationPair(src, tgt, base.transform, name=f"{name}-crop{off:g}/s{s}",
+                                            meta=dict(seed=s, gap=1, i=0, j=1, offset=off)))
+    return out
+
+
 def _icp_truth(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     import open3d as o3d
 

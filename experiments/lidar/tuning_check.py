@@ -1,6 +1,7 @@
 """A preset change for speed, checked on pairs that are free for tuning (not BALM): the
 KITTI-format HDL-64 pair and the Velodyne pair of ``outdoor/``, each scan under the suite's
 seeded motions (common.kitti_velodyne_pairs), every preset on every pair, RRE / RTE / seconds.
+``--pairs cropped``: discs of the same scans apart, a lens of overlap (common.cropped_pairs).
 
     RIGA_THREADS=1 nice -n 5 .venv/bin/python experiments/lidar/tuning_check.py outdoor \\
         experiments/lidar/outdoor-icp-pose-only.yaml --seeds 0 1 2 3 4 5
@@ -26,12 +27,15 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("presets", nargs="+")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--pairs", choices=("whole", "cropped", "both"), default="whole",
+                    help="whole scans (common.kitti_velodyne_pairs), discs apart (common.cropped_pairs) or both")
     a = ap.parse_args()
     warnings.simplefilter("ignore")
     import torch
 
     torch.set_num_threads(1)
-    pairs = common.kitti_velodyne_pairs(a.seeds)
+    pairs = ([] if a.pairs == "cropped" else common.kitti_velodyne_pairs(a.seeds)) + \
+            ([] if a.pairs == "whole" else common.cropped_pairs(a.seeds))
     for preset in a.presets:
         reg = Registrator(preset, seed=0)
         reg.register(pairs[0].source, pairs[0].target)  # warm-up, untimed

@@ -13,6 +13,7 @@ import math
 SEED_MAX = 2**32  # NumPy's legacy seeding and torch.manual_seed both accept [0, 2**32)
 MAX_COORDINATE = 1e12  # as riga.validate.MAX_COORDINATE: float64 keeps sub-millimetre steps below it
 MAX_RESTARTS = 64  # each restart is a whole registration: 64 is an hour on a large pair
+RESAMPLE_RULES = ("always", "auto")  # sampling.resample (riga.geometry.sampling.grid_rows)
 
 
 def _fmt(v: float) -> str:

@@ -159,6 +159,7 @@ class SecondPoseOptions:
     # ICP of the FPFH pose: the scales of the ICP threshold ([] = none); null: the estimator's own
     icp_scales: tuple[float, ...] | None = None
     points: int = 0  # n > 0: match among n random points of each cloud (the features use all); 0: all
+    max_matches: int = 0  # n > 0: the n mutual matches with the best Lowe ratio go to the estimator; 0: all
     # how one of the two poses is kept (riga.registration.arbiter.fpfh_choice): "inliers" (FPFH's when
     # it has more inliers over both correspondence sets), "inliers+normals" (that, unless FPFH's pose
     # lays under half as much of the source near the target with agreeing normals as RIGA's)
@@ -171,7 +172,8 @@ class SecondPoseOptions:
                 (_num(self.below, 0, None, True), "policies.second_pose.below must be an integer >= 0"),
                 (self.icp_scales is None or all(_num(x, 0, strict_lo=True) for x in self.icp_scales),
                  "policies.second_pose.icp_scales must be null or a list of positive numbers"),
-                (_num(self.points, 0, None, True), "policies.second_pose.points must be an integer >= 0")]
+                (_num(self.points, 0, None, True), "policies.second_pose.points must be an integer >= 0"),
+                (_num(self.max_matches, 0, None, True), "policies.second_pose.max_matches must be an integer >= 0")]
 
 
 @dataclass

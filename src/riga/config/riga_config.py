@@ -29,7 +29,7 @@ from riga.config.sections import (
     SamplingConfig,
     TrainingConfig,
 )
-from riga.argtypes import ESTIMATOR_NAMES  # riga.registration.estimators.ESTIMATORS (a test keeps them equal)
+from riga.argtypes import ESTIMATOR_NAMES, RESAMPLE_RULES  # riga.registration.estimators.ESTIMATORS (a test keeps them equal)
 from riga.errors import InputError
 from riga.validate import is_int
 
@@ -130,6 +130,7 @@ class RigaConfig:
             (s.support_radius > 0, "sampling.support_radius must be > 0"),
             (s.support_points >= 1 and s.vicinity_points >= 1, "group sizes must be >= 1"),
             (s.voxel_size >= 0, "sampling.voxel_size must be >= 0"),
+            (s.resample in RESAMPLE_RULES, f"sampling.resample must be one of {', '.join(RESAMPLE_RULES)}"),
             (s.normal_orientation in ("sensor", "centroid"), "sampling.normal_orientation: sensor|centroid"),
             (n.descriptor_dim % n.num_heads == 0, "network.descriptor_dim must be divisible by num_heads"),
             (n.pointnet_norm in ("instance", "layer"), "network.pointnet_norm: instance|layer"),

@@ -19,6 +19,10 @@ class SamplingConfig:
     """Preprocessing and grouping (paper Sec. 3.2, 3.6, 4.1)."""
 
     voxel_size: float = 0.025  # metres; 0 disables downsampling
+    # "always": every cloud on the voxel grid; "auto": a cloud that the grid would leave with more
+    # than half of its points is already at that resolution and keeps them all
+    # (riga.geometry.sampling.grid_rows)
+    resample: str = "always"
     num_nodes: int = 512  # N' (FPS)
     support_radius: float = 0.3  # r
     support_points: int = 512  # points kept per support area

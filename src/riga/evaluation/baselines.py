@@ -22,7 +22,7 @@ from riga.geometry.cloud import PointCloud
 from riga.geometry.fpfh import fpfh_features, most_distinctive, mutual_matches
 from riga.geometry.normals import estimate_normals, orient_normals
 from riga.geometry.overlap import correspondence_inliers
-from riga.geometry.sampling import voxel_downsample
+from riga.geometry.sampling import grid_rows
 from riga.model.frame import PreparedCloud
 from riga.registration.result import RegistrationResult, Timings
 
@@ -38,31 +38,13 @@ def _o3d_cloud(points: np.ndarray, normals: np.ndarray | None = None):
     return pc
 
 
-RESAMPLE_RULES = ("auto", "always")
-# "auto": a cloud that voxel sampling would leave with more than this share of its points is already
-# at the voxel's resolution (an already sampled cloud keeps 63-67 % in a new grid, a cloud 2x denser
-# about a quarter)
-SAMPLED_SHARE = 0.5
-
-
 def baseline_rows(points: np.ndarray, voxel: float, resample: str = "auto") -> np.ndarray:
-    """(M,) sorted rows of (N, 3) ``points`` a baseline runs on.
-
-    ``"always"``: the first point of each voxel (:func:`~riga.geometry.sampling.voxel_downsample`).
-    ``"auto"``: the same, unless that keeps more than half of the points: then the cloud is already
-    sampled at ``voxel`` and keeps every row. A fragment stored on a 2.5 cm grid and then moved by a
-    rotation meets a new grid that cuts its cells: sampled again, the rotated 3DMatch fragments kept
-    63-67 % of their points, and FPFH + SC² registered 30 of the 45 rotated 3DLoMatch pairs of motion
-    seeds 0-2 against 35 with every point (experiments/judge-own-pose). A user who knows the
-    fragments' resolution does not sample them again.
+    """(M,) sorted rows of (N, 3) ``points`` a baseline runs on: :func:`~riga.geometry.sampling.grid_rows`
+    with the ``"auto"`` rule by default (an already sampled cloud keeps every point). Sampled again,
+    the rotated 3DMatch fragments kept 63-67 % of their points, and FPFH + SC² registered 30 of the 45
+    rotated 3DLoMatch pairs of motion seeds 0-2 against 35 with every point (experiments/judge-own-pose).
     """
-    pts = np.asarray(points, dtype=np.float64)
-    if resample not in RESAMPLE_RULES:
-        raise InputError(f"resample must be one of {RESAMPLE_RULES}, got {resample!r}")
-    rows = voxel_downsample(pts, voxel)
-    if resample == "auto" and len(rows) > SAMPLED_SHARE * len(pts):
-        return np.arange(len(pts), dtype=np.int64)
-    return rows
+    return grid_rows(points, voxel, resample)
 
 
 def _prepare(cloud: PointCloud, voxel: float, normal_radius: float, resample: str = "auto") -> PreparedCloud:

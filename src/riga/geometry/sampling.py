@@ -12,6 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from riga.argtypes import RESAMPLE_RULES
 from riga.errors import InputError
 
 
@@ -39,6 +40,30 @@ def voxel_downsample(points: np.ndarray, voxel_size: float) -> np.ndarray:
     else:
         _, first = np.unique(keys, axis=0, return_index=True)
     return np.sort(first).astype(np.int64)
+
+
+# "auto": a cloud that voxel sampling would leave with more than this share of its points is already
+# at the voxel's resolution (an already sampled cloud keeps 63-67 % in a new grid, a cloud 2x denser
+# about a quarter)
+SAMPLED_SHARE = 0.5
+
+
+def grid_rows(points: np.ndarray, voxel_size: float, resample: str = "always") -> np.ndarray:
+    """(M,) sorted rows of (N, 3) ``points`` kept on a ``voxel_size`` grid.
+
+    ``"always"``: :func:`voxel_downsample`. ``"auto"``: the same, unless that keeps more than half
+    of the points: then the cloud is already sampled at ``voxel_size`` and keeps every row. A
+    fragment stored on a 2.5 cm grid and then moved by a rotation meets a new grid that cuts its
+    cells: sampled again, the rotated 3DMatch fragments keep 63-67 % of their points. A user who
+    knows the fragments' resolution does not sample them again.
+    """
+    if resample not in RESAMPLE_RULES:
+        raise InputError(f"resample must be one of {RESAMPLE_RULES}, got {resample!r}")
+    pts = np.asarray(points, dtype=np.float64)
+    rows = voxel_downsample(pts, voxel_size)
+    if resample == "auto" and len(rows) > SAMPLED_SHARE * len(pts):
+        return np.arange(len(pts), dtype=np.int64)
+    return rows
 
 
 class VoxelStream:

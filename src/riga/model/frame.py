@@ -24,7 +24,7 @@ from riga.geometry.cloud import PointCloud
 from riga.geometry.neighbors import knn, support_areas, vicinities
 from riga.geometry.normals import check_not_degenerate, estimate_normals, orient_normals
 from riga.geometry.ppf import global_partner_index
-from riga.geometry.sampling import farthest_point_sampling, voxel_downsample
+from riga.geometry.sampling import farthest_point_sampling, grid_rows
 from riga.config import MatchingConfig, RigaConfig, SamplingConfig
 
 
@@ -210,7 +210,7 @@ def preprocess(cloud: PointCloud, cfg: SamplingConfig, name: str = "cloud", use_
     if len(cloud) < cfg.min_points:
         raise InputError(f"{name} has only {len(cloud)} points; at least {cfg.min_points} are needed")
     check_not_degenerate(cloud.points, name)
-    rows = voxel_downsample(cloud.points, cfg.voxel_size)
+    rows = grid_rows(cloud.points, cfg.voxel_size, cfg.resample)
     if cfg.max_points is not None and len(rows) > cfg.max_points:
         rng = np.random.default_rng(seed)
         rows = np.sort(rng.choice(rows, cfg.max_points, replace=False))

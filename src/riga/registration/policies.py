@@ -207,8 +207,9 @@ class SecondPose:
     not in the paper; docs/presets.md, "A second pose from FPFH").
 
     After ``inner``: when RIGA's pose has fewer than ``below`` inlier correspondences (0: always),
-    the matches of :func:`~riga.geometry.fpfh.fpfh_correspondences` (all mutual ones, Lowe's ratio
-    as confidence, each its own group; FPFH's voxel ``voxel``) are estimated by ``estimator`` and
+    the matches of :func:`~riga.geometry.fpfh.fpfh_correspondences` (all mutual ones, or the
+    ``max_matches`` with the best Lowe ratio; Lowe's ratio as confidence, each its own group;
+    FPFH's voxel ``voxel``) are estimated by ``estimator`` and
     :func:`~riga.registration.arbiter.fpfh_choice` keeps one of the two poses by its ``choice``
     rule (``policies.second_pose.choice``). The matches are computed once per pair and shared by
     every estimator run on it (:meth:`PosePair.shared`).
@@ -223,6 +224,7 @@ class SecondPose:
     agree_below: float
     seed: int = 0
     choice: str = "inliers"
+    max_matches: int = 0
 
     @property
     def name(self) -> str:
@@ -246,9 +248,10 @@ class SecondPose:
         if self.below and own >= self.below:
             return None, {"estimated": False, "riga_inliers": own}, 0.0
         say("a second pose from FPFH matches")
-        key = ("fpfh_pose", float(self.voxel), int(self.points), int(self.seed))
+        key = ("fpfh_pose", float(self.voxel), int(self.points), int(self.seed), int(self.max_matches))
         fpfh, seconds, reused = pair.shared(key, lambda: fpfh_correspondences(
-            sp.points, sp.normals, tp.points, tp.normals, self.voxel, points=self.points, seed=self.seed))
+            sp.points, sp.normals, tp.points, tp.normals, self.voxel, max_matches=self.max_matches or None,
+            points=self.points, seed=self.seed))
         shared_s = seconds if reused else 0.0
         if len(fpfh[0]) < 3:
             return None, {"estimated": False, "riga_inliers": own, "fpfh_matches": len(fpfh[0])}, shared_s
@@ -425,7 +428,8 @@ def build_pose_stage(config, est: Estimator, seed: int = 0) -> PoseStage:
     if p.second_pose.enabled:
         voxel = config.sampling.voxel_size or e.inlier_threshold / 4  # 2.5 cm at indoor's 10 cm, the baseline's ratio
         policy = SecondPose(policy, second_pose_estimator(est, config, seed), p.second_pose.below, p.second_pose.points,
-                            voxel, e.inlier_threshold, agree_below, seed, p.second_pose.choice)
+                            voxel, e.inlier_threshold, agree_below, seed, p.second_pose.choice,
+                            p.second_pose.max_matches)
     if p.verify.enabled:
         policy = Verified(policy, p.verify.resolved(e.inlier_threshold), e.sc2, e.lgr, e.inlier_threshold,
                           config.sampling.normal_orientation != "sensor", seed)
