@@ -19,5 +19,5 @@ if [ -d "${RIGA_HELD_OUT_MESHES:-data/held-out-meshes/cgal}" ]; then
   $RIGA benchmark --suite shapes --methods riga-sc2 fpfh-ransac-icp --shape-sets held-out --seeds 0 1 2 \
     --pairs-per-mesh 2 --out "$OUT/shapes" --quiet
 fi
-$RIGA benchmark --suite lidar --gaps 2 4 8 12 24 32 40 48 --per-gap 3 --motion-seeds 0 --out "$OUT/lidar" --quiet
+$RIGA benchmark --suite lidar --gaps 2 4 8 12 24 32 40 48 --per-gap 3 --motion-seeds 0 1 2 --out "$OUT/lidar" --quiet
 .venv/bin/python benchmarks/results_table.py "$OUT" | tee "$OUT/table.md"

@@ -176,10 +176,12 @@ def test_select_refined_keeps_the_candidate_that_refines_best():
 def test_icp_hypotheses_config():
     from riga.config import RigaConfig
 
-    # indoor: sc2 + ICP on its pose alone; outdoor keeps RANSAC + 5 node-pair poses
+    # indoor: sc2 + ICP on its pose alone; outdoor: RANSAC + ICP on its pose alone (its verification
+    # scores the node-pair poses); node-pair ICP candidates are an option
     indoor, outdoor = RigaConfig.preset("indoor").estimator, RigaConfig.preset("outdoor").estimator
     assert (indoor.method, indoor.icp.hypotheses) == ("sc2", 0)
-    assert (outdoor.method, outdoor.icp.hypotheses) == ("ransac", 5)
+    assert (outdoor.method, outdoor.icp.hypotheses) == ("ransac", 0)
+    assert RigaConfig.preset("outdoor").replace(estimator={"icp": {"hypotheses": 5}}).estimator.icp.hypotheses == 5
     for bad in (-1, 2.5):
         with pytest.raises(InputError, match="icp.hypotheses"):
             RigaConfig.preset("indoor").replace(estimator={"icp": {"hypotheses": bad}}).validate()

@@ -36,22 +36,25 @@ def main() -> None:
     torch.set_num_threads(1)
     pairs = ([] if a.pairs == "cropped" else common.kitti_velodyne_pairs(a.seeds)) + \
             ([] if a.pairs == "whole" else common.cropped_pairs(a.seeds))
-    for preset in a.presets:
-        reg = Registrator(preset, seed=0)
+    # every preset on each pair in turn, so a change of the machine's load falls on all of them alike
+    regs = {preset: Registrator(preset, seed=0) for preset in a.presets}
+    for reg in regs.values():
         reg.register(pairs[0].source, pairs[0].target)  # warm-up, untimed
-        ok, secs, errs = 0, [], []
-        for p in pairs:
+    ok, secs, errs = ({k: ([] if i else 0) for k in regs} for i in (0, 1, 1))
+    for p in pairs:
+        for preset, reg in regs.items():
             t0 = time.perf_counter()
             res = reg.register(p.source, p.target)
-            secs.append(time.perf_counter() - t0)
+            secs[preset].append(time.perf_counter() - t0)
             e = common.errors(p.transform, res.transformation)
-            errs.append(e)
-            ok += common.ok(p.transform, res.transformation)
-            print(f"{Path(preset).stem:24s} {p.name:14s} RRE {e[0]:7.2f} RTE {e[1]:6.2f} {secs[-1]:5.2f} s", flush=True)
-        good = [e for e in errs if e[0] < 5 and e[1] < 2]
-        print(f"== {Path(preset).stem}: {ok}/{len(pairs)}, median RRE {np.median([e[0] for e in good]):.2f} "
-              f"RTE {np.median([e[1] for e in good]):.3f} (successes), mean {np.mean(secs):.2f} s", flush=True)
-
+            errs[preset].append(e)
+            ok[preset] += common.ok(p.transform, res.transformation)
+            print(f"{Path(preset).stem:24s} {p.name:14s} RRE {e[0]:7.2f} RTE {e[1]:6.2f} {secs[preset][-1]:5.2f} s",
+                  flush=True)
+    for preset in regs:
+        good = [e for e in errs[preset] if e[0] < 5 and e[1] < 2]
+        print(f"== {Path(preset).stem}: {ok[preset]}/{len(pairs)}, median RRE {np.median([e[0] for e in good]):.2f} "
+              f"RTE {np.median([e[1] for e in good]):.3f} (successes), mean {np.mean(secs[preset]):.2f} s", flush=True)
 
 if __name__ == "__main__":
     main()

@@ -14,10 +14,11 @@ estimator:
   method: ransac
   inlier_threshold: 0.6
   lgr: {inlier_threshold: 1.2}
-  icp: {threshold: 0.6, hypotheses: 5}   # node-pair poses as extra ICP candidates
+  icp: {threshold: 0.6}
 policies:
   arbiter: false
   second_pose: {enabled: false}
-  verify: {enabled: true, sc2_hypotheses: 5, node_pair_hypotheses: 10, flip_angles_deg: []}   # far pairs that turn or slide
+  verify: {enabled: true, sc2_hypotheses: 5, node_pair_hypotheses: 10, flip_angles_deg: [],   # far pairs that turn or slide
+           icp_scales: [4, 1]}   # each candidate's short ICP at 2.4 m, then 0.6 m
 training:
   overlap_threshold: 0.45
