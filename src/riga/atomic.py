@@ -85,31 +85,18 @@ def check_target(path: str | os.PathLike, name: str = "output") -> tuple[Path, s
     raise InputError(f"{name}: {p} is {what}; riga writes regular files, character devices and FIFOs")
 
 
-def _new_temp(folder: Path, target_name: str, suffix: str) -> Path:
-    """Create an empty temporary file, recorded in _LIVE before it exists."""
+def _new_temp(folder: Path, target_name: str, suffix: str, folder_kind: bool = False) -> Path:
+    """Create an empty temporary file (or, ``folder_kind``, folder) beside the target, recorded in
+    _LIVE before it exists."""
+    what = "folder" if folder_kind else "file"
     for _ in range(100):
-        tmp = folder / f".{target_name}.{os.urandom(4).hex()}.tmp{suffix}"
+        tmp = folder / f".{target_name}.{os.urandom(4).hex()}.tmp{'dir' if folder_kind else suffix}"
         _LIVE[str(tmp)] = None
         try:
-            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-        except FileExistsError:
-            _LIVE.pop(str(tmp), None)
-            continue
-        except BaseException:
-            _LIVE.pop(str(tmp), None)
-            raise
-        os.close(fd)
-        return tmp
-    raise OSError(f"cannot create a temporary file in {folder}")
-
-
-def _new_temp_dir(folder: Path, target_name: str) -> Path:
-    """Create an empty temporary folder, recorded in _LIVE before it exists."""
-    for _ in range(100):
-        tmp = folder / f".{target_name}.{os.urandom(4).hex()}.tmpdir"
-        _LIVE[str(tmp)] = None
-        try:
-            os.mkdir(tmp, 0o700)
+            if folder_kind:
+                os.mkdir(tmp, 0o700)
+            else:
+                os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
         except FileExistsError:
             _LIVE.pop(str(tmp), None)
             continue
@@ -117,7 +104,7 @@ def _new_temp_dir(folder: Path, target_name: str) -> Path:
             _LIVE.pop(str(tmp), None)
             raise
         return tmp
-    raise OSError(f"cannot create a temporary folder in {folder}")
+    raise OSError(f"cannot create a temporary {what} in {folder}")
 
 
 def _entry(tmp: Path) -> Path:
@@ -294,7 +281,7 @@ def atomic_path(path: str | os.PathLike, keep_name: bool = False) -> Iterator[Pa
     else:
         folder = target.parent if str(target.parent) else Path(".")
     if keep_name:
-        tmp = _new_temp_dir(folder, target.name) / target.name
+        tmp = _new_temp(folder, target.name, "", folder_kind=True) / target.name
     else:
         tmp = _new_temp(folder, target.name, target.suffix)
     try:
