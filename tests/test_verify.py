@@ -272,3 +272,27 @@ def test_verification_keeps_a_right_pose_and_is_switchable():
     assert "verification" not in off.register(src, tgt).info
     with pytest.raises(InputError, match="policies.verify.score"):
         RigaConfig.preset("object").replace(policies={"verify": {"score": "votes"}})
+
+
+def test_a_pose_with_enough_support_is_kept_unverified_under_below():
+    """``policies.verify.below``: verification runs only where the estimator's pose has fewer inlier
+    correspondences than that; a pose with more stands as the estimator gave it."""
+    from riga.config import RigaConfig
+    from riga.model.weights import shipped_weights
+    from riga.pipeline import Registrator
+
+    src, tgt, T = _bunny_pair()
+    weights = shipped_weights("object")
+    on = Registrator(RigaConfig.preset("object"), weights=weights).register(src, tgt)
+    inliers = on.info["verification"]
+    assert inliers["candidates"] > 1 and "skipped_inliers" not in inliers
+    cfg = RigaConfig.preset("object")
+    low = Registrator(cfg.replace(policies={"verify": {"below": 3}}), weights=weights).register(src, tgt)
+    v = low.info["verification"]
+    assert v["candidates"] == 0 and not v["replaced"] and v["skipped_inliers"] >= 3
+    assert "verify_s" not in low.timings.stages
+    assert np.abs(low.transformation - T).max() < 0.05
+    high = Registrator(cfg.replace(policies={"verify": {"below": 10**6}}), weights=weights).register(src, tgt)
+    assert high.info["verification"]["candidates"] > 1
+    with pytest.raises(InputError, match="policies.verify.below must be an integer >= 0"):
+        cfg.replace(policies={"verify": {"below": -1}})

@@ -225,6 +225,8 @@ class VerifyOptions:
     flip_angles_deg: :class:`HypothesisVerifier` adds the first candidate turned by each of
         these about each principal axis (:func:`flip_candidates`; empty: no flips).
     flip_search: the grid of axis positions each flip tries (``search``; 1: the centroid).
+    below: n > 0: verify only when the estimator's pose has fewer than n inlier correspondences
+        (a pose with that much support is kept as it is); 0: always.
     """
 
     enabled: bool = False
@@ -242,10 +244,13 @@ class VerifyOptions:
     keep_margin: float = 0.0
     flip_angles_deg: tuple[float, ...] = (180.0,)
     flip_search: int = 9
+    below: int = 0
 
     def __post_init__(self) -> None:
         if not isinstance(self.enabled, bool):
             raise InputError(f"policies.verify.enabled must be true or false, got {self.enabled!r}")
+        if not _num(self.below, 0, None, True):
+            raise InputError(f"policies.verify.below must be an integer >= 0, got {self.below!r}")
         if not (_num(self.sc2_hypotheses, 0, 100, True) and _num(self.node_pair_hypotheses, 0, 100, True)):
             raise InputError("policies.verify.sc2_hypotheses and node_pair_hypotheses must be integers in [0, 100]")
         if self.threshold is not None and not _num(self.threshold, 0, strict_lo=True):

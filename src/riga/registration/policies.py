@@ -331,9 +331,15 @@ class Verified:
         from riga.registration.verify import HypothesisVerifier
 
         out = self.inner(pair, sets, say)
+        problem = out.chosen.problem
+        if self.options.below:
+            own = int(correspondence_inliers(out.pose.transformation, problem.src, problem.tgt,
+                                             self.inlier_threshold).sum())
+            if own >= self.options.below:  # support enough: the pose stands unverified
+                return Outcome(out.pose, out.chosen, {**out.info, "verification": {
+                    "index": 0, "candidates": 0, "replaced": False, "skipped_inliers": own}}, out.shared_s)
         say("verifying the pose against the whole clouds")
         sp, tp = pair.source_frame, pair.target_frame
-        problem = out.chosen.problem
         # a cloud's own sensor; else its origin where the preset orients normals toward a sensor, else
         # unknown (no free-space term; the verifier orients the normals toward a known sensor itself)
         sensor = lambda f: f.sensor if f.sensor is not None else (None if self.unknown_sensor else np.zeros(3))  # noqa: E731
