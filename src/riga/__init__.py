@@ -8,9 +8,11 @@
 __version__ = "0.1.0"
 
 from riga.errors import DegenerateGeometryError, InputError, RigaError, WeightsError
+from riga.lazy import lazy_names
 
 # The rest loads on first use (PEP 562): `riga --help` and a Ctrl-C in the first second
 # then never wait on (or interrupt) the torch / Open3D imports outside the CLI's handler.
+
 _LAZY = {
     "PointCloud": "riga.geometry.cloud",
     "load_cloud": "riga.geometry.io",
@@ -28,16 +30,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'riga' has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_names(__name__, _LAZY, globals())

@@ -3,6 +3,8 @@ executors on this machine or a Ray cluster (:mod:`.executors`) and ``riga batch`
 
 The names below load on first use (PEP 562), so the parser's :mod:`.options` imports no torch."""
 
+from riga.lazy import lazy_names
+
 _LAZY = {"RegistrationSettings": "riga.batch.executors", "make_executor": "riga.batch.executors",
          "register_job": "riga.batch.executors", "PairJob": "riga.batch.pairs", "jobs_from_input": "riga.batch.pairs",
          "ResultStore": "riga.batch.store"}
@@ -10,16 +12,4 @@ _LAZY = {"RegistrationSettings": "riga.batch.executors", "make_executor": "riga.
 __all__ = ["PairJob", "jobs_from_input", "ResultStore", "RegistrationSettings", "make_executor", "register_job"]
 
 
-def __getattr__(name: str):
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'riga.batch' has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_names(__name__, _LAZY, globals())
