@@ -19,6 +19,8 @@ import time
 import warnings
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from choice_signals import pairs_of  # noqa: E402
 
@@ -52,8 +54,6 @@ def measure(args) -> int:
                 r = {"final": rmse_rms(pair.source.points, Tg, res.transformation), "seconds": time.perf_counter() - t}
                 info = res.info.get("fpfh_pose") or {}
                 if info.get("estimated"):
-                    import numpy as np
-
                     r.update(chosen=bool(info["chosen"]),
                              riga=rmse_rms(pair.source.points, Tg, np.asarray(info["riga_transformation"])),
                              fpfh=rmse_rms(pair.source.points, Tg, np.asarray(info["transformation"])))

@@ -40,7 +40,9 @@ def main() -> None:
     regs = {preset: Registrator(preset, seed=0) for preset in a.presets}
     for reg in regs.values():
         reg.register(pairs[0].source, pairs[0].target)  # warm-up, untimed
-    ok, secs, errs = ({k: ([] if i else 0) for k in regs} for i in (0, 1, 1))
+    ok = {k: 0 for k in regs}
+    secs: dict = {k: [] for k in regs}
+    errs: dict = {k: [] for k in regs}
     for p in pairs:
         for preset, reg in regs.items():
             t0 = time.perf_counter()
