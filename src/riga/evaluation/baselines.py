@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from riga.errors import InputError
 from riga.geometry.cloud import PointCloud
 from riga.geometry.fpfh import fpfh_features, most_distinctive, mutual_matches
 from riga.geometry.normals import estimate_normals, orient_normals
