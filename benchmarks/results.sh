@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The README's results table, every method of a row in the same runs, on the real data in
 # $RIGA_DATA (default ../shared/data); the tables and JSON of each run stay in OUT_DIR.
-#   bash benchmarks/results.sh [OUT_DIR]          # about 10 minutes on an idle 2-core CPU (7 without the shapes)
+#   bash benchmarks/results.sh [OUT_DIR]          # about 12 minutes on a 2-core CPU without the shapes
 # The unseen-shapes row needs the optional held-out meshes (bash scripts/fetch-held-out-meshes.sh,
 # a lab step); without them that row is left out with a note. KISS-Matcher: pip install 'riga[lidar]'.
 set -euo pipefail
@@ -18,6 +18,8 @@ done
 if [ -d "${RIGA_HELD_OUT_MESHES:-data/held-out-meshes/cgal}" ]; then
   $RIGA benchmark --suite shapes --methods riga-sc2 fpfh-ransac-icp --shape-sets held-out --seeds 0 1 2 \
     --pairs-per-mesh 2 --out "$OUT/shapes" --quiet
+else
+  rm -rf "$OUT/shapes"  # an earlier run's shapes must not stand in the table as this run's
 fi
 $RIGA benchmark --suite lidar --gaps 2 4 8 12 24 32 40 48 --per-gap 3 --motion-seeds 0 1 2 --out "$OUT/lidar" --quiet
 .venv/bin/python benchmarks/results_table.py "$OUT" | tee "$OUT/table.md"
