@@ -34,6 +34,7 @@ from riga.registration.policies import (
     matches_both_sets,
     reestimate,
     restart_seed,
+    verified_score,
 )
 from riga.registration.result import RegistrationResult, Timings
 
@@ -260,16 +261,18 @@ class Registrator:
         t0 = time.perf_counter()
         src_cloud, tgt_cloud, timings = _load_pair(source, target, source_sensor, target_sensor,
                                                    self.config.sampling.voxel_size)
-        restarts = self.config.policies.restarts
+        restarts, below = self.config.policies.restarts, self.config.policies.restart_below
         runs = []
         for k in range(restarts):  # policies.restarts: each with its own node sampling
+            if k and below is not None and max(verified_score(r) for r in runs) >= below:
+                break  # policies.restart_below: a run is verified well enough
             if k:
                 say(f"restart {k + 1} of {restarts}")
             pair = self._describe_and_match(src_cloud, tgt_cloud, refined, use_file_normals, say,
                                             Timings(stages=dict(timings.stages)) if k == 0 else Timings(),
                                             t0 if k == 0 else time.perf_counter(), restart_seed(self.seed, k))
             runs.append(stage(pair, keep_descriptors, say))
-        return runs[0] if restarts == 1 else best_restart(runs)
+        return runs[0] if len(runs) == 1 else best_restart(runs, by_verified=below is not None)
 
     def match_pair(self, source, target, *, estimator: str | None = None, icp: bool | None = None,
                    use_file_normals: bool = False) -> PosePair:

@@ -288,9 +288,17 @@ class PoliciesConfig:
     # register this many times, each with its own node sampling, keep the result with most inlier
     # correspondences (about R times slower; docs/presets.md, "Restarts")
     restarts: int = 1
+    # with verify on: restart k + 1 runs only while every run before it has a verified score below
+    # this, and the run of the highest verified score is kept (null: every restart runs and the
+    # inlier count decides; docs/presets.md, "Restarts")
+    restart_below: float | None = None
     verify: VerifyOptions = field(default_factory=VerifyOptions)
 
     def checks(self):
         return [(isinstance(self.arbiter, bool), "policies.arbiter must be true or false"),
                 (_num(self.restarts, 1, MAX_RESTARTS, True), f"policies.restarts must be an integer in [1, {MAX_RESTARTS}]"),
+                (self.restart_below is None or _num(self.restart_below, -2.0, 2.0),
+                 "policies.restart_below must be a number in [-2, 2] or null"),
+                (self.restart_below is None or self.verify.enabled,
+                 "policies.restart_below needs policies.verify.enabled (it reads the verified score)"),
                 *self.second_pose.checks(), *self.fpfh_matches.checks()]

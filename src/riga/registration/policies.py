@@ -450,17 +450,30 @@ def matches_both_sets(config, refined: bool) -> bool:
     return bool(p.arbiter and config.matching.consensus_candidates > 0 and not p.fpfh_matches.only and refined)
 
 
-def best_restart(runs: list[RegistrationResult]) -> RegistrationResult:
+def verified_score(result: RegistrationResult) -> float:
+    """The verification's score of ``result``'s pose (``policies.verify``: higher is better), +inf
+    when the pose stood unverified on its support (``verify.below``), -inf without a verification."""
+    v = result.info.get("verification")
+    if not v:
+        return -np.inf
+    if v.get("skipped_inliers") is not None:
+        return np.inf
+    return float(v["scores"][v["index"]]["score"])
+
+
+def best_restart(runs: list[RegistrationResult], by_verified: bool = False) -> RegistrationResult:
     """Of the restarts' results (``policies.restarts``), the one with most inlier correspondences,
     on a tie the higher fitness (then the first), with the summed timings of all and, in
-    ``info["restarts"]``, each one's seed, inliers and fitness.
+    ``info["restarts"]``, each one's seed, inliers and fitness. ``by_verified``: the highest
+    :func:`verified_score` first (``policies.restart_below``), then as before.
 
     Inliers first, not the fitness: on the 90 real posed tuning pairs, with 3 restarts each, the
     inlier count kept a right pose on 62–65 pairs, the fitness alone on 59–60 (two draws of
     seeds; docs/presets.md, "Restarts")."""
     def key(i: int):
         fit = runs[i].fitness
-        return runs[i].num_inliers, fit if np.isfinite(fit) else -1.0, -i
+        own = (runs[i].num_inliers, fit if np.isfinite(fit) else -1.0, -i)
+        return (verified_score(runs[i]), *own) if by_verified else own
 
     k = max(range(len(runs)), key=key)
     best = runs[k]
@@ -469,7 +482,8 @@ def best_restart(runs: list[RegistrationResult]) -> RegistrationResult:
         for name, v in r.timings.stages.items():
             stages[name] = stages.get(name, 0.0) + v
     timings = Timings(sum(r.timings.description_s for r in runs), sum(r.timings.registration_s for r in runs), stages)
-    info = {**best.info, "restarts": [{"seed": r.info["seed"], "num_inliers": r.num_inliers, "fitness": r.fitness}
+    info = {**best.info, "restarts": [{"seed": r.info["seed"], "num_inliers": r.num_inliers, "fitness": r.fitness,
+                                       **({"verified_score": verified_score(r)} if by_verified else {})}
                                       for r in runs],
             "restart_chosen": k}
     return replace(best, timings=timings, info=info)

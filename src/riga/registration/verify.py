@@ -215,16 +215,20 @@ def sc2_hypotheses(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | No
 
 
 class _Icp:
-    """Open3D point-to-plane ICP of (N, 3) ``source`` onto (M, 3) ``target`` with its normals,
-    the Open3D clouds built once for many starting poses."""
+    """Open3D point-to-plane ICP of one (N, 3) ``source`` point set onto (M, 3) ``target`` with
+    its normals from many starting poses (the Open3D clouds built once), and each pose's
+    fitness and inlier RMSE from ``tree``, a KD-tree of the target built once (Open3D's
+    ``evaluate_registration`` builds one on every call: 18 of 200 ms a LiDAR pair)."""
 
-    def __init__(self, source: np.ndarray, target: np.ndarray, target_normals: np.ndarray):
+    def __init__(self, source: np.ndarray, target: np.ndarray, target_normals: np.ndarray, tree: cKDTree):
         import open3d as o3d
 
         self.reg = o3d.pipelines.registration
-        self.s = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(source, dtype=np.float64)))
+        self.points = np.asarray(source, dtype=np.float64)
+        self.s = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.points))
         self.t = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(target, dtype=np.float64)))
         self.t.normals = o3d.utility.Vector3dVector(np.asarray(target_normals, dtype=np.float64))
+        self.tree = tree
 
     def step(self, T: np.ndarray, radius: float, iterations: int) -> np.ndarray:
         # stops once an iteration changes the fitness and RMSE by under 0.01 %: the scores
@@ -235,22 +239,12 @@ class _Icp:
         return np.asarray(r.transformation, dtype=np.float64).copy()
 
     def evaluate(self, T: np.ndarray, threshold: float) -> tuple[float, float]:
-        e = self.reg.evaluate_registration(self.s, self.t, float(threshold), T)
-        return float(e.fitness), float(e.inlier_rmse)
-
-
-def short_icp(T: np.ndarray, source: np.ndarray, target: np.ndarray, target_normals: np.ndarray,
-              radii, iterations: int, threshold: float) -> tuple[np.ndarray, float, float]:
-    """Point-to-plane ICP (Open3D) from ``T`` at each of ``radii`` in turn (``iterations``
-    each), then the fitness and inlier RMSE at ``threshold`` -> (pose (4, 4), fitness, rmse).
-
-    source: (N, 3); target, target_normals: (M, 3). No radii or 0 iterations: ``T`` as it is.
-    """
-    icp = _Icp(source, target, target_normals)
-    T = _transform(T)
-    for r in radii if iterations > 0 else ():
-        T = icp.step(T, r, iterations)
-    return (T, *icp.evaluate(T, threshold))
+        """(fitness, rmse): the share of source points with a target point within ``threshold``
+        and the RMS of those distances (0 when none), as Open3D's ``evaluate_registration``."""
+        d, _ = self.tree.query(transform_points(T, self.points), k=1, distance_upper_bound=float(threshold),
+                               workers=_WORKERS)
+        hit = d[np.isfinite(d)]
+        return float(len(hit) / len(d)), float(np.sqrt(np.mean(hit * hit))) if len(hit) else 0.0
 
 
 def normal_agreement(T: np.ndarray, source: np.ndarray, source_normals: np.ndarray, target: np.ndarray,
@@ -381,7 +375,7 @@ def score_candidates(candidates, source_points: np.ndarray, source_normals: np.n
     tgt_view = RangeImage(tp, ts, o.pixel_spacings) if sight else None
     tree = cKDTree(tp)
     tau = float(o.threshold)
-    icp = _Icp(sp[rs], tp, tn)
+    icp = _Icp(sp[rs], tp, tn, tree)
     probe = sp[rs][_rows(len(rs), 200)]
     poses, rep = list(cands), list(range(len(cands)))  # rep: the candidate whose ICP stands for each
     for radius in [x * tau for x in o.icp_scales] if o.icp_iterations > 0 else []:
