@@ -21,7 +21,7 @@ from riga.config import MAX_RESTARTS, RigaConfig, is_yaml_path, yaml_base_preset
 from riga.errors import InputError, WeightsError
 from riga.geometry.cloud import PointCloud
 from riga.geometry.neighbors import single_threaded_queries
-from riga.model.frame import PreparedFrame, prepare_frame
+from riga.model.frame import PreparedCloud, PreparedFrame, prepare_frame, preprocess_seeded
 from riga.model.matching import Correspondences, ranked_node_pairs, select_node_pairs
 from riga.model.riga import RIGA
 from riga.model.weights import file_sha256, load_weights, shipped_weights, weights_config, yaml_weights
@@ -34,7 +34,7 @@ from riga.registration.policies import (
     matches_both_sets,
     reestimate,
     restart_seed,
-    verified_score,
+    restarts_settled,
 )
 from riga.registration.result import RegistrationResult, Timings
 
@@ -188,14 +188,16 @@ class Registrator:
 
     # ---- stages -----------------------------------------------------------------------
     def prepare(self, cloud: PointCloud, name: str, use_file_normals: bool = False,
-                seed: int | None = None) -> PreparedFrame:
+                seed: int | None = None, prep: PreparedCloud | None = None) -> PreparedFrame:
         """:func:`~riga.model.frame.prepare_frame` under this config and seed (or ``seed``;
-        frame on the CPU, float64)."""
-        return prepare_frame(cloud, self.config, name, use_file_normals, self.seed if seed is None else seed)
+        frame on the CPU, float64); ``prep``: the cloud's preprocessing, done before."""
+        return prepare_frame(cloud, self.config, name, use_file_normals, self.seed if seed is None else seed, prep)
 
-    def _prepare_both(self, source: PointCloud, target: PointCloud,
-                      use_file_normals: bool, seed: int | None = None) -> tuple[PreparedFrame, PreparedFrame]:
+    def _prepare_both(self, source: PointCloud, target: PointCloud, use_file_normals: bool, seed: int | None = None,
+                      before: tuple[PreparedFrame, PreparedFrame] | None = None) -> tuple[PreparedFrame, PreparedFrame]:
         """:meth:`prepare` of both clouds; in two threads when torch may use more than one.
+        ``before``: the frames of another node sampling of the same clouds (a restart): their
+        downsampling and normals are reused where the preprocessing does not depend on the seed.
 
         The two preparations share nothing and are deterministic, so the frames are the same
         either way; NumPy's and SciPy's kernels release the GIL, so the second cloud's normals
@@ -204,17 +206,18 @@ class Registrator:
         fought over the cores (0.63-0.68 s against 0.47-0.54 s for a 3DMatch pair, same frames).
         An error is the source's first, as in sequence.
         """
+        ps, pt = (None, None) if before is None or preprocess_seeded(self.config.sampling) else before
         if torch.get_num_threads() < 2:
-            return (self.prepare(source, "source", use_file_normals, seed),
-                    self.prepare(target, "target", use_file_normals, seed))
+            return (self.prepare(source, "source", use_file_normals, seed, ps),
+                    self.prepare(target, "target", use_file_normals, seed, pt))
 
-        def one_core(cloud: PointCloud, name: str) -> PreparedFrame:
+        def one_core(cloud: PointCloud, name: str, prep) -> PreparedFrame:
             with single_threaded_queries():
-                return self.prepare(cloud, name, use_file_normals, seed)
+                return self.prepare(cloud, name, use_file_normals, seed, prep)
 
         with ThreadPoolExecutor(2) as pool:
-            fs = pool.submit(one_core, source, "source")
-            ft = pool.submit(one_core, target, "target")
+            fs = pool.submit(one_core, source, "source", ps)
+            ft = pool.submit(one_core, target, "target", pt)
             return fs.result(), ft.result()  # the pool waits for both before an error leaves
 
     def estimator_for(self, method: str | None = None, icp: bool | None = None) -> Estimator:
@@ -264,13 +267,15 @@ class Registrator:
         restarts, below = self.config.policies.restarts, self.config.policies.restart_below
         runs = []
         for k in range(restarts):  # policies.restarts: each with its own node sampling
-            if k and below is not None and max(verified_score(r) for r in runs) >= below:
-                break  # policies.restart_below: a run is verified well enough
+            if k and below is not None and restarts_settled(runs, below, pair.source_frame.points,
+                                                            self.config.estimator.inlier_threshold):
+                break  # policies.restart_below: a run is verified well enough, or two runs agree
             if k:
                 say(f"restart {k + 1} of {restarts}")
             pair = self._describe_and_match(src_cloud, tgt_cloud, refined, use_file_normals, say,
                                             Timings(stages=dict(timings.stages)) if k == 0 else Timings(),
-                                            t0 if k == 0 else time.perf_counter(), restart_seed(self.seed, k))
+                                            t0 if k == 0 else time.perf_counter(), restart_seed(self.seed, k),
+                                            before=(pair.source_frame, pair.target_frame) if k else None)
             runs.append(stage(pair, keep_descriptors, say))
         return runs[0] if len(runs) == 1 else best_restart(runs, by_verified=below is not None)
 
@@ -314,12 +319,13 @@ class Registrator:
         return stage(matched)
 
     def _describe_and_match(self, src_cloud: PointCloud, tgt_cloud: PointCloud, refined: bool,
-                            use_file_normals: bool, say, timings: Timings, t0: float, seed: int) -> PosePair:
+                            use_file_normals: bool, say, timings: Timings, t0: float, seed: int,
+                            before: tuple[PreparedFrame, PreparedFrame] | None = None) -> PosePair:
         """Preparation, description and matching of one sampling (``seed``) of the pair, for an
-        estimator that refines with ICP (``refined``) or not."""
+        estimator that refines with ICP (``refined``) or not; ``before``: as :meth:`_prepare_both`."""
         t = time.perf_counter()
         say(f"preprocessing source and target ({len(src_cloud)} + {len(tgt_cloud)} points): downsampling, normals, nodes")
-        sp, tp = self._prepare_both(src_cloud, tgt_cloud, use_file_normals, seed)
+        sp, tp = self._prepare_both(src_cloud, tgt_cloud, use_file_normals, seed, before)
         sf, tf = sp.frame.to(self.device, self.dtype), tp.frame.to(self.device, self.dtype)
         timings.stages["preprocess_s"] = time.perf_counter() - t
 

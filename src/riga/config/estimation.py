@@ -289,8 +289,8 @@ class PoliciesConfig:
     # correspondences (about R times slower; docs/presets.md, "Restarts")
     restarts: int = 1
     # with verify on: restart k + 1 runs only while every run before it has a verified score below
-    # this, and the run of the highest verified score is kept (null: every restart runs and the
-    # inlier count decides; docs/presets.md, "Restarts")
+    # this and no two of them agree on the pose; the run of the highest verified score is kept
+    # (null: every restart runs and the inlier count decides; docs/presets.md, "Restarts")
     restart_below: float | None = None
     verify: VerifyOptions = field(default_factory=VerifyOptions)
 

@@ -242,12 +242,20 @@ class PreparedFrame(PreparedCloud):
     frame: Frame
 
 
+def preprocess_seeded(cfg: SamplingConfig) -> bool:
+    """Whether :func:`preprocess` depends on its seed (only through the subset above
+    ``max_points``); if not, one preprocessing serves every node sampling of a cloud."""
+    return cfg.max_points is not None
+
+
 def prepare_frame(cloud: PointCloud, config: RigaConfig, name: str = "cloud", use_file_normals: bool = False,
-                  seed: int = 0) -> PreparedFrame:
+                  seed: int = 0, prep: PreparedCloud | None = None) -> PreparedFrame:
     """Preprocess ``cloud`` (:func:`preprocess`) and group it (:func:`group`) under ``config``'s
     sampling and matching settings. ``seed`` chooses the random subset above ``max_points``,
     the FPS start and the support subsets; all depend on rows only, so a moved copy of the
-    cloud gets the same choices."""
-    prep = preprocess(cloud, config.sampling, name, use_file_normals, seed)
+    cloud gets the same choices. ``prep``: this cloud's :func:`preprocess` under the same
+    settings, done before (restarts reuse it where :func:`preprocess_seeded` is false)."""
+    if prep is None:
+        prep = preprocess(cloud, config.sampling, name, use_file_normals, seed)
     frame = group(prep.points, prep.normals, config.sampling, config.matching, seed, torch.float64, name)
     return PreparedFrame(prep.rows, prep.points, prep.normals, prep.sensor, frame)
