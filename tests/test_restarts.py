@@ -78,3 +78,94 @@ def test_restarts_from_the_one_call_api_and_the_cli(pair, tmp_path, capsys):
     assert '"restarts"' in capsys.readouterr().out
     assert main(["register", str(tmp_path / "s.ply"), str(tmp_path / "t.ply"), "--restarts", "0", "--quiet"]) == 2
     assert "--restarts must be an integer in [1, 64], got 0" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------- policies.restart_below
+
+
+@pytest.fixture(scope="module")
+def object_pair():
+    from riga.demo import demo_pair
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p, _ = demo_pair("object", 0, True)
+    return p
+
+
+def _object(**policies) -> Registrator:
+    cfg = RigaConfig.preset("object").replace(policies=policies).validate()
+    return Registrator(cfg, weights=shipped_weights("object"), seed=2)
+
+
+def test_restart_below_is_validated():
+    with pytest.raises(InputError, match=r"policies.restart_below must be a number in \[-2, 2\] or null"):
+        RigaConfig.preset("outdoor").replace(policies={"restart_below": 5.0}).validate()
+    for bad in ("low", True):
+        with pytest.raises(InputError, match="policies.restart_below has the wrong type"):
+            RigaConfig.preset("outdoor").replace(policies={"restart_below": bad}).validate()
+    with pytest.raises(InputError, match="restart_below needs policies.verify.enabled"):
+        RigaConfig.preset("indoor").replace(policies={"restart_below": 0.2}).validate()
+    out = RigaConfig.preset("outdoor").policies
+    assert out.restarts == 3 and out.restart_below == 0.25  # the outdoor preset restarts only where unsure
+
+
+def test_verified_score_and_when_restarts_settle():
+    from types import SimpleNamespace as NS
+
+    from riga.registration.policies import restarts_settled, verified_score
+
+    def run(score, T=np.eye(4)):
+        return NS(info={"verification": {"index": 1, "scores": [{"score": -1.0}, {"score": score}]}}, transformation=T)
+
+    assert verified_score(run(0.3)) == 0.3
+    assert verified_score(NS(info={"verification": {"skipped_inliers": 40}})) == np.inf  # kept on its support
+    assert verified_score(NS(info={})) == -np.inf
+    pts = np.random.default_rng(0).uniform(-5, 5, (3000, 3))
+    moved = np.eye(4)
+    moved[:3, 3] = [2.0, 0, 0]
+    assert restarts_settled([run(0.3)], 0.25, pts, 0.6)  # verified well enough
+    assert not restarts_settled([run(0.1)], 0.25, pts, 0.6)
+    assert not restarts_settled([run(0.1), run(0.2, moved)], 0.25, pts, 0.6)  # 2 m apart: another pose
+    nearly = moved.copy()
+    nearly[0, 3] = 2.3
+    assert restarts_settled([run(0.1), run(0.2, moved), run(0.15, nearly)], 0.25, pts, 0.6)  # two runs agree
+
+
+@pytest.mark.slow
+def test_restart_below_restarts_only_an_unsure_registration(object_pair):
+    p = object_pair
+    plain = _object().register(p.source, p.target)
+    sure = _object(restarts=3, restart_below=-2.0).register(p.source, p.target)  # every score reaches -2
+    assert "restarts" not in sure.info
+    assert np.allclose(sure.transformation, plain.transformation, atol=1e-9)
+    unsure = _object(restarts=3, restart_below=2.0).register(p.source, p.target)  # no score reaches 2
+    runs = unsure.info["restarts"]
+    assert 2 <= len(runs) <= 3  # stopped once two runs agreed, else after the third
+    scores = [r["verified_score"] for r in runs]
+    assert scores[unsure.info["restart_chosen"]] == max(scores)  # kept by the verified score
+    assert runs[0]["seed"] == 2 and runs[0]["num_inliers"] == plain.num_inliers
+
+
+def test_restarts_reuse_the_preprocessing_and_give_the_same_frames(object_pair, monkeypatch):
+    import riga.model.frame as frame
+
+    reg = _object()
+    p = object_pair
+    first = reg._prepare_both(p.source, p.target, False, 11)
+    fresh = reg._prepare_both(p.source, p.target, False, 12)
+
+    def refuse(*a, **k):
+        raise AssertionError("preprocessed again")
+
+    monkeypatch.setattr(frame, "preprocess", refuse)
+    again = reg._prepare_both(p.source, p.target, False, 12, before=first)
+    for a, b in zip(fresh, again):
+        assert np.array_equal(a.rows, b.rows) and np.array_equal(a.normals, b.normals)
+        for name in ("node_index", "support_index", "vicinity_index", "interp_index"):
+            assert torch_equal(getattr(a.frame, name), getattr(b.frame, name))
+    assert not torch_equal(first[0].frame.node_index, fresh[0].frame.node_index)  # another node sampling
+
+
+def torch_equal(a, b) -> bool:
+    return a.shape == b.shape and bool((a == b).all())

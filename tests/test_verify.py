@@ -296,3 +296,25 @@ def test_a_pose_with_enough_support_is_kept_unverified_under_below():
     assert high.info["verification"]["candidates"] > 1
     with pytest.raises(InputError, match="policies.verify.below must be an integer >= 0"):
         cfg.replace(policies={"verify": {"below": -1}})
+
+
+def test_the_verifiers_fitness_is_open3ds():
+    """The verifier scores fitness and inlier RMSE from one KD-tree of the target built once;
+    they equal Open3D's ``evaluate_registration`` (which builds one per call)."""
+    import open3d as o3d
+    from scipy.spatial import cKDTree
+
+    from riga.registration.verify import _Icp
+
+    rng = np.random.default_rng(4)
+    tgt = rng.uniform(-1, 1, (3000, 3))
+    src = transform_points(np.linalg.inv(make_transform(random_rotation(rng), [0.1, 0, 0])), tgt[:1500])
+    src = src + rng.normal(0, 0.01, src.shape)
+    icp = _Icp(src, tgt, np.tile([0.0, 0.0, 1.0], (len(tgt), 1)), cKDTree(tgt))
+    s = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(src))
+    t = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(tgt))
+    for T in (np.eye(4), make_transform(random_rotation(rng), [0.2, 0.1, 0.0])):
+        e = o3d.pipelines.registration.evaluate_registration(s, t, 0.05, T)
+        fit, rmse = icp.evaluate(T, 0.05)
+        assert 0.05 < fit < 1.0
+        assert fit == pytest.approx(e.fitness, abs=1e-12) and rmse == pytest.approx(e.inlier_rmse, rel=1e-9)
