@@ -12,6 +12,7 @@ matching:
   consensus_candidates: 0      # indoor's node consensus is unmeasured outdoors
 estimator:
   method: ransac
+  ransac: {iterations: 5000}   # the verification's SC² and node-pair candidates stand beside its pose
   inlier_threshold: 0.6
   lgr: {inlier_threshold: 1.2}
   icp: {threshold: 0.6}
@@ -20,7 +21,7 @@ policies:
   second_pose: {enabled: false}
   restarts: 3                  # up to 3 node samplings, but only while the verification is unsure:
   restart_below: 0.25          # a verified score below 0.25 and no two runs on one pose (far pairs)
-  verify: {enabled: true, sc2_hypotheses: 5, node_pair_hypotheses: 10, flip_angles_deg: [],   # far pairs that turn or slide
+  verify: {enabled: true, sc2_hypotheses: 5, node_pair_hypotheses: 5, flip_angles_deg: [],   # far pairs that turn or slide
            icp_scales: [4, 1]}   # each candidate's short ICP at 2.4 m, then 0.6 m
 training:
   overlap_threshold: 0.45
