@@ -1,7 +1,8 @@
-# outdoor after item 6 (restarts) and before the second speed change (item 5, continued)
+# outdoor after item 6 (restarts) and before the speed changes that followed (item 5, continued)
 name: outdoor-restarts-before-speed
 base: outdoor
+sampling: {num_nodes: 256}
 estimator:
   ransac: {iterations: 50000}
 policies:
-  verify: {node_pair_hypotheses: 10}
+  verify: {node_pair_hypotheses: 10, icp_iterations: 10}

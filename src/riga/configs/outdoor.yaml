@@ -3,6 +3,7 @@ name: outdoor
 base: indoor
 sampling:
   voxel_size: 0.3
+  num_nodes: 192               # indoor's 256 cost time and registered no more tuning pairs
   support_radius: 3.6
   normal_orientation: sensor   # the LiDAR sits at the origin of each scan
 network:
@@ -22,6 +23,6 @@ policies:
   restarts: 3                  # up to 3 node samplings, but only while the verification is unsure:
   restart_below: 0.25          # a verified score below 0.25 and no two runs on one pose (far pairs)
   verify: {enabled: true, sc2_hypotheses: 5, node_pair_hypotheses: 5, flip_angles_deg: [],   # far pairs that turn or slide
-           icp_scales: [4, 1]}   # each candidate's short ICP at 2.4 m, then 0.6 m
+           icp_scales: [4, 1], icp_iterations: 6}   # each candidate's short ICP at 2.4 m, then 0.6 m
 training:
   overlap_threshold: 0.45
