@@ -130,7 +130,7 @@ def run_lidar_pairs(jobs, methods, progress: bool = True, on_result=None) -> lis
                                   bool(r.rre < STRICT[0] and r.rte < STRICT[1]), wall, cpu,
                                   dict(o.extra.get("stages") or {}),
                                   {k: v for k, v in o.extra.items() if k in ("valid", "final_inliers", "num_inliers",
-                                                                            "verification")})
+                                                                            "verification", "runs")})
                 out.append(res)
                 if on_result is not None:
                     on_result(res)

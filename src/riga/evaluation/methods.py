@@ -131,6 +131,8 @@ class RigaMethod(Method):
         if "verification" in res.info:
             extra["verification"] = {k: res.info["verification"][k] for k in ("index", "candidates", "replaced")
                                      if k in res.info["verification"]}
+        if "restarts" in res.info:  # policies.restarts: how many node samplings ran
+            extra["runs"] = len(res.info["restarts"])
         poses, choice = second_pose_candidates(res.info)  # policies.second_pose: both poses, for the record
         if poses:
             extra["poses"] = poses

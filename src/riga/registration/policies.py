@@ -339,16 +339,18 @@ class Verified:
                 return Outcome(out.pose, out.chosen, {**out.info, "verification": {
                     "index": 0, "candidates": 0, "replaced": False, "skipped_inliers": own}}, out.shared_s)
         say("verifying the pose against the whole clouds")
+        t = time.perf_counter()
+        hyps = self.candidates(out.pose.transformation, problem)
+        hyp_s = time.perf_counter() - t  # SC²'s and the node pairs' hypotheses count as verification
         sp, tp = pair.source_frame, pair.target_frame
         # a cloud's own sensor; else its origin where the preset orients normals toward a sensor, else
         # unknown (no free-space term; the verifier orients the normals toward a known sensor itself)
         sensor = lambda f: f.sensor if f.sensor is not None else (None if self.unknown_sensor else np.zeros(3))  # noqa: E731
-        v = HypothesisVerifier(self.options)(self.candidates(out.pose.transformation, problem), sp.points, sp.normals,
-                                             sensor(sp), tp.points, tp.normals, sensor(tp))
+        v = HypothesisVerifier(self.options)(hyps, sp.points, sp.normals, sensor(sp), tp.points, tp.normals, sensor(tp))
         info = {**out.info, "verification": {
             "index": int(v.index), "candidates": len(v.scores), "replaced": bool(v.index != 0),
             "scores": [{"fitness": s.fitness, "free_space": s.free_space, "score": s.score} for s in v.scores]}}
-        stages = {**(out.pose.stages or {}), "verify_s": v.seconds}
+        stages = {**(out.pose.stages or {}), "verify_s": hyp_s + v.seconds}
         if v.index == 0:
             return Outcome(out.pose._replace(stages=stages), out.chosen, info, out.shared_s)
         inl = correspondence_inliers(v.transformation, problem.src, problem.tgt, self.inlier_threshold)
