@@ -4,5 +4,6 @@ base: outdoor
 sampling: {num_nodes: 256}
 estimator:
   ransac: {iterations: 50000}
+  icp: {iterations: 30}
 policies:
   verify: {node_pair_hypotheses: 10, icp_iterations: 10}

@@ -16,7 +16,7 @@ estimator:
   ransac: {iterations: 5000}   # the verification's SC² and node-pair candidates stand beside its pose
   inlier_threshold: 0.6
   lgr: {inlier_threshold: 1.2}
-  icp: {threshold: 0.6}
+  icp: {threshold: 0.6, iterations: 15}
 policies:
   arbiter: false
   second_pose: {enabled: false}
