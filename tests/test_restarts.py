@@ -23,14 +23,18 @@ def _riga_only(**kw) -> Registrator:
     return Registrator(cfg, weights=shipped_weights("indoor"), **kw)
 
 
-@pytest.fixture(scope="module")
-def pair():
+def _demo(preset: str):
     from riga.demo import demo_pair
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        p, _ = demo_pair("indoor", 0, True)
+        p, _ = demo_pair(preset, 0, True)
     return p
+
+
+@pytest.fixture(scope="module")
+def pair():
+    return _demo("indoor")
 
 
 def test_restarts_are_validated():
@@ -85,12 +89,7 @@ def test_restarts_from_the_one_call_api_and_the_cli(pair, tmp_path, capsys):
 
 @pytest.fixture(scope="module")
 def object_pair():
-    from riga.demo import demo_pair
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        p, _ = demo_pair("object", 0, True)
-    return p
+    return _demo("object")
 
 
 def _object(**policies) -> Registrator:

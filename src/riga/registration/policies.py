@@ -468,11 +468,12 @@ def restarts_settled(runs: list[RegistrationResult], below: float, points: np.nd
     :func:`verified_score` reaches ``below``, or the last run's pose agrees with an earlier one's
     (RMS distance over (N, 3) source ``points`` under the two poses below ``tolerance``): two
     node samplings that land on one pose, a third would most likely land there too."""
+    from riga.registration.verify import even_rows, rms_apart
+
     if max(verified_score(r) for r in runs) >= below:
         return True
-    rows = points[np.unique(np.linspace(0, len(points) - 1, min(len(points), 1000)).round().astype(np.int64))]
-    last = runs[-1].transformation
-    return any(np.sqrt(np.mean(point_distances(r.transformation, last, rows) ** 2)) < tolerance for r in runs[:-1])
+    rows = points[even_rows(len(points), 1000)]
+    return any(rms_apart(r.transformation, runs[-1].transformation, rows) < tolerance for r in runs[:-1])
 
 
 def best_restart(runs: list[RegistrationResult], by_verified: bool = False) -> RegistrationResult:

@@ -118,7 +118,7 @@ def flip_candidates(T: np.ndarray, points: np.ndarray, target: np.ndarray | None
     c = P.mean(0)
     _, _, Vt = np.linalg.svd(P - c, full_matrices=False)
     half = np.abs((P - c) @ Vt.T).max(0)  # (3,) half-extents along the axes
-    probe = transform_points(T, src[_rows(len(src), max_points)])
+    probe = transform_points(T, src[even_rows(len(src), max_points)])
     grid = np.linspace(-1.0, 1.0, int(search)) if search > 1 and tree is not None else np.zeros(1)
     out = []
     for k, R in ((k, axis_angle_to_matrix(Vt[k], np.radians(float(x)))) for k in range(3) for x in angles_deg):
@@ -192,7 +192,7 @@ def sc2_hypotheses(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | No
     kept, kept_i = [], []
     for i in order:
         raw = make_transform(R[i], t[i])
-        if tol > 0 and any(_rms_apart(raw, K, src) < tol for K in kept):
+        if tol > 0 and any(rms_apart(raw, K, src) < tol for K in kept):
             continue  # refining it would only bring it nearer the pose it already matches
         Rb, tb = torch.as_tensor(np.array(R[i])), torch.as_tensor(np.array(t[i]))
         for _ in range(int(refine_iterations)):
@@ -201,7 +201,7 @@ def sc2_hypotheses(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | No
                 break
             Rb, tb = weighted_procrustes(S_all[m], T_all[m])
         P = make_transform(Rb.numpy(), tb.numpy())
-        if tol > 0 and any(_rms_apart(P, K, src) < tol for K in kept):
+        if tol > 0 and any(rms_apart(P, K, src) < tol for K in kept):
             continue
         kept.append(P)
         kept_i.append(int(i))
@@ -370,20 +370,20 @@ def score_candidates(candidates, source_points: np.ndarray, source_normals: np.n
     if ts is not None:
         tn = orient_normals(tp, tn, "sensor", ts)
     sight = ss is not None and ts is not None
-    rs, rt = _rows(len(sp), o.max_points), _rows(len(tp), o.max_points)
+    rs, rt = even_rows(len(sp), o.max_points), even_rows(len(tp), o.max_points)
     src_view = RangeImage(sp, ss, o.pixel_spacings) if sight else None
     tgt_view = RangeImage(tp, ts, o.pixel_spacings) if sight else None
     tree = cKDTree(tp)
     tau = float(o.threshold)
     icp = _Icp(sp[rs], tp, tn, tree)
-    probe = sp[rs][_rows(len(rs), 200)]
+    probe = sp[rs][even_rows(len(rs), 200)]
     poses, rep = list(cands), list(range(len(cands)))  # rep: the candidate whose ICP stands for each
     for radius in [x * tau for x in o.icp_scales] if o.icp_iterations > 0 else []:
         kept: list[int] = []
         for i in sorted(set(rep)):
             poses[i] = icp.step(poses[i], radius, o.icp_iterations)
             # candidates that ICP has brought together share the remaining passes and the scores
-            same = next((k for k in kept if _rms_apart(poses[i], poses[k], probe) < 0.25 * tau), None)
+            same = next((k for k in kept if rms_apart(poses[i], poses[k], probe) < 0.25 * tau), None)
             if same is None:
                 kept.append(i)
             else:
@@ -399,7 +399,8 @@ def score_candidates(candidates, source_points: np.ndarray, source_normals: np.n
     return [replace(scored[r], index=i) for i, r in enumerate(rep)]
 
 
-def _rms_apart(A: np.ndarray, B: np.ndarray, points: np.ndarray) -> float:
+def rms_apart(A: np.ndarray, B: np.ndarray, points: np.ndarray) -> float:
+    """The RMS distance between (N, 3) ``points`` moved by (4, 4) ``A`` and by ``B``."""
     d = point_distances(A, B, points)
     return float(np.sqrt(np.mean(d * d)))
 
@@ -488,7 +489,7 @@ def _sensor(x, name: str) -> np.ndarray | None:
     return v
 
 
-def _rows(n: int, cap: int) -> np.ndarray:
+def even_rows(n: int, cap: int) -> np.ndarray:
     """Evenly spaced rows, at most ``cap`` of ``n`` (all when cap is 0): a moved copy of a
     cloud gets the same rows."""
     if cap <= 0 or n <= cap:
