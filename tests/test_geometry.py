@@ -287,3 +287,20 @@ def test_overlap_ratio_and_inliers_match_a_distance_matrix(dtype):
     corr = tgt[:len(src) // 2]
     ref = np.linalg.norm(moved[:len(corr)] - corr.astype(np.float64), axis=1) < 0.5
     np.testing.assert_array_equal(correspondence_inliers(T, src[:len(corr)], corr, 0.5), ref)
+
+
+def test_the_rms_distance_of_two_poses_from_the_points_moments():
+    """moments_rms_apart is the RMS of point_distances, far from the origin too (LiDAR points
+    tens of metres out), and 0 for one pose."""
+    from riga.geometry.se3 import make_transform, moments_rms_apart, point_distances, point_moments, random_rotation
+
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        P = rng.normal(size=(int(rng.integers(1, 2000)), 3)) * rng.uniform(0.1, 20) + rng.normal(size=3) * 60
+        A = make_transform(random_rotation(rng), rng.normal(size=3) * 5)
+        B = make_transform(A[:3, :3] @ random_rotation(rng) if rng.random() < 0.5 else A[:3, :3],
+                           A[:3, 3] + rng.normal(size=3) * rng.choice([0.0, 0.01, 3.0]))
+        d = point_distances(A, B, P)
+        want = float(np.sqrt(np.mean(d * d)))
+        assert moments_rms_apart(A, B, point_moments(P)) == pytest.approx(want, rel=1e-9, abs=1e-9)
+        assert moments_rms_apart(A, A, point_moments(P)) == 0.0

@@ -254,3 +254,45 @@ def test_slack_matcher_gradcheck(mode):
         return torch.func.functional_call(m, {"alpha": slack}, (a, b, mask_x, mask_y))
 
     assert torch.autograd.gradcheck(f, (fx, fy, alpha))
+
+
+def _z_domain_mutual_max(log_z, mask_x, mask_y, min_confidence=0.0, slack_rejects=False):
+    """The rule on Z itself (the definition): row and column maxima of exp(log Z)."""
+    z = log_z.exp()
+    R, C = mask_x.shape[1], mask_y.shape[1]
+    real = z[:, :R, :C].masked_fill(~(mask_x.unsqueeze(2) & mask_y.unsqueeze(1)), -1.0)
+    best_col, best_row = real.argmax(2), real.argmax(1)
+    conf = torch.gather(real, 2, best_col.unsqueeze(2)).squeeze(2)
+    mutual = mask_x & (torch.gather(best_row, 1, best_col) == torch.arange(R).unsqueeze(0)) & (conf > min_confidence)
+    if slack_rejects:
+        mutual &= (conf > z[:, :R, C]) & (conf > torch.gather(z[:, R, :C], 1, best_col))
+    p, r = torch.nonzero(mutual, as_tuple=True)
+    return p, r, best_col[p, r], conf[p, r]
+
+
+@pytest.mark.parametrize("slack_rejects", [False, True])
+def test_mutual_maxima_of_log_z_are_those_of_z(slack_rejects):
+    """The maxima are taken of log Z and only they are exponentiated; the matches are those of
+    Z, padded (-1e4) entries, fully padded rows and columns included."""
+    from riga.model.matching import row_topk_matches
+
+    g = torch.Generator().manual_seed(0)
+    seen = 0
+    for _ in range(30):
+        P, R, C = 20, 16, 19
+        log_z = torch.randn(P, R + 1, C + 1, generator=g) * 3 - 2
+        log_z[torch.rand(P, R + 1, C + 1, generator=g) < 0.15] = -1e4
+        mx, my = torch.rand(P, R, generator=g) < 0.8, torch.rand(P, C, generator=g) < 0.8
+        mx[0], my[1] = False, False
+        got = mutual_max_matches(log_z, mx, my, 0.05, slack_rejects)
+        want = _z_domain_mutual_max(log_z, mx, my, 0.05, slack_rejects)
+        for a, b in zip(got, want):
+            assert torch.equal(a, b)
+        seen += len(got.pair)
+        top = row_topk_matches(log_z, mx, my, 3, 0.05)
+        z = log_z.exp()[:, :R, :C].masked_fill(~(mx.unsqueeze(2) & my.unsqueeze(1)), -1.0)
+        conf, col = torch.topk(z, 3, dim=2)
+        p, r, j = torch.nonzero(mx.unsqueeze(2) & (conf > 0.05), as_tuple=True)
+        assert torch.equal(top.pair, p) and torch.equal(top.row, r) and torch.equal(top.col, col[p, r, j])
+        assert torch.equal(top.confidence, conf[p, r, j])
+    assert seen > 100  # the comparison saw many matches

@@ -318,3 +318,56 @@ def test_the_verifiers_fitness_is_open3ds():
         fit, rmse = icp.evaluate(T, 0.05)
         assert 0.05 < fit < 1.0
         assert fit == pytest.approx(e.fitness, abs=1e-12) and rmse == pytest.approx(e.inlier_rmse, rel=1e-9)
+
+
+def test_range_image_from_the_preparations_spacing_is_the_same_image():
+    """The normals' neighbour query gives each point's nearest-neighbour distance on the way
+    (``PreparedCloud.spacing``); a range image built from it is the one it builds itself."""
+    from riga.config import RigaConfig
+    from riga.geometry.cloud import PointCloud
+    from riga.model.frame import preprocess
+
+    pts, _, sensor = _box_scan(0.07)
+    rng = np.random.default_rng(5)
+    prep = preprocess(PointCloud(pts + rng.normal(0, 0.01, pts.shape), sensor=sensor), RigaConfig.preset("indoor").sampling)
+    from scipy.spatial import cKDTree
+
+    assert np.array_equal(prep.spacing, cKDTree(prep.points).query(prep.points, k=2)[0][:, 1])
+    own, given = RangeImage(prep.points, sensor), RangeImage(prep.points, sensor, nn_distance=prep.spacing)
+    assert own.pixel == given.pixel and np.array_equal(own.keys, given.keys) and np.array_equal(own.ranges, given.ranges)
+    wrong = RangeImage(prep.points, sensor, nn_distance=2 * prep.spacing)  # it is used: a wider pixel
+    assert wrong.pixel == pytest.approx(2 * own.pixel)
+    with pytest.raises(InputError, match="nn_distance"):
+        RangeImage(prep.points, sensor, nn_distance=prep.spacing[:-1])
+    # a point at the sensor leaves the image, and the distances are then found again
+    at = np.vstack([prep.points, sensor])
+    assert RangeImage(at, sensor, nn_distance=np.append(prep.spacing, 0.0)).pixel == own.pixel
+
+
+def test_the_candidates_icp_in_two_threads_scores_as_in_one():
+    """The verifier's short ICPs run two at a time where torch may use two threads; every
+    score is the same as one at a time (to rounding: Open3D's threads sum in their own order)."""
+    import torch
+
+    pts, nrm, sensor = _box_scan()
+    keep = pts[:, 0] <= 8.0
+    rng = np.random.default_rng(2)
+    cands = [np.eye(4), make_transform(np.eye(3), [-3.0, 0.0, 0.0]), make_transform(np.eye(3), [-1.2, 0.3, 0.0]),
+             make_transform(axis_angle_to_matrix(np.array([0.0, 0.0, 1.0]), 0.6), [0.5, -0.5, 0.0])] + [
+        make_transform(axis_angle_to_matrix(rng.normal(size=3), 0.05), rng.normal(0, 0.1, 3)) for _ in range(3)]
+    before = torch.get_num_threads()
+    try:
+        out = {}
+        for t in (1, 2):
+            torch.set_num_threads(t)
+            v = verify_hypotheses(cands, pts, nrm, sensor, pts[keep], nrm[keep], sensor, VerifyOptions(threshold=0.1))
+            out[t] = v
+    finally:
+        torch.set_num_threads(before)
+    a, b = out[1], out[2]
+    assert a.index == b.index == 0
+    assert len({tuple(np.round(s.transformation, 4).ravel()) for s in a.scores}) > 1  # the slide stays a slide
+    for x, y in zip(a.scores, b.scores):
+        assert x.index == y.index and np.abs(x.transformation - y.transformation).max() < 1e-9
+        assert (x.fitness, x.free_space) == (y.fitness, y.free_space)
+        assert x.rmse == pytest.approx(y.rmse, abs=1e-12) and x.score == pytest.approx(y.score, abs=1e-12)

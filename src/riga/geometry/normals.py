@@ -48,6 +48,11 @@ def check_not_degenerate(points: np.ndarray, what: str = "cloud") -> None:
 
 
 def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = None) -> np.ndarray:
+    """:func:`normals_and_spacing`'s normals: (N, 3) unoriented unit normals."""
+    return normals_and_spacing(points, k, radius)[0]
+
+
+def normals_and_spacing(points: np.ndarray, k: int = 33, radius: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Unoriented PCA normals (Hoppe et al.): smallest eigenvector of the neighbourhood covariance.
 
     The neighbourhood is the ``k`` nearest points *plus every point tied with the k-th*
@@ -66,7 +71,9 @@ def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = Non
     Returns:
         (N, 3) float64 unit normals with arbitrary sign (zero where undefined: an
         arbitrary direction there would break invariance); orient them with
-        :func:`orient_normals`.
+        :func:`orient_normals`. And (N,) float64: each point's distance to its nearest
+        other point (0 for a duplicate), which the neighbour query finds on the way (the
+        verifier's range images need it: :class:`riga.registration.verify.RangeImage`).
     """
     from scipy.spatial import cKDTree
 
@@ -91,7 +98,7 @@ def estimate_normals(points: np.ndarray, k: int = 33, radius: float | None = Non
     if bad.any():
         warnings.warn(f"{int(bad.sum())} points have no defined normal (isolated or collinear neighbourhood)")
         normals[bad] = 0.0
-    return normals
+    return normals, (d[:, 1].copy() if d.shape[1] > 1 else np.zeros(n))
 
 
 def _up_to_kth(d: np.ndarray, k: int) -> np.ndarray:

@@ -35,6 +35,33 @@ def point_distances(A: np.ndarray, B: np.ndarray, points: np.ndarray) -> np.ndar
     return np.linalg.norm(transform_points(A, points) - transform_points(B, points), axis=1)
 
 
+class PointMoments(NamedTuple):
+    """What the RMS distance between two poses over a point set depends on: the points'
+    centroid (3,) and the mean (3, 3) of (x − c)(x − c)ᵀ."""
+
+    centroid: np.ndarray
+    scatter: np.ndarray
+
+
+def point_moments(points: np.ndarray) -> PointMoments:
+    """:class:`PointMoments` of (N, 3) ``points`` (N ≥ 1)."""
+    P = np.asarray(points, dtype=np.float64)
+    c = P.mean(0)
+    X = P - c
+    return PointMoments(c, X.T @ X / len(P))
+
+
+def moments_rms_apart(A: np.ndarray, B: np.ndarray, moments: PointMoments) -> float:
+    """The RMS of ``‖A x − B x‖`` over the points of ``moments``, from the moments alone:
+    with ΔR = R_A − R_B and δ = ΔR c + t_A − t_B, (A − B) x = ΔR (x − c) + δ, and the mean
+    of its square is tr(ΔR S ΔRᵀ) + ‖δ‖² (the cross term averages to zero). The same number
+    as the RMS of :func:`point_distances` (to rounding), in O(1) instead of O(N)."""
+    A, B = np.asarray(A, dtype=np.float64), np.asarray(B, dtype=np.float64)
+    dR = A[:3, :3] - B[:3, :3]
+    delta = dR @ moments.centroid + A[:3, 3] - B[:3, 3]
+    return float(np.sqrt(max(float(np.einsum("ij,jk,ik->", dR, moments.scatter, dR)) + float(delta @ delta), 0.0)))
+
+
 def rotate_vectors(R: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     """``R v`` for every row: (3, 3) ``R``, (N, 3) ``vectors`` (normals, directions) -> (N, 3) float64."""
     return np.einsum("ij,kj->ik", np.asarray(vectors, dtype=np.float64), np.asarray(R, dtype=np.float64))

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 import torch
@@ -22,7 +22,7 @@ from scipy.spatial import cKDTree
 from riga.errors import InputError
 from riga.geometry.cloud import PointCloud
 from riga.geometry.neighbors import knn, support_areas, vicinities
-from riga.geometry.normals import check_not_degenerate, estimate_normals, orient_normals
+from riga.geometry.normals import check_not_degenerate, normals_and_spacing, orient_normals
 from riga.geometry.ppf import global_partner_index
 from riga.geometry.sampling import farthest_point_sampling, grid_rows
 from riga.config import MatchingConfig, RigaConfig, SamplingConfig
@@ -162,13 +162,15 @@ class PreparedCloud:
     """A cloud after preprocessing (for RIGA, or a baseline's own).
 
     rows: (N,) rows of the user's input cloud that were kept; points/normals: (N, 3) float64;
-    sensor: (3,) or None.
+    sensor: (3,) or None; spacing: (N,) each point's distance to its nearest other point, where
+    the normals' neighbour query found it (None for normals from the file).
     """
 
     rows: np.ndarray
     points: np.ndarray
     normals: np.ndarray
     sensor: np.ndarray | None
+    spacing: np.ndarray | None = field(default=None, kw_only=True)
 
 
 def check_units(points: np.ndarray, cfg: SamplingConfig, name: str) -> None:
@@ -227,10 +229,11 @@ def preprocess(cloud: PointCloud, cfg: SamplingConfig, name: str = "cloud", use_
         if not np.all(np.isfinite(normals)) or np.any(norm < 1e-6):
             raise InputError(f"{name}: the normals in the file are not all finite and non-zero")
         normals = normals / norm  # trusted as oriented by whoever made the file
+        spacing = None
     else:
-        normals = estimate_normals(pts, k=cfg.normal_k, radius=cfg.normal_radius)
+        normals, spacing = normals_and_spacing(pts, k=cfg.normal_k, radius=cfg.normal_radius)
         normals = orient_normals(pts, normals, cfg.normal_orientation, cloud.sensor)
-    return PreparedCloud(rows=rows, points=pts, normals=normals, sensor=cloud.sensor)
+    return PreparedCloud(rows=rows, points=pts, normals=normals, sensor=cloud.sensor, spacing=spacing)
 
 
 @dataclass
@@ -258,4 +261,4 @@ def prepare_frame(cloud: PointCloud, config: RigaConfig, name: str = "cloud", us
     if prep is None:
         prep = preprocess(cloud, config.sampling, name, use_file_normals, seed)
     frame = group(prep.points, prep.normals, config.sampling, config.matching, seed, torch.float64, name)
-    return PreparedFrame(prep.rows, prep.points, prep.normals, prep.sensor, frame)
+    return PreparedFrame(prep.rows, prep.points, prep.normals, prep.sensor, frame, spacing=prep.spacing)

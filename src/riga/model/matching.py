@@ -359,18 +359,22 @@ def mutual_max_matches(log_z: torch.Tensor, mask_x: torch.Tensor, mask_y: torch.
 
     Args:
         log_z: (P, R+1, C+1); mask_x: (P, R); mask_y: (P, C).
+
+    The maxima are taken of log Z (exp is monotonic) and only the chosen entries are
+    exponentiated: Z itself holds the padded entries' ≈ -1e4, whose exp takes a slow path
+    (6x slower than ordinary inputs, 5 ms of a LiDAR pair's matching).
     """
-    z = log_z.exp()
     R, C = mask_x.shape[1], mask_y.shape[1]
-    real = z[:, :R, :C].masked_fill(~(mask_x.unsqueeze(2) & mask_y.unsqueeze(1)), -1.0)
+    real = log_z[:, :R, :C].masked_fill(~(mask_x.unsqueeze(2) & mask_y.unsqueeze(1)), float("-inf"))
     best_col = real.argmax(2)  # (P, R)
     best_row = real.argmax(1)  # (P, C)
-    rows = torch.arange(R, device=z.device).unsqueeze(0)
-    conf = torch.gather(real, 2, best_col.unsqueeze(2)).squeeze(2)
-    mutual = mask_x & (torch.gather(best_row, 1, best_col) == rows) & (conf > min_confidence)
+    rows = torch.arange(R, device=log_z.device).unsqueeze(0)
+    top = torch.gather(real, 2, best_col.unsqueeze(2)).squeeze(2)  # log Z of the row maxima; -inf where masked
+    conf = top.exp()
+    mutual = mask_x & top.isfinite() & (torch.gather(best_row, 1, best_col) == rows) & (conf > min_confidence)
     if slack_rejects:
-        slack_col = z[:, :R, C]
-        slack_row = torch.gather(z[:, R, :C], 1, best_col)
+        slack_col = log_z[:, :R, C].exp()
+        slack_row = torch.gather(log_z[:, R, :C], 1, best_col).exp()
         mutual &= (conf > slack_col) & (conf > slack_row)
     p, r = torch.nonzero(mutual, as_tuple=True)
     return Matches(p, r, best_col[p, r], conf[p, r])
@@ -387,11 +391,11 @@ def row_topk_matches(log_z: torch.Tensor, mask_x: torch.Tensor, mask_y: torch.Te
     Returns:
         Matches ordered by (pair, row, rank in the row).
     """
-    z = log_z.exp()
     R, C = mask_x.shape[1], mask_y.shape[1]
-    real = z[:, :R, :C].masked_fill(~(mask_x.unsqueeze(2) & mask_y.unsqueeze(1)), -1.0)
-    conf, col = torch.topk(real, min(int(k), C), dim=2)  # (P, R, k)
-    ok = mask_x.unsqueeze(2) & (conf > min_confidence)
+    real = log_z[:, :R, :C].masked_fill(~(mask_x.unsqueeze(2) & mask_y.unsqueeze(1)), float("-inf"))
+    top, col = torch.topk(real, min(int(k), C), dim=2)  # (P, R, k), of log Z as in mutual_max_matches
+    conf = top.exp()
+    ok = mask_x.unsqueeze(2) & top.isfinite() & (conf > min_confidence)
     p, r, j = torch.nonzero(ok, as_tuple=True)
     return Matches(p, r, col[p, r, j], conf[p, r, j])
 

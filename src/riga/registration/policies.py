@@ -346,7 +346,8 @@ class Verified:
         # a cloud's own sensor; else its origin where the preset orients normals toward a sensor, else
         # unknown (no free-space term; the verifier orients the normals toward a known sensor itself)
         sensor = lambda f: f.sensor if f.sensor is not None else (None if self.unknown_sensor else np.zeros(3))  # noqa: E731
-        v = HypothesisVerifier(self.options)(hyps, sp.points, sp.normals, sensor(sp), tp.points, tp.normals, sensor(tp))
+        v = HypothesisVerifier(self.options)(hyps, sp.points, sp.normals, sensor(sp), tp.points, tp.normals, sensor(tp),
+                                             (sp.spacing, tp.spacing))
         info = {**out.info, "verification": {
             "index": int(v.index), "candidates": len(v.scores), "replaced": bool(v.index != 0),
             "scores": [{"fitness": s.fitness, "free_space": s.free_space, "score": s.score} for s in v.scores]}}

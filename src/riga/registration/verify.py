@@ -45,8 +45,8 @@ from scipy.spatial import cKDTree
 from riga.config.estimation import VERIFY_SCORES as SCORES, VerifyOptions  # noqa: F401 (the options live with the config)
 from riga.errors import InputError
 from riga.geometry.normals import orient_normals
-from riga.geometry.se3 import (axis_angle_to_matrix, make_transform, point_distances, rotate_vectors,
-                               transform_points, weighted_procrustes)
+from riga.geometry.se3 import (axis_angle_to_matrix, make_transform, moments_rms_apart, point_distances,
+                               point_moments, rotate_vectors, transform_points, weighted_procrustes)
 from riga.registration import sc2 as _sc2
 
 # KD-tree queries here are many and small (a candidate's 1000 points): SciPy's worker threads
@@ -189,10 +189,11 @@ def sc2_hypotheses(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | No
     order = np.lexsort(tuple(keys))
     tol = float(inlier_threshold if distinct is None else distinct)
     S_all, T_all = torch.as_tensor(src), torch.as_tensor(tgt)
+    spread = point_moments(src)  # the RMS distances of poses over src, in O(1) each
     kept, kept_i = [], []
     for i in order:
         raw = make_transform(R[i], t[i])
-        if tol > 0 and any(rms_apart(raw, K, src) < tol for K in kept):
+        if tol > 0 and any(moments_rms_apart(raw, K, spread) < tol for K in kept):
             continue  # refining it would only bring it nearer the pose it already matches
         Rb, tb = torch.as_tensor(np.array(R[i])), torch.as_tensor(np.array(t[i]))
         for _ in range(int(refine_iterations)):
@@ -201,7 +202,7 @@ def sc2_hypotheses(src: np.ndarray, tgt: np.ndarray, confidence: np.ndarray | No
                 break
             Rb, tb = weighted_procrustes(S_all[m], T_all[m])
         P = make_transform(Rb.numpy(), tb.numpy())
-        if tol > 0 and any(rms_apart(P, K, src) < tol for K in kept):
+        if tol > 0 and any(moments_rms_apart(P, K, spread) < tol for K in kept):
             continue
         kept.append(P)
         kept_i.append(int(i))
@@ -247,6 +248,19 @@ class _Icp:
         return float(len(hit) / len(d)), float(np.sqrt(np.mean(hit * hit))) if len(hit) else 0.0
 
 
+def _in_threads(fn, items: list) -> list:
+    """``[fn(x) for x in items]``, in two threads where torch may use two (``RIGA_THREADS``):
+    Open3D's ICP leaves Python's lock while it runs, and its calls are short, so two at a time
+    fill the cores better than one call's own threads (0.09 s against 0.13 s for 40 calls).
+    Each call is independent of the others, so the results are the same either way."""
+    if torch.get_num_threads() < 2 or len(items) < 2:
+        return [fn(x) for x in items]
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(2) as pool:
+        return list(pool.map(fn, items))
+
+
 def normal_agreement(T: np.ndarray, source: np.ndarray, source_normals: np.ndarray, target: np.ndarray,
                      target_normals: np.ndarray, radius: float, angle_deg: float = 45.0,
                      tree: cKDTree | None = None) -> tuple[float, float]:
@@ -285,20 +299,25 @@ class RangeImage:
 
     points: (M, 3) what the sensor saw; sensor: (3,) where it was, same frame; pixel_spacings:
     pixel width in median angular spacings of the points (their nearest-neighbour distance
-    over their range).
+    over their range); nn_distance: (M,) each point's distance to its nearest other point when
+    known (the normals' neighbour query finds it: ``PreparedCloud.spacing``), else found here.
     """
 
-    def __init__(self, points: np.ndarray, sensor: np.ndarray, pixel_spacings: float = 2.0):
+    def __init__(self, points: np.ndarray, sensor: np.ndarray, pixel_spacings: float = 2.0,
+                 nn_distance: np.ndarray | None = None):
         P = _points(points, "points")
         self.sensor = np.asarray(sensor, dtype=np.float64).reshape(3)
         v = P - self.sensor
         r = np.linalg.norm(v, axis=1)
         ok = r > 0
+        if nn_distance is not None and np.shape(nn_distance) != (len(P),):
+            raise InputError(f"nn_distance must have shape ({len(P)},), got {np.shape(nn_distance)}")
         v, r, P = v[ok], r[ok], P[ok]
         if len(P) < 2:
             raise InputError("a range image needs at least 2 points away from the sensor")
-        d, _ = cKDTree(P).query(P, k=2, workers=_WORKERS)
-        spacing = float(np.median(d[:, 1] / r))
+        if nn_distance is None or not ok.all():  # a point at the sensor leaves: the nearest ones may change
+            nn_distance = cKDTree(P).query(P, k=2, workers=_WORKERS)[0][:, 1]
+        spacing = float(np.median(nn_distance / r))
         self.pixel = max(float(pixel_spacings) * spacing, 1e-9)
         keys = _cube_keys(v, self.pixel)
         order = np.lexsort((r, keys))
@@ -349,14 +368,16 @@ def rank_value(s: HypothesisScore, score: str, free_space_weight: float = 2.0) -
 
 def score_candidates(candidates, source_points: np.ndarray, source_normals: np.ndarray, source_sensor,
                      target_points: np.ndarray, target_normals: np.ndarray, target_sensor,
-                     options: VerifyOptions) -> list[HypothesisScore]:
+                     options: VerifyOptions, spacings=(None, None)) -> list[HypothesisScore]:
     """Every score of every candidate (module docstring), in the candidates' order.
 
     candidates: (4, 4) poses source -> target; source_points, source_normals: (N, 3);
     target_points, target_normals: (M, 3); sensors: (3,) in each cloud's own frame, or None
     when unknown (a scanner's cloud has its sensor at its origin: pass zeros). Normals of any
     sign: they are oriented toward their sensor here. Without both sensors there is no line of
-    sight: the free-space share is 0 and the normals are compared as given.
+    sight: the free-space share is 0 and the normals are compared as given. spacings: the
+    (N,) and (M,) nearest-neighbour distances of the clouds where known (``PreparedCloud.spacing``),
+    for their range images; the scores are the same without them.
     """
     o = options
     cands = [_transform(T) for T in candidates]
@@ -371,19 +392,20 @@ def score_candidates(candidates, source_points: np.ndarray, source_normals: np.n
         tn = orient_normals(tp, tn, "sensor", ts)
     sight = ss is not None and ts is not None
     rs, rt = even_rows(len(sp), o.max_points), even_rows(len(tp), o.max_points)
-    src_view = RangeImage(sp, ss, o.pixel_spacings) if sight else None
-    tgt_view = RangeImage(tp, ts, o.pixel_spacings) if sight else None
+    src_view = RangeImage(sp, ss, o.pixel_spacings, spacings[0]) if sight else None
+    tgt_view = RangeImage(tp, ts, o.pixel_spacings, spacings[1]) if sight else None
     tree = cKDTree(tp)
     tau = float(o.threshold)
     icp = _Icp(sp[rs], tp, tn, tree)
-    probe = sp[rs][even_rows(len(rs), 200)]
+    probe = point_moments(sp[rs][even_rows(len(rs), 200)])
     poses, rep = list(cands), list(range(len(cands)))  # rep: the candidate whose ICP stands for each
     for radius in [x * tau for x in o.icp_scales] if o.icp_iterations > 0 else []:
         kept: list[int] = []
-        for i in sorted(set(rep)):
-            poses[i] = icp.step(poses[i], radius, o.icp_iterations)
+        reps = sorted(set(rep))
+        for i, T in zip(reps, _in_threads(lambda i: icp.step(poses[i], radius, o.icp_iterations), reps)):
+            poses[i] = T
             # candidates that ICP has brought together share the remaining passes and the scores
-            same = next((k for k in kept if rms_apart(poses[i], poses[k], probe) < 0.25 * tau), None)
+            same = next((k for k in kept if moments_rms_apart(poses[i], poses[k], probe) < 0.25 * tau), None)
             if same is None:
                 kept.append(i)
             else:
@@ -400,21 +422,22 @@ def score_candidates(candidates, source_points: np.ndarray, source_normals: np.n
 
 
 def rms_apart(A: np.ndarray, B: np.ndarray, points: np.ndarray) -> float:
-    """The RMS distance between (N, 3) ``points`` moved by (4, 4) ``A`` and by ``B``."""
+    """The RMS distance between (N, 3) ``points`` moved by (4, 4) ``A`` and by ``B``
+    (:func:`~riga.geometry.se3.moments_rms_apart` is the same from the points' moments)."""
     d = point_distances(A, B, points)
     return float(np.sqrt(np.mean(d * d)))
 
 
 def verify_hypotheses(candidates, source_points: np.ndarray, source_normals: np.ndarray, source_sensor,
                       target_points: np.ndarray, target_normals: np.ndarray, target_sensor,
-                      options: VerifyOptions | None = None) -> VerifiedPose:
+                      options: VerifyOptions | None = None, spacings=(None, None)) -> VerifiedPose:
     """The candidate the clouds support best (:func:`score_candidates`, ranked by
     ``options.score``; the first candidate, the estimator's pose, stays unless another beats
     it by more than ``options.keep_margin``). Arguments as :func:`score_candidates`."""
     t0 = time.perf_counter()
     o = options or VerifyOptions()
     scores = score_candidates(candidates, source_points, source_normals, source_sensor, target_points,
-                              target_normals, target_sensor, o)
+                              target_normals, target_sensor, o, spacings)
     best = min(range(len(scores)), key=lambda i: (-scores[i].score, scores[i].rmse, i))
     if best != 0 and scores[best].score <= scores[0].score + o.keep_margin:
         best = 0
@@ -446,12 +469,12 @@ class HypothesisVerifier:
         return hyps
 
     def __call__(self, hypotheses, source_points, source_normals, source_sensor, target_points, target_normals,
-                 target_sensor) -> VerifiedPose:
+                 target_sensor, spacings=(None, None)) -> VerifiedPose:
         """:func:`verify_hypotheses` of :meth:`candidates`; ``seconds`` counts the flips too."""
         t0 = time.perf_counter()
         cands = self.candidates(hypotheses, source_points, target_points)
         v = verify_hypotheses(cands, source_points, source_normals, source_sensor, target_points,
-                              target_normals, target_sensor, self.options)
+                              target_normals, target_sensor, self.options, spacings)
         v.seconds = time.perf_counter() - t0
         return v
 
