@@ -220,6 +220,9 @@ class VerifyOptions:
         to count as in free space.
     pixel_spacings: cube-map pixel width, in median angular point spacings.
     max_points: source (and target) points scored, evenly spaced rows (0: all).
+    coarse_target_points: the target points every ICP radius but the last pulls toward, evenly
+        spaced rows (0: all of them). A wide radius needs no dense target, and each short ICP
+        builds a KD-tree of its target, most of its time.
     keep_margin: the first candidate (the estimator's pose) is replaced only by one whose
         score is higher by more than this.
     flip_angles_deg: :class:`HypothesisVerifier` adds the first candidate turned by each of
@@ -241,6 +244,7 @@ class VerifyOptions:
     free_space_margin: float = 1.0
     pixel_spacings: float = 2.0
     max_points: int = 1000
+    coarse_target_points: int = 0
     keep_margin: float = 0.0
     flip_angles_deg: tuple[float, ...] = (180.0,)
     flip_search: int = 9
@@ -259,6 +263,8 @@ class VerifyOptions:
             raise InputError(f"policies.verify.score must be one of {', '.join(VERIFY_SCORES)}, got {self.score!r}")
         if self.icp_iterations < 0 or self.max_points < 0 or any(not x > 0 for x in self.icp_scales):
             raise InputError("policies.verify: icp_iterations and max_points must be non-negative, icp_scales positive")
+        if not _num(self.coarse_target_points, 0, None, True):
+            raise InputError(f"policies.verify.coarse_target_points must be an integer >= 0, got {self.coarse_target_points!r}")
         if not 0 < self.normal_angle_deg < 180:
             raise InputError(f"policies.verify.normal_angle_deg must be in (0, 180), got {self.normal_angle_deg!r}")
         if self.free_space_margin <= 0 or self.pixel_spacings <= 0 or not self.free_space_weight >= 0:

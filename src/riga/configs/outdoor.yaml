@@ -13,7 +13,7 @@ matching:
   consensus_candidates: 0      # indoor's node consensus is unmeasured outdoors
 estimator:
   method: ransac
-  ransac: {iterations: 5000}   # the verification's SC² and node-pair candidates stand beside its pose
+  ransac: {iterations: 2000}   # the verification's SC² and node-pair candidates stand beside its pose
   inlier_threshold: 0.6
   lgr: {inlier_threshold: 1.2}
   icp: {threshold: 0.6, iterations: 15}

@@ -219,9 +219,11 @@ class _Icp:
     """Open3D point-to-plane ICP of one (N, 3) ``source`` point set onto (M, 3) ``target`` with
     its normals from many starting poses (the Open3D clouds built once), and each pose's
     fitness and inlier RMSE from ``tree``, a KD-tree of the target built once (Open3D's
-    ``evaluate_registration`` builds one on every call: 18 of 200 ms a LiDAR pair)."""
+    ``evaluate_registration`` builds one on every call: 18 of 200 ms a LiDAR pair; None: the
+    ICP only)."""
 
-    def __init__(self, source: np.ndarray, target: np.ndarray, target_normals: np.ndarray, tree: cKDTree):
+    def __init__(self, source: np.ndarray, target: np.ndarray, target_normals: np.ndarray,
+                 tree: cKDTree | None = None):
         import open3d as o3d
 
         self.reg = o3d.pipelines.registration
@@ -397,12 +399,16 @@ def score_candidates(candidates, source_points: np.ndarray, source_normals: np.n
     tree = cKDTree(tp)
     tau = float(o.threshold)
     icp = _Icp(sp[rs], tp, tn, tree)
+    rc = even_rows(len(tp), o.coarse_target_points)
+    coarse = icp if len(rc) == len(tp) else _Icp(sp[rs], tp[rc], tn[rc])  # every radius but the last
     probe = point_moments(sp[rs][even_rows(len(rs), 200)])
     poses, rep = list(cands), list(range(len(cands)))  # rep: the candidate whose ICP stands for each
-    for radius in [x * tau for x in o.icp_scales] if o.icp_iterations > 0 else []:
+    radii = [x * tau for x in o.icp_scales] if o.icp_iterations > 0 else []
+    for last, radius in ((k == len(radii) - 1, r) for k, r in enumerate(radii)):
         kept: list[int] = []
         reps = sorted(set(rep))
-        for i, T in zip(reps, _in_threads(lambda i: icp.step(poses[i], radius, o.icp_iterations), reps)):
+        run = icp if last else coarse
+        for i, T in zip(reps, _in_threads(lambda i: run.step(poses[i], radius, o.icp_iterations), reps)):
             poses[i] = T
             # candidates that ICP has brought together share the remaining passes and the scores
             same = next((k for k in kept if moments_rms_apart(poses[i], poses[k], probe) < 0.25 * tau), None)
