@@ -371,3 +371,38 @@ def test_the_candidates_icp_in_two_threads_scores_as_in_one():
         assert x.index == y.index and np.abs(x.transformation - y.transformation).max() < 1e-9
         assert (x.fitness, x.free_space) == (y.fitness, y.free_space)
         assert x.rmse == pytest.approx(y.rmse, abs=1e-12) and x.score == pytest.approx(y.score, abs=1e-12)
+
+
+def test_the_coarse_icp_may_pull_toward_fewer_target_points():
+    """policies.verify.coarse_target_points: every ICP radius but the last uses that many evenly
+    spaced target points; the last, and the scores, use all. Off (0) or at least the target's
+    size, nothing changes; a sparse coarse target still keeps the truth over the slide."""
+    from riga.registration import verify as V
+
+    pts, nrm, sensor = _box_scan()
+    keep = pts[:, 0] <= 8.0
+    slide = make_transform(np.eye(3), [-3.0, 0.0, 0.0])
+    off = make_transform(axis_angle_to_matrix(np.array([0.0, 0.0, 1.0]), 0.03), [0.15, -0.1, 0.05])
+    sizes = []
+    step = V._Icp.step
+
+    def spy(self, T, radius, iterations):
+        sizes.append((round(radius, 6), len(self.t.points)))
+        return step(self, T, radius, iterations)
+
+    V._Icp.step = spy
+    try:
+        runs = {n: verify_hypotheses([off, slide], pts, nrm, sensor, pts[keep], nrm[keep], sensor,
+                                     VerifyOptions(threshold=0.1, icp_scales=(4.0, 1.0), coarse_target_points=n))
+                for n in (0, int(keep.sum()), 500)}
+    finally:
+        V._Icp.step = step
+    n_tgt = int(keep.sum())
+    assert set(sizes) == {(0.4, n_tgt), (0.1, n_tgt), (0.4, 500)}  # the 0.1 (last) radius always all
+    same = runs[0].scores, runs[n_tgt].scores
+    assert all(np.abs(a.transformation - b.transformation).max() < 1e-9 for a, b in zip(*same))  # to rounding
+    sparse = runs[500]
+    assert sparse.index == 0 and np.abs(sparse.scores[0].transformation - np.eye(4)).max() < 0.02  # ICP reached the truth
+    assert sparse.scores[1].free_space > 0.02  # the slide stays a slide
+    with pytest.raises(InputError, match="coarse_target_points"):
+        VerifyOptions(coarse_target_points=-1)

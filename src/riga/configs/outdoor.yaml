@@ -23,6 +23,7 @@ policies:
   restarts: 3                  # up to 3 node samplings, but only while the verification is unsure:
   restart_below: 0.25          # a verified score below 0.25 and no two runs on one pose (far pairs)
   verify: {enabled: true, sc2_hypotheses: 5, node_pair_hypotheses: 5, flip_angles_deg: [],   # far pairs that turn or slide
-           icp_scales: [4, 1], icp_iterations: 6}   # each candidate's short ICP at 2.4 m, then 0.6 m
+           icp_scales: [4, 1], icp_iterations: 6,   # each candidate's short ICP at 2.4 m, then 0.6 m,
+           coarse_target_points: 2000}              # the 2.4 m one toward 2000 target points
 training:
   overlap_threshold: 0.45
