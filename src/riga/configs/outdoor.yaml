@@ -14,6 +14,7 @@ matching:
 estimator:
   method: ransac
   ransac: {iterations: 2000}   # the verification's SC² and node-pair candidates stand beside its pose
+  sc2: {seeds: 50}             # SC²'s hypotheses for the verification, from 50 seeds
   inlier_threshold: 0.6
   lgr: {inlier_threshold: 1.2}
   icp: {threshold: 0.6, iterations: 15}
@@ -24,6 +25,6 @@ policies:
   restart_below: 0.25          # a verified score below 0.25 and no two runs on one pose (far pairs)
   verify: {enabled: true, sc2_hypotheses: 5, node_pair_hypotheses: 5, flip_angles_deg: [],   # far pairs that turn or slide
            icp_scales: [4, 1], icp_iterations: 6,   # each candidate's short ICP at 2.4 m, then 0.6 m,
-           coarse_target_points: 2000}              # the 2.4 m one toward 2000 target points
+           coarse_target_points: 1000}              # the 2.4 m one toward 1000 target points
 training:
   overlap_threshold: 0.45
