@@ -131,6 +131,23 @@ def test_verified_score_and_when_restarts_settle():
     assert restarts_settled([run(0.1), run(0.2, moved), run(0.15, nearly)], 0.25, pts, 0.6)  # two runs agree
 
 
+def test_the_restart_policy_of_a_config():
+    """Restarts.of: the config's runs, seeds and rule; without restart_below every run is made."""
+    from types import SimpleNamespace as NS
+
+    from riga.registration.policies import Restarts
+
+    out = Restarts.of(RigaConfig.preset("outdoor"), seed=4)
+    assert (out.runs, out.below, out.tolerance) == (3, 0.25, 0.6)
+    assert out.seeds() == [restart_seed(4, k) for k in range(3)] and out.seeds()[0] == 4
+    sure = NS(info={"verification": {"index": 0, "scores": [{"score": 0.4}]}}, transformation=np.eye(4))
+    pts = np.random.default_rng(1).uniform(-5, 5, (500, 3))
+    assert out.settled([sure], pts)
+    every = Restarts.of(RigaConfig.preset("indoor").replace(policies={"restarts": 2}).validate())
+    assert every.below is None and not every.settled([sure], pts) and every.seeds() == [0, restart_seed(0, 1)]
+    assert out.best([sure]) is sure  # one run stands as it is
+
+
 @pytest.mark.slow
 def test_restart_below_restarts_only_an_unsure_registration(object_pair):
     p = object_pair

@@ -29,12 +29,11 @@ from riga.registration.estimators import Estimator, PoseEstimate, PoseProblem, R
 from riga.registration.policies import (
     PosePair,
     PoseStage,
-    best_restart,
+    Restarts,
     build_pose_stage,
     matches_both_sets,
     reestimate,
-    restart_seed,
-    restarts_settled,
+    restart_seed,  # noqa: F401 (public here: riga.pipeline.restart_seed)
 )
 from riga.registration.result import RegistrationResult, Timings
 
@@ -264,20 +263,19 @@ class Registrator:
         t0 = time.perf_counter()
         src_cloud, tgt_cloud, timings = _load_pair(source, target, source_sensor, target_sensor,
                                                    self.config.sampling.voxel_size)
-        restarts, below = self.config.policies.restarts, self.config.policies.restart_below
+        restarts = Restarts.of(self.config, self.seed)
         runs = []
-        for k in range(restarts):  # policies.restarts: each with its own node sampling
-            if k and below is not None and restarts_settled(runs, below, pair.source_frame.points,
-                                                            self.config.estimator.inlier_threshold):
+        for k, seed in enumerate(restarts.seeds()):  # policies.restarts: each with its own node sampling
+            if k and restarts.settled(runs, pair.source_frame.points):
                 break  # policies.restart_below: a run is verified well enough, or two runs agree
             if k:
-                say(f"restart {k + 1} of {restarts}")
+                say(f"restart {k + 1} of {restarts.runs}")
             pair = self._describe_and_match(src_cloud, tgt_cloud, refined, use_file_normals, say,
                                             Timings(stages=dict(timings.stages)) if k == 0 else Timings(),
-                                            t0 if k == 0 else time.perf_counter(), restart_seed(self.seed, k),
+                                            t0 if k == 0 else time.perf_counter(), seed,
                                             before=(pair.source_frame, pair.target_frame) if k else None)
             runs.append(stage(pair, keep_descriptors, say))
-        return runs[0] if len(runs) == 1 else best_restart(runs, by_verified=below is not None)
+        return restarts.best(runs)
 
     def match_pair(self, source, target, *, estimator: str | None = None, icp: bool | None = None,
                    use_file_normals: bool = False) -> PosePair:

@@ -469,12 +469,13 @@ def restarts_settled(runs: list[RegistrationResult], below: float, points: np.nd
     :func:`verified_score` reaches ``below``, or the last run's pose agrees with an earlier one's
     (RMS distance over (N, 3) source ``points`` under the two poses below ``tolerance``): two
     node samplings that land on one pose, a third would most likely land there too."""
-    from riga.registration.verify import even_rows, rms_apart
+    from riga.geometry.se3 import moments_rms_apart, point_moments
+    from riga.registration.verify import even_rows
 
     if max(verified_score(r) for r in runs) >= below:
         return True
-    rows = points[even_rows(len(points), 1000)]
-    return any(rms_apart(r.transformation, runs[-1].transformation, rows) < tolerance for r in runs[:-1])
+    spread = point_moments(points[even_rows(len(points), 1000)])
+    return any(moments_rms_apart(r.transformation, runs[-1].transformation, spread) < tolerance for r in runs[:-1])
 
 
 def best_restart(runs: list[RegistrationResult], by_verified: bool = False) -> RegistrationResult:
@@ -503,6 +504,45 @@ def best_restart(runs: list[RegistrationResult], by_verified: bool = False) -> R
                                       for r in runs],
             "restart_chosen": k}
     return replace(best, timings=timings, info=info)
+
+
+@dataclass(frozen=True)
+class Restarts:
+    """How many node samplings a pair gets and which result is kept (``policies.restarts`` and
+    ``policies.restart_below``): run 0 samples with ``seed``, run k with :func:`restart_seed`;
+    another run starts while :meth:`settled` is false; :meth:`best` picks the result.
+
+        restarts = Restarts.of(config, seed)
+        runs = []
+        for k, seed in enumerate(restarts.seeds()):
+            if k and restarts.settled(runs, source_points):
+                break
+            runs.append(register_once(seed))
+        result = restarts.best(runs)
+    """
+
+    runs: int
+    below: float | None  # restart only while every verified score is below this (None: all runs)
+    tolerance: float  # two poses this close (RMS over the source) are one pose
+    seed: int = 0
+
+    @classmethod
+    def of(cls, config, seed: int = 0) -> "Restarts":
+        p = config.policies
+        return cls(int(p.restarts), p.restart_below, float(config.estimator.inlier_threshold), int(seed))
+
+    def seeds(self) -> list[int]:
+        return [restart_seed(self.seed, k) for k in range(self.runs)]
+
+    def settled(self, runs: list[RegistrationResult], points: np.ndarray) -> bool:
+        """Whether no more runs are needed after ``runs`` (:func:`restarts_settled`; never
+        without ``below``: then every run is made)."""
+        return self.below is not None and restarts_settled(runs, self.below, points, self.tolerance)
+
+    def best(self, runs: list[RegistrationResult]) -> RegistrationResult:
+        """The one run as it is, or :func:`best_restart` of several (by the verified score first
+        with ``below``)."""
+        return runs[0] if len(runs) == 1 else best_restart(runs, by_verified=self.below is not None)
 
 
 def restart_seed(seed: int, k: int) -> int:
