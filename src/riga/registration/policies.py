@@ -37,7 +37,7 @@ from riga.errors import DegenerateGeometryError, InputError
 from riga.geometry.cloud import PointCloud
 from riga.geometry.fpfh import fpfh_correspondences
 from riga.geometry.overlap import correspondence_inliers, overlap_ratio
-from riga.geometry.se3 import point_distances
+from riga.geometry.se3 import moments_rms_apart, point_moments
 from riga.model.frame import PreparedFrame
 from riga.model.matching import Correspondences
 from riga.registration.arbiter import arbitrate, fpfh_choice, fpfh_support, normal_fitness
@@ -185,8 +185,9 @@ class Arbitrated:
         consensus, ranked = sets[0].problem, sets[1].problem
         poses = [est.first(p) for p in (consensus, ranked)]
         stages = _summed_stages(poses)
-        apart = point_distances(poses[0].transformation, poses[1].transformation, ranked.source_points)
-        if float(np.sqrt(np.mean(apart * apart))) < self.agree_below:
+        spread = point_moments(ranked.source_points)
+        apart = moments_rms_apart(poses[0].transformation, poses[1].transformation, spread)
+        if apart < self.agree_below:
             pose = est.then(ranked, poses[1].transformation)
             info = {"node_pairs": "ranking", "arbiter": "poses agree", "arbiter_support": None}
             return Outcome(PoseEstimate(pose.transformation, pose.inliers, {**stages, **(pose.stages or {})}),
@@ -264,8 +265,7 @@ class SecondPose:
         fproblem = fset.problem
         support = fpfh_support(pose.transformation, fpose.transformation, (problem.src, problem.tgt),
                                (fproblem.src, fproblem.tgt), thr)
-        apart = point_distances(pose.transformation, fpose.transformation, sp.points)
-        apart = float(np.sqrt(np.mean(apart * apart)))
+        apart = moments_rms_apart(pose.transformation, fpose.transformation, point_moments(sp.points))
         agree = apart < self.agree_below
         normals = None
         if self.choice == "inliers+normals" and not agree:
@@ -469,7 +469,6 @@ def restarts_settled(runs: list[RegistrationResult], below: float, points: np.nd
     :func:`verified_score` reaches ``below``, or the last run's pose agrees with an earlier one's
     (RMS distance over (N, 3) source ``points`` under the two poses below ``tolerance``): two
     node samplings that land on one pose, a third would most likely land there too."""
-    from riga.geometry.se3 import moments_rms_apart, point_moments
     from riga.registration.verify import even_rows
 
     if max(verified_score(r) for r in runs) >= below:

@@ -45,8 +45,8 @@ from scipy.spatial import cKDTree
 from riga.config.estimation import VERIFY_SCORES as SCORES, VerifyOptions  # noqa: F401 (the options live with the config)
 from riga.errors import InputError
 from riga.geometry.normals import orient_normals
-from riga.geometry.se3 import (axis_angle_to_matrix, make_transform, moments_rms_apart, point_distances,
-                               point_moments, rotate_vectors, transform_points, weighted_procrustes)
+from riga.geometry.se3 import (axis_angle_to_matrix, make_transform, moments_rms_apart, point_moments,
+                               rotate_vectors, transform_points, weighted_procrustes)
 from riga.registration import sc2 as _sc2
 
 # KD-tree queries here are many and small (a candidate's 1000 points): SciPy's worker threads
@@ -425,13 +425,6 @@ def score_candidates(candidates, source_points: np.ndarray, source_normals: np.n
         scored[i] = HypothesisScore(i, Ti, fit, rmse, agree, fs)
         scored[i].score = rank_value(scored[i], o.score, o.free_space_weight)
     return [replace(scored[r], index=i) for i, r in enumerate(rep)]
-
-
-def rms_apart(A: np.ndarray, B: np.ndarray, points: np.ndarray) -> float:
-    """The RMS distance between (N, 3) ``points`` moved by (4, 4) ``A`` and by ``B``
-    (:func:`~riga.geometry.se3.moments_rms_apart` is the same from the points' moments)."""
-    d = point_distances(A, B, points)
-    return float(np.sqrt(np.mean(d * d)))
 
 
 def verify_hypotheses(candidates, source_points: np.ndarray, source_normals: np.ndarray, source_sensor,
